@@ -544,10 +544,12 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
                 with watch("plan computation (service.planning and the core)"):
                     content = plan_content(planner, request, settings)
                 with watch("plan document validation and dump (creation._document)"):
-                    document = creation._document(content, None)
+                    document, document_text = creation._document(content, None)
                 with watch("storing: plan insert + audit append + commit"), session.begin():
                     session.connection(execution_options=WRITE)
-                    text = PlanRepository(session).insert(document, request_json=raw.decode())
+                    text = PlanRepository(session).insert(
+                        document, request_json=raw.decode(), plan_json=document_text
+                    )
                     audit.append(
                         session,
                         audit.Origin.of_command({"bench": n}),

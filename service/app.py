@@ -17,6 +17,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
+import anyio.to_thread
 from fastapi import Depends, FastAPI
 from fastapi.openapi.utils import get_openapi
 
@@ -49,13 +50,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         database = Database.connect(settings.database_url, pool_size=settings.db_pool_size)
         app.state.database = database
         app.state.schema_head = script_head()
+        # Sync routes and dependencies run on anyio's default thread limiter (40 by default);
+        # it belongs to this event loop, so it is set here, not at import.
+        anyio.to_thread.current_default_thread_limiter().total_tokens = settings.threads
         quiet_uvicorn_access()
         logger.info(
-            "gsfixator %s serving: env=%s, database=%s, auth=%s",
+            "gsfixator %s serving: env=%s, database=%s, auth=%s, threads=%d",
             __version__,
             settings.env,
             database.engine.dialect.name,
             settings.auth,
+            settings.threads,
         )
         if settings.auth == "off":
             logger.warning(

@@ -27,7 +27,7 @@ import logging
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from datetime import UTC, datetime
-from typing import TYPE_CHECKING, Any, Final
+from typing import TYPE_CHECKING, Any, Final, cast
 
 import sqlalchemy as sa
 from fastapi import Request
@@ -165,6 +165,21 @@ class Origin:
         return cls(None, None, sha256_hex(canonical_json(dict(command))))
 
 
+# The statements of an append, built once: SQLAlchemy then finds each compiled form in its
+# cache by identity instead of building and keying a new statement per entry.
+_HEAD: Final = (
+    sa.select(AuditHeadRow.last_seq, AuditHeadRow.last_hash)
+    .where(AuditHeadRow.id == 1)
+    .with_for_update()
+)
+_INSERT_ENTRY: Final = sa.insert(cast(sa.Table, AuditRow.__table__))
+_MOVE_HEAD: Final = (
+    sa.update(cast(sa.Table, AuditHeadRow.__table__))
+    .where(cast(sa.Table, AuditHeadRow.__table__).c.id == 1)
+    .values(last_seq=sa.bindparam("new_seq"), last_hash=sa.bindparam("new_hash"))
+)
+
+
 def _require_write_transaction(session: Session) -> None:
     connection = session.connection()
     if connection.dialect.name != "sqlite":
@@ -193,11 +208,7 @@ def append(
     the commit.
     """
     _require_write_transaction(session)
-    head = session.execute(
-        sa.select(AuditHeadRow.last_seq, AuditHeadRow.last_hash)
-        .where(AuditHeadRow.id == 1)
-        .with_for_update()
-    ).one()
+    head = session.execute(_HEAD).one()
     fields: dict[str, Any] = {
         "seq": head.last_seq + 1,
         "created_at": datetime.now(UTC),
@@ -213,12 +224,8 @@ def append(
         "prev_hash": head.last_hash,
     }
     digest = entry_hash(fields)
-    session.execute(sa.insert(AuditRow).values(**fields, hash=digest))
-    session.execute(
-        sa.update(AuditHeadRow)
-        .where(AuditHeadRow.id == 1)
-        .values(last_seq=fields["seq"], last_hash=digest)
-    )
+    session.execute(_INSERT_ENTRY, {**fields, "hash": digest})
+    session.execute(_MOVE_HEAD, {"new_seq": fields["seq"], "new_hash": digest})
     return int(fields["seq"])
 
 

@@ -54,7 +54,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "plan":
         return _plan(args.file, settings)
     if args.command == "serve":
-        return _serve(args.host, args.port, settings)
+        return _serve(args.host, args.port, args.workers or settings.workers, settings)
     if args.command in ("keys", "audit"):
         from service import cli_admin
 
@@ -75,6 +75,12 @@ def _parser() -> argparse.ArgumentParser:
     serve = commands.add_parser("serve", help="run the HTTP service (uvicorn)")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (127.0.0.1)")
     serve.add_argument("--port", type=_port, default=8000, help="port to bind (8000)")
+    serve.add_argument(
+        "--workers",
+        type=_workers,
+        default=None,
+        help="processes to start (default GSFIXATOR_WORKERS, 1; one per core serves the most)",
+    )
     commands.add_parser("migrate", help="migrate the database to the newest schema")
     keys = commands.add_parser("keys", help="create, list and revoke API keys")
     key_commands = keys.add_subparsers(dest="keys_command", required=True, metavar="ACTION")
@@ -94,6 +100,16 @@ def _parser() -> argparse.ArgumentParser:
         "verify", help="walk the chain and the plans; name the first entry that does not match"
     )
     return parser
+
+
+def _workers(text: str) -> int:
+    try:
+        workers = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of processes: {text!r}") from None
+    if not 1 <= workers <= 64:
+        raise argparse.ArgumentTypeError(f"between 1 and 64 processes, not {workers}")
+    return workers
 
 
 def _port(text: str) -> int:
@@ -146,7 +162,7 @@ def plan_from_bytes(raw: bytes, settings: Settings) -> tuple[int, dict[str, Any]
     return 200, draft.model_dump(mode="json", exclude_unset=True)
 
 
-def _serve(host: str, port: int, settings: Settings) -> int:
+def _serve(host: str, port: int, workers: int, settings: Settings) -> int:
     import uvicorn
 
     uvicorn.run(
@@ -155,6 +171,7 @@ def _serve(host: str, port: int, settings: Settings) -> int:
         host=host,
         port=port,
         log_level=settings.log_level,
+        workers=workers,
         log_config=None,  # service.logging configured the handlers (JSON in production)
         access_log=False,  # its lines hold raw paths and queries; service.access replaces it
     )

@@ -58,12 +58,15 @@ def store(
             return outcome
         claim = outcome
     try:
-        document = _document(compute(), parent)
+        document, document_text = _document(compute(), parent)
         repository = PlanRepository(session)
         with session.begin():
             session.connection(execution_options=WRITE)
             text = repository.insert(
-                document, request_json=_request_text(raw_body), created_by=principal.key_id
+                document,
+                request_json=_request_text(raw_body),
+                created_by=principal.key_id,
+                plan_json=document_text,
             )
             if claim is not None:
                 idempotency.complete(session, claim, str(document["id"]))
@@ -117,7 +120,9 @@ def _begin(
     return Stored(outcome.plan_id, text, replayed=True)
 
 
-def _document(content: dict[str, Any], parent: PlanRecord | None) -> dict[str, Any]:
+def _document(content: dict[str, Any], parent: PlanRecord | None) -> tuple[dict[str, Any], str]:
+    """The plan document and its JSON text (pydantic's serialiser: several times faster than
+    ``json.dumps`` of the dumped document; ``Plan`` refuses NaN and infinity on validation)."""
     plan = Plan.model_validate(
         {
             **content,
@@ -129,7 +134,9 @@ def _document(content: dict[str, Any], parent: PlanRecord | None) -> dict[str, A
         }
     )
     # exclude_unset: the echoed request holds the fields the client gave, not nulls for the rest
-    return plan.model_dump(mode="json", exclude_unset=True)
+    return plan.model_dump(mode="json", exclude_unset=True), plan.model_dump_json(
+        exclude_unset=True
+    )
 
 
 def _request_text(raw_body: bytes) -> str:

@@ -6,7 +6,7 @@ there are no module globals.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import AsyncIterator
 from typing import Annotated, cast
 
 from fastapi import Depends, Request
@@ -17,29 +17,38 @@ from service.db.engine import Database
 from service.db.repository import PlanRepository
 from service.settings import Settings
 
+# The dependencies that do no I/O are ``async def``: FastAPI runs a plain ``def`` dependency in
+# its thread pool, a hop per dependency per request that costs more than the call itself.
 
-def get_settings(request: Request) -> Settings:
+
+async def get_settings(request: Request) -> Settings:
     """The settings the application was created with."""
     return cast(Settings, request.app.state.settings)
 
 
-def get_database(request: Request) -> Database:
+async def get_database(request: Request) -> Database:
     """The engine and session factory of the application (created by its lifespan)."""
     return cast(Database, request.app.state.database)
 
 
-def get_session(database: Annotated[Database, Depends(get_database)]) -> Iterator[Session]:
-    """A session for the request, closed after the response."""
+async def get_session(
+    database: Annotated[Database, Depends(get_database)],
+) -> AsyncIterator[Session]:
+    """A session for the request, closed after the response.
+
+    Creating and closing it does no I/O: every use runs its own short transaction (the
+    repository's methods, ``audit.record``), which hands its connection back to the pool as
+    it ends, so nothing blocks the event loop here."""
     with database.sessions() as session:
         yield session
 
 
-def get_repository(session: Annotated[Session, Depends(get_session)]) -> PlanRepository:
+async def get_repository(session: Annotated[Session, Depends(get_session)]) -> PlanRepository:
     """The plan repository over the request's session."""
     return PlanRepository(session)
 
 
-def get_planner() -> Planner:
+async def get_planner() -> Planner:
     """The planning module (tests override this dependency)."""
     return load_planner()
 

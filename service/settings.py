@@ -11,6 +11,8 @@ Variables (the README's configuration table lists the same):
 - ``GSFIXATOR_STRUT_CATALOGUE``: JSON file of the strut sizes; default the generic catalogue
 - ``GSFIXATOR_LOG_LEVEL``: critical, error, warning, info (default) or debug
 - ``GSFIXATOR_DB_POOL_SIZE``: database connections per process; default 40
+- ``GSFIXATOR_THREADS``: requests one process works on at once; default 1
+- ``GSFIXATOR_WORKERS``: processes ``gsfixator serve`` starts; default 1
 - ``GSFIXATOR_AUTH``: ``on`` (default: every API call needs a key) or ``off`` (development only:
   refused with ``GSFIXATOR_ENV=production``)
 
@@ -85,7 +87,24 @@ class Settings(BaseSettings):
         40,
         ge=1,
         le=200,
-        description="Database connections per process; FastAPI runs sync routes on 40 threads.",
+        description="Database connections per process (at least GSFIXATOR_THREADS).",
+    )
+    threads: int = Field(
+        1,
+        ge=1,
+        le=200,
+        description=(
+            "Requests one process works on at once (the thread pool of the routes). The work "
+            "is CPU-bound Python and the GIL lets one thread run at a time, so on a local "
+            "database more threads only add switching (bench/README.md has the figures); "
+            "raise it when a remote database makes requests wait on the network."
+        ),
+    )
+    workers: int = Field(
+        1,
+        ge=1,
+        le=64,
+        description="Processes `gsfixator serve` starts (one per core serves the most).",
     )
 
     auth: AuthMode = Field(
@@ -115,6 +134,11 @@ class Settings(BaseSettings):
             raise ValueError(
                 "GSFIXATOR_LOG_LEVEL=debug is refused in production: debug logs may carry "
                 "patient data"
+            )
+        if self.db_pool_size < self.threads:
+            raise ValueError(
+                f"GSFIXATOR_DB_POOL_SIZE={self.db_pool_size} is less than GSFIXATOR_THREADS="
+                f"{self.threads}: requests would wait for a database connection"
             )
         if self.env == "production" and self.auth == "off":
             raise ValueError(

@@ -11,7 +11,7 @@ import hashlib
 import json
 from collections.abc import Mapping
 from datetime import datetime
-from typing import Any, NamedTuple
+from typing import Any, Final, NamedTuple, cast
 
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
@@ -48,6 +48,10 @@ class PlanRecord(NamedTuple):
 
 SummaryPage = tuple[list[PlanSummaryRow], PlanKey | None]
 
+#: A Core insert built once (plans are never loaded as ORM objects, so the unit of work would
+#: only add its bookkeeping to every insert).
+_INSERT_PLAN: Final = sa.insert(cast(sa.Table, PlanRow.__table__))
+
 
 def dump_document(document: Mapping[str, Any]) -> str:
     """The JSON text a plan document is stored and served as (compact, key order kept).
@@ -82,6 +86,7 @@ class PlanRepository:
         *,
         request_json: str | None = None,
         created_by: str | None = None,
+        plan_json: str | None = None,
     ) -> str:
         """Add a plan document to the session's current (write) transaction; returns the JSON
         text it is stored (and served) as.
@@ -96,30 +101,34 @@ class PlanRepository:
             The request body as received; by default the document's ``request`` re-encoded.
         created_by : str, optional
             Id of the API key creating it (``None`` with GSFIXATOR_AUTH=off).
+        plan_json : str, optional
+            The document's JSON text, when the caller has serialised it already; by default
+            :func:`dump_document` of it.
 
         Raises
         ------
         sqlalchemy.exc.IntegrityError
             If ``id`` exists already or ``parent_id`` names no stored plan.
         """
-        plan_text = dump_document(plan_document)
+        plan_text = plan_json if plan_json is not None else dump_document(plan_document)
         request_text = (
             request_json if request_json is not None else dump_document(plan_document["request"])
         )
-        row = PlanRow(
-            id=str(plan_document["id"]),
-            created_at=datetime.fromisoformat(str(plan_document["created_at"])),
-            patient_ref=str(plan_document["patient_ref"]),
-            parent_id=plan_document["parent_id"],
-            revision=int(plan_document["revision"]),
-            request_json=request_text,
-            plan_json=plan_text,
-            request_sha256=hashlib.sha256(request_text.encode("utf-8")).hexdigest(),
-            software_version=str(plan_document["software_version"]),
-            created_by=created_by,
+        self._session.execute(
+            _INSERT_PLAN,
+            {
+                "id": str(plan_document["id"]),
+                "created_at": datetime.fromisoformat(str(plan_document["created_at"])),
+                "patient_ref": str(plan_document["patient_ref"]),
+                "parent_id": plan_document["parent_id"],
+                "revision": int(plan_document["revision"]),
+                "request_json": request_text,
+                "plan_json": plan_text,
+                "request_sha256": hashlib.sha256(request_text.encode("utf-8")).hexdigest(),
+                "software_version": str(plan_document["software_version"]),
+                "created_by": created_by,
+            },
         )
-        self._session.add(row)
-        self._session.flush()
         return plan_text
 
     def get_json(self, plan_id: str) -> str | None:

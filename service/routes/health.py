@@ -23,8 +23,9 @@ router = APIRouter(tags=["health"])
     response_model=Liveness,
     responses=problem_responses(500),
 )
-def livez() -> Liveness:
-    """200 whenever the process can answer at all; touches nothing."""
+async def livez() -> Liveness:
+    """200 whenever the process can answer at all; touches nothing (and, being async, never
+    waits behind the requests the thread pool is working on)."""
     return Liveness(status="ok", version=__version__)
 
 

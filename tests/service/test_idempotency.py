@@ -105,7 +105,8 @@ def test_a_request_still_in_flight_is_409_then_the_plan_is_replayed(
     make_client: Callable[..., TestClient], settings: Settings, patient_ref: str
 ) -> None:
     planner = GatedPlanner()
-    client = make_client(settings, planner=planner)
+    # two threads: one request held inside the planner, the other answered meanwhile
+    client = make_client(settings.model_copy(update={"threads": 2}), planner=planner)
     body = json.dumps(example_request(patient_ref=patient_ref))
     key = str(uuid.uuid4())
     answers: list[Any] = []
