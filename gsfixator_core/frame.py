@@ -122,6 +122,7 @@ class Frame:
     distal_ring: TriangleRing | None = None
     strut_proximal_mm: FloatArray = field(init=False, repr=False)
     strut_distal_mm: FloatArray = field(init=False, repr=False)
+    _distal_radius_mm: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -130,6 +131,9 @@ class Frame:
         object.__setattr__(
             self, "strut_distal_mm", self.distal_joints_mm[list(self.strut_distal_index)]
         )
+        # computed once: every condition number and continuation step asks for it
+        radius = float(np.max(np.linalg.norm(self.distal_joints_mm, axis=-1)))
+        object.__setattr__(self, "_distal_radius_mm", radius)
 
     @classmethod
     def from_triangles(cls, proximal_sides_mm: ArrayLike, distal_sides_mm: ArrayLike) -> Frame:
@@ -186,7 +190,7 @@ class Frame:
     @property
     def distal_radius_mm(self) -> float:
         """Largest distance of a distal joint from the distal ring centre, mm."""
-        return float(np.max(np.linalg.norm(self.distal_joints_mm, axis=-1)))
+        return self._distal_radius_mm
 
     def distal_joints_world_mm(self, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
         """Distal joints in ``Gxyz`` at a pose (eqs 16-18), shape (..., m, 3), mm."""

@@ -82,6 +82,13 @@ def _columns() -> tuple[Any, ...]:
     )
 
 
+#: The lookup of every authenticated request, built once (SQLAlchemy's compiled cache then
+#: finds it by identity).
+_KEY_BY_ID: Final = sa.select(*_columns(), ApiKeyRow.hash).where(
+    ApiKeyRow.id == sa.bindparam("key_id")
+)
+
+
 def _record(row: Any) -> KeyRecord:
     return KeyRecord(row.id, row.name, cast(Role, row.role), row.created_at, row.revoked_at)
 
@@ -93,9 +100,7 @@ def authenticate(session: Session, text: str) -> tuple[KeyRecord | None, bool]:
     row = None
     if key_id is not None:
         with session.begin():
-            row = session.execute(
-                sa.select(*_columns(), ApiKeyRow.hash).where(ApiKeyRow.id == key_id)
-            ).first()
+            row = session.execute(_KEY_BY_ID, {"key_id": key_id}).first()
     stored = row.hash if row is not None else _DUMMY_HASH
     matches = hmac.compare_digest(stored, key_hash(text))
     return (None if row is None else _record(row)), (row is not None and matches)

@@ -112,7 +112,8 @@ def core_options(
 
 
 def _vec(a: FloatArray) -> list[float]:
-    return [float(v) for v in a]
+    values: list[float] = np.asarray(a, dtype=np.float64).tolist()
+    return values
 
 
 def _real_mode_counts(frame: Frame, lengths: FloatArray) -> list[int | None]:
@@ -145,7 +146,7 @@ def schedule_document(frame: Frame, s: Schedule) -> dict[str, Any]:
             {
                 "step": i,
                 "strut_lengths_mm": _vec(motion.lengths_mm[i]),
-                "distal_joints_mm": [_vec(j) for j in motion.distal_joints_mm[i]],
+                "distal_joints_mm": motion.distal_joints_mm[i].tolist(),
                 "distal_ring_center_mm": _vec(motion.position_mm[i]),
                 "rotation_deg": _vec(motion.rotation_deg[i]),
                 "distal_fragment_end_mm": _vec(motion.distal_fragment_end_mm[i]),
