@@ -317,12 +317,15 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
     Checks, in order: every entry's ``seq`` follows the one before (no gap), its
     ``prev_hash`` is that entry's hash, its hash matches its content; the head names the
     newest entry; every entry that hashed a plan document agrees with the plan's creation
-    entry; every stored plan has a creation entry whose document hash matches its text, and
-    its request matches its own ``request_sha256``; every created plan is still there.
+    entry; every stored plan has a creation entry whose document hash matches its text, its
+    columns (id, patient, parent, revision, time, version) say what that document says, it
+    is owned by the key its creation entry names, and its stored request is the request the
+    document echoes and hashes to its own ``request_sha256``; every created plan is still
+    there.
     """
     columns = [getattr(AuditRow, name) for name in (*HASHED_FIELDS, "hash")]
     expected_seq, prev_hash = 1, GENESIS
-    created: dict[str, tuple[int, str]] = {}
+    created: dict[str, _Creation] = {}
     with session.begin():
         result = session.execute(
             sa.select(*columns).order_by(AuditRow.seq).execution_options(yield_per=batch_size)
@@ -354,7 +357,18 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
                 entries, 0, f"{named} but the newest entry is {entries}: entries were removed"
             )
         plans = session.execute(
-            sa.select(PlanRow.id, PlanRow.plan_json, PlanRow.request_json, PlanRow.request_sha256)
+            sa.select(
+                PlanRow.id,
+                PlanRow.created_at,
+                PlanRow.patient_ref,
+                PlanRow.parent_id,
+                PlanRow.revision,
+                PlanRow.software_version,
+                PlanRow.created_by,
+                PlanRow.plan_json,
+                PlanRow.request_json,
+                PlanRow.request_sha256,
+            )
             .order_by(PlanRow.created_at, PlanRow.id)
             .execution_options(yield_per=batch_size)
         )
@@ -365,32 +379,63 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
             if problem is not None:
                 return Verification(entries, count - 1, problem, seq_of_plan)
     if created:
-        seq, _ = min(created.values())
-        missing = next(plan_id for plan_id, (s, _) in created.items() if s == seq)
-        return Verification(entries, count, f"plan {missing} it created is missing", seq)
+        first = min(created.values(), key=lambda creation: creation.seq)
+        missing = next(plan_id for plan_id, c in created.items() if c is first)
+        return Verification(entries, count, f"plan {missing} it created is missing", first.seq)
     return Verification(entries, count)
 
 
-def _check_document(fields: Mapping[str, Any], created: dict[str, tuple[int, str]]) -> str | None:
+@dataclass(frozen=True, slots=True)
+class _Creation:
+    """What a plan's creation entry says of it."""
+
+    seq: int
+    document_sha256: str
+    api_key_id: str | None
+
+
+def _check_document(fields: Mapping[str, Any], created: dict[str, _Creation]) -> str | None:
     plan_id, digest = fields["plan_id"], fields["document_sha256"]
     if plan_id is None or digest is None:
         return None
     if fields["action"] in CREATE_ACTIONS and fields["status"] == 201:
         if plan_id in created:
-            return f"plan {plan_id} was created by entry {created[plan_id][0]} already"
-        created[plan_id] = (int(fields["seq"]), str(digest))
-    elif plan_id in created and created[plan_id][1] != digest:
+            return f"plan {plan_id} was created by entry {created[plan_id].seq} already"
+        created[plan_id] = _Creation(int(fields["seq"]), str(digest), fields["api_key_id"])
+    elif plan_id in created and created[plan_id].document_sha256 != digest:
         return f"the document it served differs from the one plan {plan_id} was created with"
     return None
 
 
-def _check_plan(plan: Any, created: dict[str, tuple[int, str]]) -> tuple[str | None, int | None]:
+#: Plan columns that repeat a field of the plan document, compared by :func:`_check_plan`.
+_DOCUMENT_COLUMNS: Final = ("id", "patient_ref", "parent_id", "revision", "software_version")
+
+
+def _check_plan(plan: Any, created: dict[str, _Creation]) -> tuple[str | None, int | None]:
     entry = created.pop(plan.id, None)
     if entry is None:
         return f"plan {plan.id} has no creation entry in the audit log", None
-    seq, digest = entry
-    if sha256_hex(plan.plan_json) != digest:
+    seq = entry.seq
+    if sha256_hex(plan.plan_json) != entry.document_sha256:
         return f"plan {plan.id} differs from the document its creation entry hashed", seq
+    # The document is now known to be the one created; the columns the service lists,
+    # searches and authorises by must say the same.
+    document = json.loads(plan.plan_json, parse_int=float)
+    for name in _DOCUMENT_COLUMNS:
+        stored = getattr(plan, name)
+        if _as_json(stored) != document.get(name):
+            return f"plan {plan.id}'s column {name} is not what its document says", seq
+    if datetime.fromisoformat(str(document.get("created_at"))) != plan.created_at:
+        return f"plan {plan.id}'s column created_at is not what its document says", seq
+    if plan.created_by != entry.api_key_id:
+        return f"plan {plan.id} is owned by another key than the one that created it", seq
     if sha256_hex(plan.request_json) != plan.request_sha256:
         return f"plan {plan.id}'s stored request does not match its request_sha256", seq
+    if json.loads(plan.request_json, parse_int=float) != document.get("request"):
+        return f"plan {plan.id}'s stored request is not the request its document echoes", seq
     return None, None
+
+
+def _as_json(value: Any) -> Any:
+    """A column value as the document's JSON has it (integers read as floats, as above)."""
+    return float(value) if isinstance(value, int) and not isinstance(value, bool) else value

@@ -10,6 +10,12 @@ What the chain detects (each has a case below):
 * a plan's stored document edited (a strut length, say): its creation entry hashed the
   document, so the entry is named;
 * a plan's stored request edited: it no longer hashes to the plan's ``request_sha256``;
+* a plan's columns changed against its document: handed to another patient (``patient_ref``,
+  which the listing searches), to another key (``created_by``, which decides what an
+  integration key may read: checked against the key its creation entry names), another
+  ``revision``;
+* a plan's stored request edited *with* ``request_sha256`` recomputed: it is no longer the
+  request the (hashed) document echoes;
 * a plan deleted, or a plan row inserted without a creation entry ("smuggled");
 * an audit entry edited (any hashed field): its hash no longer matches; edited *with* its hash
   recomputed, the next entry's ``prev_hash`` no longer matches; an entry deleted: a gap.
@@ -23,12 +29,7 @@ making them detectable has to revisit this list):
   so only an anchor outside it -- the head hash copied elsewhere now and then, or entries
   signed with a key the database never sees -- would catch that;
 * the newest entries cut off, with the head moved back, when they created no plan (reads,
-  refusals): the chain is shorter but consistent;
-* the plan's own columns that are not its document -- ``patient_ref`` (which the listing
-  searches), ``created_by`` (which decides what an integration key may read), ``revision``,
-  ``parent_id`` -- are not compared with the document, nor is ``request_json`` with the
-  creation entry's canonical ``request_sha256``: an edit of ``request_json`` together with
-  ``plans.request_sha256``, or of ``patient_ref`` or ``created_by``, passes.
+  refusals): the chain is shorter but consistent.
 """
 
 from __future__ import annotations
@@ -179,6 +180,42 @@ def plan_request_edited(connection: Connection, s: Stored) -> int:
     return s.creation_seq[plan_id]
 
 
+def plan_handed_to_another_patient(connection: Connection, s: Stored) -> int:
+    plan_id = s.plan_ids[1]
+    connection.execute(
+        sa.text("UPDATE plans SET patient_ref = 'MRN-someone-else' WHERE id = :id"),
+        {"id": plan_id},
+    )
+    return s.creation_seq[plan_id]
+
+
+def plan_handed_to_another_key(connection: Connection, s: Stored) -> int:
+    plan_id = s.plan_ids[0]
+    connection.execute(
+        sa.text("UPDATE plans SET created_by = '0123456789ab' WHERE id = :id"), {"id": plan_id}
+    )
+    return s.creation_seq[plan_id]
+
+
+def plan_revision_changed(connection: Connection, s: Stored) -> int:
+    plan_id = s.plan_ids[2]
+    connection.execute(sa.text("UPDATE plans SET revision = 2 WHERE id = :id"), {"id": plan_id})
+    return s.creation_seq[plan_id]
+
+
+def plan_request_edited_with_its_hash(connection: Connection, s: Stored) -> int:
+    plan_id = s.plan_ids[1]
+    request = plan_text(connection, plan_id, "request_json").replace("-25.9", "-20.0")
+    assert "-20.0" in request
+    connection.execute(
+        sa.text(
+            "UPDATE plans SET request_json = :request, request_sha256 = :digest WHERE id = :id"
+        ),
+        {"request": request, "digest": audit.sha256_hex(request), "id": plan_id},
+    )
+    return s.creation_seq[plan_id]
+
+
 def plan_deleted(connection: Connection, s: Stored) -> int:
     plan_id = s.plan_ids[2]
     connection.execute(sa.text("DELETE FROM plans WHERE id = :id"), {"id": plan_id})
@@ -217,6 +254,10 @@ def audit_entry_deleted(connection: Connection, s: Stored) -> int:
     [
         plan_document_edited,
         plan_request_edited,
+        plan_handed_to_another_patient,
+        plan_handed_to_another_key,
+        plan_revision_changed,
+        plan_request_edited_with_its_hash,
         plan_deleted,
         audit_entry_edited,
         audit_entry_edited_with_its_hash,
@@ -323,17 +364,6 @@ def test_what_the_chain_cannot_detect(stored: Stored) -> None:
         connection.execute(
             sa.text("UPDATE audit_chain_head SET last_seq = :seq, last_hash = :hash WHERE id = 1"),
             {"seq": last - 1, "hash": previous},
-        )
-        # 3. another plan handed to another patient and another key; its stored request
-        # edited together with plans.request_sha256
-        other = stored.plan_ids[1]
-        request = plan_text(connection, other, "request_json").replace("-25.9", "-20.0")
-        connection.execute(
-            sa.text(
-                "UPDATE plans SET patient_ref = 'MRN-someone-else', created_by = '0123456789ab', "
-                "request_json = :request, request_sha256 = :digest WHERE id = :id"
-            ),
-            {"request": request, "digest": audit.sha256_hex(request), "id": other},
         )
     status, output = stored.verify()
     assert status == 0, output
