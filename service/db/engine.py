@@ -13,8 +13,9 @@ write:
   which takes the write lock up front: a deferred transaction that reads and then writes can
   fail with ``SQLITE_BUSY`` without waiting, an immediate one cannot.
 
-PostgreSQL gets a pool as large as FastAPI's thread pool for sync routes (40 threads), so a
-request never waits for a connection that another thread of the same process holds idle, and
+PostgreSQL gets a pool of ``GSFIXATOR_DB_POOL_SIZE`` connections (at least
+``GSFIXATOR_THREADS``, the requests a process serves at once), so a request never waits for
+a connection that another thread of the same process holds idle, and
 ``pool_pre_ping`` so a restarted server costs no failed request.
 """
 

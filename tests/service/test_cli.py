@@ -137,6 +137,7 @@ def test_help_names_the_three_commands() -> None:
     for command in (b"plan", b"serve", b"migrate"):
         assert command in result.stdout
     assert run_cli("serve", "--port", "70000").returncode == 2
+    assert run_cli("serve", "--workers", "0").returncode == 2
 
 
 @requires_planning

@@ -19,6 +19,8 @@ _VARIABLES = (
     "GSFIXATOR_LOG_LEVEL",
     "GSFIXATOR_DB_POOL_SIZE",
     "GSFIXATOR_AUTH",
+    "GSFIXATOR_THREADS",
+    "GSFIXATOR_WORKERS",
 )
 
 
@@ -39,6 +41,7 @@ def test_defaults(tmp_path: Path) -> None:
     assert (settings.max_page_size, settings.max_steps, settings.db_pool_size) == (100, 1000, 40)
     assert settings.log_level == "info"
     assert settings.auth == "on"  # keys are required unless told otherwise
+    assert (settings.threads, settings.workers) == (1, 1)
     assert settings.is_sqlite
 
 
@@ -83,6 +86,9 @@ def test_database_url_is_normalised(monkeypatch: pytest.MonkeyPatch, given: str,
         ("GSFIXATOR_LOG_LEVEL", "loud", "critical"),
         ("GSFIXATOR_DB_POOL_SIZE", "0", "greater than or equal"),
         ("GSFIXATOR_AUTH", "maybe", "'on' or 'off'"),
+        ("GSFIXATOR_THREADS", "0", "greater than or equal"),
+        ("GSFIXATOR_THREADS", "41", "less than GSFIXATOR_THREADS"),  # the pool is 40
+        ("GSFIXATOR_WORKERS", "0", "greater than or equal"),
     ],
 )
 def test_nonsense_is_refused(
