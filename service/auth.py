@@ -62,11 +62,20 @@ class Principal:
     name: str
     role: Role | None
     """``None`` only with GSFIXATOR_AUTH=off: every role."""
+    owner_id: str | None = None
+    """The key's owner (itself unless it was made by rotation: :mod:`service.keys`)."""
 
-    def may_read(self, created_by: str | None) -> bool:
-        """Whether this caller may read a plan created by ``created_by``: an integration key
-        reads only its own plans, every other reading role reads all."""
-        return self.role != "integration" or (created_by is not None and created_by == self.key_id)
+    def may_read(self, created_by: str | None, owner_of: Callable[[str], str | None]) -> bool:
+        """Whether this caller may read a plan created by key ``created_by``: an integration
+        key reads the plans of its owner's keys (its own, and those of the keys it replaced
+        by rotation), every other reading role reads all. ``owner_of`` gives a key's owner."""
+        if self.role != "integration":
+            return True
+        if created_by is None:
+            return False
+        if created_by == self.key_id:
+            return True  # the common case needs no lookup
+        return self.owner_id is not None and owner_of(created_by) == self.owner_id
 
 
 #: The caller of every request when GSFIXATOR_AUTH=off.
@@ -144,7 +153,9 @@ def require_roles(*roles: Role, action: str | None = None) -> Callable[..., Prin
             raise _unauthenticated("The API key was revoked.", invalid=True)
         if record.role not in allowed:
             raise _forbidden(record.role, allowed)
-        return Principal(key_id=record.id, name=record.name, role=record.role)
+        return Principal(
+            key_id=record.id, name=record.name, role=record.role, owner_id=record.owner_id
+        )
 
     setattr(authenticated, ROLES_ATTRIBUTE, tuple(sorted(allowed)))
     authenticated.__name__ = f"require_{'_or_'.join(sorted(allowed))}"

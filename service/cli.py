@@ -92,6 +92,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     create.add_argument("--name", required=True, help="who or what will hold it")
     key_commands.add_parser("list", help="list every key (never its secret)")
+    rotate = key_commands.add_parser(
+        "rotate",
+        help="make a successor of a key (same role, name and plans) and print it (once, as "
+        "the last line); the old key stays valid until revoked",
+    )
+    rotate.add_argument("key_id", help="the key's id (as `keys list` shows it)")
     revoke = key_commands.add_parser("revoke", help="revoke a key, at once and for good")
     revoke.add_argument("key_id", help="the key's id (as `keys list` shows it)")
     audit = commands.add_parser("audit", help="check the audit log")

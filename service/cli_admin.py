@@ -1,4 +1,5 @@
-"""``gsfixator keys create|list|revoke`` and ``gsfixator audit verify`` (see :mod:`service.cli`).
+"""``gsfixator keys create|list|rotate|revoke`` and ``gsfixator audit verify``
+(see :mod:`service.cli`).
 
 They work on the database of the settings (migrated: ``gsfixator migrate`` first). Key changes
 are appended to the audit log like the API's, with no key id (the command line has none) and
@@ -31,6 +32,8 @@ def run(args: argparse.Namespace, settings: Settings) -> int:
             return _create(database, args.role, args.name)
         if args.keys_command == "list":
             return _list(database)
+        if args.keys_command == "rotate":
+            return _rotate(database, args.key_id)
         return _revoke(database, args.key_id)
     except SQLAlchemyError as exc:
         reason = (str(getattr(exc, "orig", None) or exc).splitlines() or [""])[0]
@@ -66,12 +69,30 @@ def _create(database: Database, role: keys.Role, name: str) -> int:
 def _list(database: Database) -> int:
     with database.sessions() as session:
         records = keys.list_keys(session)
-    print(f"{'id':<12}  {'role':<11}  {'created':<25}  {'revoked':<25}  name")
+    print(f"{'id':<12}  {'role':<11}  {'owner':<12}  {'created':<25}  {'revoked':<25}  name")
     for record in records:
         print(
-            f"{record.id:<12}  {record.role:<11}  {_when(record.created_at):<25}  "
-            f"{_when(record.revoked_at):<25}  {record.name}"
+            f"{record.id:<12}  {record.role:<11}  {record.owner_id:<12}  "
+            f"{_when(record.created_at):<25}  {_when(record.revoked_at):<25}  {record.name}"
         )
+    return 0
+
+
+def _rotate(database: Database, key_id: str) -> int:
+    origin = audit.Origin.of_command({"command": "keys rotate", "key_id": key_id})
+    with database.sessions() as session:
+        new = keys.rotate(session, key_id, origin=origin)
+    if new is None:
+        print(f"gsfixator keys rotate: there is no API key with id {key_id!r}", file=sys.stderr)
+        return EXIT_FAILURE
+    record = new.record
+    print(
+        f"created API key {record.id} to replace {key_id} (role {record.role}, name "
+        f"{record.name!r}, reads the plans of owner {record.owner_id}); {key_id} stays valid "
+        f"until `gsfixator keys revoke {key_id}`."
+    )
+    print("It is shown this once and stored only as a hash; send it as Authorization: Bearer:")
+    print(new.text)
     return 0
 
 

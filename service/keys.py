@@ -5,6 +5,11 @@ log name a key by it), ``secret`` is ``secrets.token_urlsafe(32)`` (256 random b
 SHA-256 of the whole text is stored: with 256 random bits a fast hash is enough (there is no
 password to guess), and the comparison is constant-time. Keys are never deleted; revoking one
 sets ``revoked_at`` once (a trigger refuses anything else).
+
+Rotation: :func:`rotate` makes a successor of a key, with its role and name and its *owner*
+(a key created on its own owns itself). An integration key reads the plans created by any key
+of its owner, so replacing a key (rotate, deploy the new one, revoke the old one) keeps the
+hospital system's access to the plans it made; it never reaches the plans of another owner.
 """
 
 from __future__ import annotations
@@ -44,6 +49,9 @@ class KeyRecord(NamedTuple):
     role: Role
     created_at: datetime
     revoked_at: datetime | None
+    owner_id: str
+    """The key whose plans it reads as an integration key: its own id unless it was made by
+    rotation, then its predecessor's owner."""
 
 
 class NewKey(NamedTuple):
@@ -79,6 +87,7 @@ def _columns() -> tuple[Any, ...]:
         ApiKeyRow.role,
         ApiKeyRow.created_at,
         ApiKeyRow.revoked_at,
+        ApiKeyRow.owner_id,
     )
 
 
@@ -87,10 +96,12 @@ def _columns() -> tuple[Any, ...]:
 _KEY_BY_ID: Final = sa.select(*_columns(), ApiKeyRow.hash).where(
     ApiKeyRow.id == sa.bindparam("key_id")
 )
+_OWNER_BY_ID: Final = sa.select(ApiKeyRow.owner_id).where(ApiKeyRow.id == sa.bindparam("key_id"))
 
 
 def _record(row: Any) -> KeyRecord:
-    return KeyRecord(row.id, row.name, cast(Role, row.role), row.created_at, row.revoked_at)
+    owner = row.owner_id if row.owner_id is not None else row.id
+    return KeyRecord(row.id, row.name, cast(Role, row.role), row.created_at, row.revoked_at, owner)
 
 
 def authenticate(session: Session, text: str) -> tuple[KeyRecord | None, bool]:
@@ -107,18 +118,27 @@ def authenticate(session: Session, text: str) -> tuple[KeyRecord | None, bool]:
 
 
 def create(
-    session: Session, *, role: Role, name: str, origin: audit.Origin, status: int | None = None
+    session: Session,
+    *,
+    role: Role,
+    name: str,
+    origin: audit.Origin,
+    status: int | None = None,
+    owner_id: str | None = None,
+    action: str = "key.create",
 ) -> NewKey:
-    """Create a key (and its ``key.create`` audit entry, in the same transaction).
+    """Create a key (and its audit entry, ``action``, in the same transaction).
 
-    ``status`` is the HTTP status recorded (``None`` from the command line)."""
+    ``status`` is the HTTP status recorded (``None`` from the command line); ``owner_id`` is
+    the owner of a key made by :func:`rotate` (``None``: the key owns itself)."""
     if role not in ROLES:
         raise ValueError(f"role must be one of {', '.join(ROLES)}")
     name = check_name(name)
     for _ in range(5):
         key_id = secrets.token_hex(6)
         text = f"{PREFIX}_{key_id}_{secrets.token_urlsafe(32)}"
-        record = KeyRecord(key_id, name, role, datetime.now(UTC), None)
+        owner = owner_id if owner_id is not None else key_id
+        record = KeyRecord(key_id, name, role, datetime.now(UTC), None, owner)
         try:
             with session.begin():
                 session.connection(execution_options=WRITE)
@@ -130,15 +150,47 @@ def create(
                         hash=key_hash(text),
                         created_at=record.created_at,
                         revoked_at=None,
+                        owner_id=owner_id,
                     )
                 )
-                audit.append(
-                    session, origin, action="key.create", status=status, subject_key_id=key_id
-                )
+                audit.append(session, origin, action=action, status=status, subject_key_id=key_id)
         except IntegrityError:  # the id exists already (48 random bits): draw another
             continue
         return NewKey(record, text)
     raise RuntimeError("could not draw an unused key id")
+
+
+def rotate(
+    session: Session, key_id: str, *, origin: audit.Origin, status: int | None = None
+) -> NewKey | None:
+    """A successor of key ``key_id``: same role, name and owner (``key.rotate`` in the audit
+    log, naming the new key); ``None`` if there is no such key.
+
+    The old key stays valid until it is revoked, so a system can switch without a gap; a
+    revoked key can be rotated too (its owner's plans stay reachable by the successor)."""
+    with session.begin():
+        row = session.execute(_KEY_BY_ID, {"key_id": key_id}).first()
+    if row is None:
+        return None
+    old = _record(row)
+    return create(
+        session,
+        role=old.role,
+        name=old.name,
+        origin=origin,
+        status=status,
+        owner_id=old.owner_id,
+        action="key.rotate",
+    )
+
+
+def owner_of(session: Session, key_id: str) -> str | None:
+    """The owner of key ``key_id`` (itself unless made by rotation); ``None`` if unknown."""
+    with session.begin():
+        row = session.execute(_OWNER_BY_ID, {"key_id": key_id}).first()
+    if row is None:
+        return None
+    return str(row.owner_id) if row.owner_id is not None else key_id
 
 
 def list_keys(session: Session) -> list[KeyRecord]:

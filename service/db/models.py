@@ -1,6 +1,7 @@
 """ORM models (SQLAlchemy 2 typed declarative). Plans and audit entries are insert-only.
 
-Tables: ``plans`` (insert-only), ``api_keys`` (only ``revoked_at`` may change, once),
+Tables: ``plans`` (insert-only), ``api_keys`` (only ``revoked_at`` may change, once; a rotated
+key names its owner),
 ``idempotency_keys`` (a claim is completed once, then never changes), ``audit_log``
 (insert-only, hash-chained) and ``audit_chain_head`` (the one row naming the newest entry; its
 row lock serialises appends on PostgreSQL). Triggers of migration 0002 enforce all of this in
@@ -116,6 +117,9 @@ class ApiKeyRow(Base):
     """When it was created, UTC."""
     revoked_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
     """When it was revoked, UTC; ``None`` while it is valid."""
+    owner_id: Mapped[str | None] = mapped_column(sa.String(16))
+    """The key whose plans it reads as an integration key: ``None`` for a key that owns
+    itself, its predecessor's owner for a key made by rotation (migration 0003)."""
 
 
 class IdempotencyRow(Base):

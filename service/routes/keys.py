@@ -60,6 +60,30 @@ def create_key(
 
 
 @router.post(
+    "/{key_id}/rotate",
+    status_code=201,
+    summary="Make a successor of an API key (same role, name and plans; shown once)",
+    response_model=NewKeyInfo,
+    responses=problem_responses(404, 422, 500, 503),
+)
+def rotate_key(
+    principal: Annotated[Principal, Depends(require_roles("admin", action="key.rotate"))],
+    request: Request,
+    key_id: KeyId,
+    session: SessionDep,
+) -> NewKeyInfo:
+    """A new key with the role and name of ``key_id`` that reads the same plans (an
+    integration key reads the plans of every key of its owner). ``key_id`` stays valid until
+    it is revoked, so the holder can switch without a gap: rotate, deploy, then revoke."""
+    new = keys.rotate(
+        session, key_id, origin=audit.Origin.of_request(request, principal), status=201
+    )
+    if new is None:
+        raise _no_such_key(key_id)
+    return NewKeyInfo.model_validate({**new.record._asdict(), "key": new.text})
+
+
+@router.post(
     "/{key_id}/revoke",
     summary="Revoke an API key (at once, for good)",
     response_model=KeyInfo,
@@ -76,7 +100,11 @@ def revoke_key(
         session, key_id, origin=audit.Origin.of_request(request, principal), status=200
     )
     if record is None:
-        raise HTTPProblem(
-            404, "key_not_found", f"There is no API key with id {key_id!r}.", title="No such key"
-        )
+        raise _no_such_key(key_id)
     return _info(record)
+
+
+def _no_such_key(key_id: str) -> HTTPProblem:
+    return HTTPProblem(
+        404, "key_not_found", f"There is no API key with id {key_id!r}.", title="No such key"
+    )

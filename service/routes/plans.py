@@ -17,7 +17,7 @@ from typing import Annotated
 from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
 from sqlalchemy.orm import Session
 
-from service import audit, creation
+from service import audit, creation, keys
 from service.auth import Principal, require_roles
 from service.compute import plan_content
 from service.db.repository import PlanKey, PlanRecord, PlanRepository
@@ -211,7 +211,7 @@ def _visible(
     record = PlanRepository(session).get_record(plan_id)
     if record is None:
         raise _not_found(plan_id)
-    if not principal.may_read(record.created_by):
+    if not principal.may_read(record.created_by, lambda key_id: keys.owner_of(session, key_id)):
         audit.record(
             session, principal, action=action, request=request, status=404, plan_id=plan_id
         )

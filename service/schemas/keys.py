@@ -29,6 +29,13 @@ class KeyInfo(OutputModel):
     role: RoleName = Field(..., description="What it may do.")
     created_at: datetime = Field(..., description="When it was created (UTC).")
     revoked_at: datetime | None = Field(..., description="When it was revoked; null if valid.")
+    owner_id: str = Field(
+        ...,
+        description=(
+            "The key whose plans it reads as an integration key: its own id, or for a key made "
+            "by rotation the owner of the key it replaced."
+        ),
+    )
 
 
 class NewKeyInfo(KeyInfo):

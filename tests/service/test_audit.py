@@ -269,6 +269,15 @@ def test_keys_can_be_revoked_once_and_never_restored(
     make, close = key_maker(empty_database_url)
     key_id = make("clinician").split("_")[1]
     close()
+    # a revocation that also hands the key to another owner (whose plans it would read)
+    with pytest.raises(DBAPIError, match="revoked, once"), fresh.engine.begin() as connection:
+        connection.execute(
+            sa.text(
+                "UPDATE api_keys SET revoked_at = CURRENT_TIMESTAMP, owner_id = '0123456789ab' "
+                "WHERE id = :i"
+            ),
+            {"i": key_id},
+        )
     with fresh.engine.begin() as connection:
         connection.execute(
             sa.text("UPDATE api_keys SET revoked_at = CURRENT_TIMESTAMP WHERE id = :i"),

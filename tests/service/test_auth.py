@@ -47,6 +47,7 @@ EXPECTED: dict[tuple[str, str], frozenset[str]] = {
     ("GET", "/v1/keys"): frozenset({"admin"}),
     ("POST", "/v1/keys"): frozenset({"admin"}),
     ("POST", "/v1/keys/{key_id}/revoke"): frozenset({"admin"}),
+    ("POST", "/v1/keys/{key_id}/rotate"): frozenset({"admin"}),
 }
 #: Open to anyone (the issue: /livez, /readyz and the docs).
 PUBLIC = frozenset(
@@ -251,6 +252,51 @@ def test_integration_reads_only_its_own_plans(
     assert keyed.get(revised.headers["location"], headers=bearer(theirs)).status_code == 404
 
 
+def test_a_rotated_key_reads_the_plans_of_the_key_it_replaces(
+    keyed: TestClient, make_key: KeyMaker, patient_ref: str
+) -> None:
+    """Rotate, deploy the new key, revoke the old one: the plans stay reachable, and only
+    by the successors (two rotations deep), never by another integration key."""
+    admin = bearer(make_key("admin"))
+    old, other = make_key("integration", "hospital A"), make_key("integration", "hospital A")
+    old_id = keys.key_id_of(old)
+    created = keyed.post(
+        "/v1/plans", json=example_request(patient_ref=patient_ref), headers=bearer(old)
+    )
+    assert created.status_code == 201, created.text
+    location = created.headers["location"]
+    rotated = keyed.post(f"/v1/keys/{old_id}/rotate", headers=admin)
+    assert rotated.status_code == 201, rotated.text
+    new = rotated.json()
+    assert (new["role"], new["name"], new["owner_id"]) == ("integration", "hospital A", old_id)
+    assert new["id"] != old_id and new["revoked_at"] is None
+    # the old key keeps working until it is revoked (no gap while the new one is deployed)
+    assert keyed.get(location, headers=bearer(old)).content == created.content
+    assert keyed.post(f"/v1/keys/{old_id}/revoke", headers=admin).status_code == 200
+    assert keyed.get(location, headers=bearer(old)).status_code == 401
+    assert keyed.get(location, headers=bearer(new["key"])).content == created.content
+    # a plan the successor makes is the owner's too, and reachable by the next successor
+    made = keyed.post(
+        "/v1/plans", json=example_request(patient_ref=patient_ref), headers=bearer(new["key"])
+    )
+    assert made.status_code == 201, made.text
+    third = keyed.post(f"/v1/keys/{new['id']}/rotate", headers=admin).json()
+    assert third["owner_id"] == old_id
+    for path in (location, made.headers["location"]):
+        assert keyed.get(path, headers=bearer(third["key"])).status_code == 200
+        # another integration key, even of the same name, still sees nothing
+        assert keyed.get(path, headers=bearer(other)).status_code == 404
+    revision = keyed.post(
+        f"{location}/revisions",
+        json=example_request(patient_ref=patient_ref),
+        headers=bearer(third["key"]),
+    )
+    assert revision.status_code == 201, revision.text
+    listed = {item["id"]: item for item in keyed.get("/v1/keys", headers=admin).json()["items"]}
+    assert listed[old_id]["owner_id"] == old_id  # a key created on its own owns itself
+    assert keyed.post("/v1/keys/000000000000/rotate", headers=admin).status_code == 404
+
+
 def test_plans_made_with_auth_off_belong_to_no_integration_key(
     make_client: Callable[..., TestClient],
     settings: Settings,
@@ -381,6 +427,18 @@ def test_keys_create_list_revoke_from_the_command_line(
     assert missing.returncode == 1 and "no API key" in missing.stderr
     bad_role = run_cli("keys", "create", "--role", "root", "--name", "x", env=env, cwd=tmp_path)
     assert bad_role.returncode == 2
+
+    rotated = run_cli("keys", "rotate", key_id, env=env, cwd=tmp_path)  # a revoked key too
+    assert rotated.returncode == 0, rotated.stderr
+    successor = rotated.stdout.strip().splitlines()[-1]
+    successor_id = keys.key_id_of(successor)
+    assert successor_id is not None and successor_id != key_id
+    assert client.get(response.headers["location"], headers=bearer(successor)).status_code == 200
+    listed = run_cli("keys", "list", env=env, cwd=tmp_path).stdout.splitlines()
+    line = next(line for line in listed if line.startswith(successor_id))
+    assert line.split()[1:3] == ["integration", key_id]  # role, owner
+    gone = run_cli("keys", "rotate", "0" * 12, env=env, cwd=tmp_path)
+    assert gone.returncode == 1 and "no API key" in gone.stderr
 
 
 def test_serve_refuses_auth_off_in_production(tmp_path: Path) -> None:
