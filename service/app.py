@@ -24,7 +24,7 @@ from fastapi.openapi.utils import get_openapi
 from service import __version__, audit, auth, problems
 from service.db.engine import Database
 from service.db.migrate import script_head
-from service.logging import quiet_uvicorn_access
+from service.logging import configure_once, quiet_uvicorn_access
 from service.middleware import AccessLogMiddleware, BodyLimitMiddleware, RequestIdMiddleware
 from service.routes import audit as audit_routes
 from service.routes import health, kinematics, plans, schedule
@@ -47,6 +47,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        configure_once(settings)
         database = Database.connect(settings.database_url, pool_size=settings.db_pool_size)
         app.state.database = database
         app.state.schema_head = script_head()

@@ -133,6 +133,16 @@ def configure(settings: Settings, stream: TextIO | None = None) -> logging.Handl
     return handler
 
 
+def configure_once(settings: Settings) -> None:
+    """:func:`configure` unless the process's logs are configured already.
+
+    ``gsfixator serve`` configures them before uvicorn starts; with ``--workers N`` uvicorn
+    starts N fresh processes that only import the application, and each calls this from the
+    application's lifespan, so their lines are JSON in production too."""
+    if not any(getattr(h, _HANDLER_MARK, False) for h in logging.getLogger().handlers):
+        configure(settings)
+
+
 def quiet_uvicorn_access() -> None:
     """Silence uvicorn's access log (raw paths with queries); ``service.access`` replaces it."""
     logging.getLogger("uvicorn.access").disabled = True

@@ -147,9 +147,12 @@ def test_an_exception_is_logged_without_its_message(
 
 
 @requires_planning
+@pytest.mark.parametrize("workers", [1, 2])
 def test_a_real_server_in_production_logs_no_patient(
-    database_url: str, tmp_path: Path, patient_ref: str
+    database_url: str, tmp_path: Path, patient_ref: str, workers: int
 ) -> None:
+    """Every line is JSON, whichever process wrote it (with --workers, uvicorn's workers are
+    fresh processes that configure their own logs)."""
     make, close = key_maker(database_url)
     integration, clinician = bearer(make("integration")), bearer(make("clinician"))
     close()
@@ -163,7 +166,16 @@ def test_a_real_server_in_production_logs_no_patient(
     }
     with log_path.open("wb") as log:
         process = subprocess.Popen(
-            [sys.executable, "-m", "service.cli", "serve", "--port", str(port)],
+            [
+                sys.executable,
+                "-m",
+                "service.cli",
+                "serve",
+                "--port",
+                str(port),
+                "--workers",
+                str(workers),
+            ],
             env=env,
             stdout=log,
             stderr=subprocess.STDOUT,
@@ -190,6 +202,8 @@ def test_a_real_server_in_production_logs_no_patient(
     paths = [line.get("path") for line in lines if line["logger"] == "service.access"]
     assert paths[-3:] == ["/v1/plans", "/v1/plans", "/v1/plans/{plan_id}"]
     assert not [line for line in lines if line["logger"] == "uvicorn.access"]
+    started = [line for line in lines if "serving: env=production" in line["message"]]
+    assert len(started) == workers, lines
 
 
 def request(
