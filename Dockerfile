@@ -4,6 +4,7 @@
 #   docker run --rm -v gsfixator-data:/data gsfixator gsfixator migrate     # migrations: own step
 #   docker run -p 8000:8000 -v gsfixator-data:/data gsfixator               # the service
 # PostgreSQL instead of the SQLite file in /data: -e DATABASE_URL=postgresql+psycopg://...
+# One process per core: -e GSFIXATOR_WORKERS=2 (each serves one request at a time by default).
 
 FROM python:3.11-slim AS build
 ENV PIP_NO_CACHE_DIR=1 PIP_DISABLE_PIP_VERSION_CHECK=1
