@@ -22,7 +22,7 @@ import hashlib
 import logging
 from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
-from typing import Final
+from typing import Final, cast
 
 import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
@@ -65,6 +65,34 @@ class ClaimLost(Exception):
 
 def _where(api_key_id: str, key: str) -> sa.ColumnElement[bool]:
     return sa.and_(IdempotencyRow.api_key_id == api_key_id, IdempotencyRow.key == key)
+
+
+# The statements of every idempotent request, built once (SQLAlchemy then finds each compiled
+# form in its cache by identity instead of building and keying a new statement per request).
+_THIS_CLAIM: Final = sa.and_(
+    IdempotencyRow.api_key_id == sa.bindparam("claim_api_key_id"),
+    IdempotencyRow.key == sa.bindparam("claim_key"),
+)
+_CLAIM_OF: Final = sa.select(
+    IdempotencyRow.request_sha256,
+    IdempotencyRow.request_path,
+    IdempotencyRow.state,
+    IdempotencyRow.plan_id,
+    IdempotencyRow.created_at,
+).where(_THIS_CLAIM)
+_CLAIMS: Final = cast(sa.Table, IdempotencyRow.__table__)
+_INSERT_CLAIM: Final = sa.insert(_CLAIMS)
+# on the table, not the ORM class: no session synchronisation to work out per update
+_COMPLETE: Final = (
+    sa.update(_CLAIMS)
+    .where(
+        _CLAIMS.c.api_key_id == sa.bindparam("claim_api_key_id"),
+        _CLAIMS.c.key == sa.bindparam("claim_key"),
+        _CLAIMS.c.state == "in_flight",
+        _CLAIMS.c.created_at == sa.bindparam("claimed_at"),
+    )
+    .values(state="done", plan_id=sa.bindparam("done_plan_id"))
+)
 
 
 def _reused(key: str) -> HTTPProblem:
@@ -110,25 +138,20 @@ def begin(
             with session.begin():
                 session.connection(execution_options=WRITE)
                 row = session.execute(
-                    sa.select(
-                        IdempotencyRow.request_sha256,
-                        IdempotencyRow.request_path,
-                        IdempotencyRow.state,
-                        IdempotencyRow.plan_id,
-                        IdempotencyRow.created_at,
-                    ).where(_where(api_key_id, key))
+                    _CLAIM_OF, {"claim_api_key_id": api_key_id, "claim_key": key}
                 ).first()
                 if row is None:
                     session.execute(
-                        sa.insert(IdempotencyRow).values(
-                            api_key_id=api_key_id,
-                            key=key,
-                            request_path=request_path,
-                            request_sha256=digest,
-                            state="in_flight",
-                            plan_id=None,
-                            created_at=now,
-                        )
+                        _INSERT_CLAIM,
+                        {
+                            "api_key_id": api_key_id,
+                            "key": key,
+                            "request_path": request_path,
+                            "request_sha256": digest,
+                            "state": "in_flight",
+                            "plan_id": None,
+                            "created_at": now,
+                        },
                     )
                     return Claim(api_key_id, key, now)
                 if (row.request_sha256, row.request_path) != (digest, request_path):
@@ -160,13 +183,13 @@ def complete(session: Session, claim: Claim, plan_id: str) -> None:
     Raises :class:`ClaimLost` if another request took the claim over meanwhile (then the
     caller must roll back: the other request makes the plan)."""
     done = session.execute(
-        sa.update(IdempotencyRow)
-        .where(
-            _where(claim.api_key_id, claim.key),
-            IdempotencyRow.state == "in_flight",
-            IdempotencyRow.created_at == claim.claimed_at,
-        )
-        .values(state="done", plan_id=plan_id)
+        _COMPLETE,
+        {
+            "claim_api_key_id": claim.api_key_id,
+            "claim_key": claim.key,
+            "claimed_at": claim.claimed_at,
+            "done_plan_id": plan_id,
+        },
     )
     if done.rowcount != 1:  # type: ignore[attr-defined]
         raise ClaimLost
