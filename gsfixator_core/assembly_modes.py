@@ -435,14 +435,14 @@ def _chains(frame: Frame, lengths: FloatArray, offsets: tuple[float, float, floa
     prox = frame.proximal_joints_mm
     sides = _distal_sides_mm(frame)
     ka, kb, ip, iq = (list(c) for c in zip(*_circle_struts(frame), strict=True))
-    scale = np.maximum(np.max(lengths, axis=1), max(np.max(sides), np.max(np.abs(prox))))
+    scale = np.maximum(lengths.max(axis=1), max(sides.max(), np.abs(prox).max()))
     # Frame only: hinge edges A_p A_q (unit e, length d) and the bases (E1_j, E2_j).
     edge = prox[iq] - prox[ip]
-    d = np.sqrt(np.sum(edge * edge, axis=1))
+    d = np.sqrt((edge * edge).sum(axis=1))
     e = edge / d[:, None]
     normal = np.zeros((3, 3))  # e x k: outward in-plane normal of a counter-clockwise triangle
     normal[:, 0], normal[:, 1] = e[:, 1], -e[:, 0]
-    normal /= np.sqrt(np.sum(normal * normal, axis=1))[:, None]
+    normal /= np.sqrt((normal * normal).sum(axis=1))[:, None]
     cos_w, sin_w = np.cos(offsets)[:, None], np.sin(offsets)[:, None]
     k_hat = np.array([0.0, 0.0, 1.0])
     bases = np.stack([cos_w * normal + sin_w * k_hat, -sin_w * normal + cos_w * k_hat], axis=-1)
@@ -464,7 +464,7 @@ def _chains(frame: Frame, lengths: FloatArray, offsets: tuple[float, float, floa
     )
     m[..., :2, 2] = 2.0 * ri[..., None] * np.einsum("nka,kai->nki", dd, bases[i])
     m[..., 2, :2] = -2.0 * rj[..., None] * np.einsum("nka,kai->nki", dd, bases[j])
-    m[..., 2, 2] = np.sum(dd * dd, axis=-1) + ri**2 + rj**2 - side**2
+    m[..., 2, 2] = (dd * dd).sum(axis=-1) + ri**2 + rj**2 - side**2
     k = _T.T @ m @ _T
     return _Chains(
         scale,
@@ -477,7 +477,7 @@ def _chains(frame: Frame, lengths: FloatArray, offsets: tuple[float, float, floa
         k[:, 0],
         k[:, 1],
         k[:, 2],
-        np.all(ok, axis=1),
+        ok.all(axis=1),
     )
 
 
@@ -552,7 +552,9 @@ def _resultant(k23: FloatArray, a: InexactArray, g: InexactArray) -> InexactArra
     r = a1 * b0 - a0 * b1
     outer = p[..., :, None] * p[..., None, :] - q[..., :, None] * r[..., None, :]
     r13 = outer.reshape(outer.shape[:-2] + (9,)) @ _CONV  # R13 at t1, ascending in t3
-    coefficients = np.concatenate([r13, np.broadcast_to(g, r13.shape[:-1] + (3,))], axis=-1)
+    coefficients = np.empty(r13.shape[:-1] + (8,), dtype=np.result_type(r13, g))
+    coefficients[..., :5] = r13
+    coefficients[..., 5:] = g
     sylvester = (coefficients @ _SYLVESTER).reshape(r13.shape[:-1] + (6, 6))
     values: InexactArray = np.linalg.det(sylvester)
     return values
@@ -591,7 +593,7 @@ def _eliminant_on_circle(chain: _Chain, theta1: FloatArray) -> FloatArray:
     ``P12``) and 4 in ``P31``, hence the power 8. A smooth, bounded, periodic function with
     the real roots of ``E`` as zeros.
     """
-    w1 = np.stack([np.cos(theta1), np.sin(theta1), np.ones_like(theta1)], axis=-1)
+    w1 = _trig_rows(theta1)
     a = w1 @ chain.m12 @ _T  # coefficients of t2^k
     g = w1 @ (_T.T @ chain.m31).T  # coefficients of t3^k
     return np.asarray(_resultant(chain.k23, a, g).real)
@@ -723,6 +725,17 @@ def _suspect_cells(
 # Branches: theta2, theta3 from theta1 through F12 = 0 and F31 = 0
 
 
+def _trig_rows(x: FloatArray) -> FloatArray:
+    """``(cos x, sin x, 1)``, shape (..., 3)."""
+    # Filled in place: np.stack costs more than the arithmetic on small arrays. The cosine
+    # and sine are taken of x itself (contiguous) and copied, as np.stack does.
+    out = np.empty(np.shape(x) + (3,))
+    out[..., 0] = np.cos(x)
+    out[..., 1] = np.sin(x)
+    out[..., 2] = 1.0
+    return out
+
+
 def _solve_trig(
     alpha: FloatArray, beta: FloatArray, gamma: FloatArray
 ) -> tuple[FloatArray, BoolArray]:
@@ -737,8 +750,12 @@ def _solve_trig(
     ratio = -gamma / safe
     valid = (h > 0) & (np.abs(ratio) <= 1.0)
     base = np.arctan2(beta, alpha)
-    half = np.arccos(np.clip(ratio, -1.0, 1.0))
-    return np.stack([base + half, base - half], axis=-1), valid
+    # minimum(maximum()) is what np.clip computes, without its Python wrapper.
+    half = np.arccos(np.minimum(np.maximum(ratio, -1.0), 1.0))
+    out = np.empty(base.shape + (2,))
+    np.add(base, half, out=out[..., 0])
+    np.subtract(base, half, out=out[..., 1])
+    return out, valid
 
 
 def _branches(
@@ -748,13 +765,13 @@ def _branches(
     ``F31 = 0``, where both exist (n, 2, 2), and ``F23`` on the four branches, shape
     (n, 2, 2) (index ``[i2, i3]``), ``F23 = |B2 - B3|^2 - b1^2`` in units of the scale
     squared."""
-    w1 = np.stack([np.cos(theta1), np.sin(theta1), np.ones_like(theta1)], axis=-1)
+    w1 = _trig_rows(theta1)
     row = w1 @ chain.m12  # F12 = row . (c2, s2, 1)
     theta2, ok2 = _solve_trig(row[..., 0], row[..., 1], row[..., 2])
     col = w1 @ chain.m31.T  # F31 = (c3, s3, 1) . col
     theta3, ok3 = _solve_trig(col[..., 0], col[..., 1], col[..., 2])
-    w2 = np.stack([np.cos(theta2), np.sin(theta2), np.ones_like(theta2)], axis=-1)
-    w3 = np.stack([np.cos(theta3), np.sin(theta3), np.ones_like(theta3)], axis=-1)
+    w2 = _trig_rows(theta2)
+    w3 = _trig_rows(theta3)
     f23 = np.einsum("...ia,ab,...jb->...ij", w2, chain.m23, w3)
     valid = np.broadcast_to((ok2 & ok3)[..., None, None], f23.shape)
     return theta2, theta3, valid, f23
@@ -845,7 +862,7 @@ def _sweep(chain: _Chain) -> tuple[list[FloatArray], bool]:
 def _discriminants(chain: _Chain, theta1: FloatArray) -> FloatArray:
     """``min(h2^2 - gamma2^2, h3^2 - gamma3^2)``: >= 0 where ``theta2`` and ``theta3``
     exist for ``theta1`` (``F12 = 0``, ``F31 = 0`` as ``alpha cos + beta sin + gamma = 0``)."""
-    w1 = np.stack([np.cos(theta1), np.sin(theta1), np.ones_like(theta1)], axis=-1)
+    w1 = _trig_rows(theta1)
     row = w1 @ chain.m12
     col = w1 @ chain.m31.T
     d2 = row[..., 0] ** 2 + row[..., 1] ** 2 - row[..., 2] ** 2
@@ -1155,7 +1172,7 @@ def _batched_counts(frame: Frame, lengths: FloatArray) -> tuple[IntArray, BoolAr
     g, snr = _even_eliminant(chains)
     u, radius, roots_ok = _certified_roots(g, snr)
     positive = (u.imag == 0.0) & (u.real > 0.0)
-    ok = chains.valid & (snr >= NEAR_DEGENERATE_SNR) & roots_ok & np.any(positive, axis=1)
+    ok = chains.valid & (snr >= NEAR_DEGENERATE_SNR) & roots_ok & positive.any(axis=1)
 
     # Each positive root u1 = t1^2 gives the mode phi1 = 2 atan(sqrt(u1)) and its mirror image
     # -phi1 (exactly: the base joints lie in z = 0, and the mirror image of the distal
@@ -1166,7 +1183,7 @@ def _batched_counts(frame: Frame, lengths: FloatArray) -> tuple[IntArray, BoolAr
     world, good = _count_candidates(chains, cand, phi1)
     target = lengths[cand]
     p0, r0 = _rigid_fit(frame.distal_joints_mm, world)
-    miss = np.max(np.abs(frame.strut_lengths_mm(p0, r0) - target), axis=-1)
+    miss = np.abs(frame.strut_lengths_mm(p0, r0) - target).max(axis=-1)
     good &= miss <= _CANDIDATE_RELATIVE_RESIDUAL * chains.scale[cand]
     ok &= np.bincount(cand, weights=~good, minlength=n) == 0  # no Newton for a lost set
     sel = ok[cand]
@@ -1193,7 +1210,7 @@ def _batched_counts(frame: Frame, lengths: FloatArray) -> tuple[IntArray, BoolAr
     # Distinct modes: B1 of any two (mirror images included) farther apart than
     # _COUNT_DISTINCT of the scale, far more than DUPLICATE_TOLERANCE_MM.
     per_set = np.bincount(cand, minlength=n)
-    width = int(np.max(per_set))
+    width = int(per_set.max())
     slot = np.arange(cand.size) - np.searchsorted(cand, cand)
     angles = np.full((n, width), np.nan)
     angles[cand, slot] = phi
@@ -1201,7 +1218,7 @@ def _batched_counts(frame: Frame, lengths: FloatArray) -> tuple[IntArray, BoolAr
     chord = np.abs(np.sin(0.5 * (angles[:, :, None] - angles[:, None, :])))
     chord[:, np.arange(2 * width), np.arange(2 * width)] = np.inf
     with np.errstate(invalid="ignore"):
-        nearest = np.min(np.where(np.isnan(chord), np.inf, chord), axis=(1, 2))
+        nearest = np.where(np.isnan(chord), np.inf, chord).min(axis=(1, 2))
         closest = 2.0 * chains.radii[:, 0] * nearest
     ok &= closest > _COUNT_DISTINCT
     counts[ok] = 2 * per_set[ok]
@@ -1220,23 +1237,30 @@ def _even_eliminant(chains: _Chains) -> tuple[FloatArray, FloatArray]:
     values that are not finite get ratio 0.
     """
     n = _COUNT_SAMPLES
-    t = np.exp(1j * np.pi * np.arange(n) / n)
-    m1 = np.stack([np.ones_like(t), t, t * t], axis=-1)  # (n, 3): 1, t1, t1^2
+    m1 = _COUNT_POWERS
     a = m1 @ chains.k12  # (N, n, 3)
     g = m1 @ np.swapaxes(chains.k31, -1, -2)
     values = _resultant(chains.k23[:, None], a, g)
-    finite = np.all(np.isfinite(values), axis=1)
+    finite = np.logical_and.reduce(np.isfinite(values), axis=1)
     values = np.where(finite[:, None], values, 0.0)
     coefficients = np.fft.fft(values, axis=1) / n
     low = coefficients[:, : _COUNT_DEGREE + 1]
     noise = np.maximum(
-        np.max(np.abs(coefficients[:, _COUNT_DEGREE + 1 :]), axis=1),
-        np.max(np.abs(low.imag), axis=1),
+        np.abs(coefficients[:, _COUNT_DEGREE + 1 :]).max(axis=1),
+        np.abs(low.imag).max(axis=1),
     )
-    signal = np.max(np.abs(low.real), axis=1)
+    signal = np.abs(low.real).max(axis=1)
     tiny = float(np.finfo(np.float64).tiny)
     snr = np.where(finite & (signal > tiny), signal / np.maximum(noise, tiny), 0.0)
     return np.array(low.real), snr
+
+
+#: ``(1, t1, t1^2)`` at the samples ``t1 = exp(i pi k / 16)`` of :func:`_even_eliminant`.
+_COUNT_T = np.exp(1j * np.pi * np.arange(_COUNT_SAMPLES) / _COUNT_SAMPLES)
+_COUNT_POWERS = np.stack([np.ones_like(_COUNT_T), _COUNT_T, _COUNT_T * _COUNT_T], axis=-1)
+#: The subdiagonal of an 8x8 companion matrix, and its diagonal (a mask).
+_SUBDIAGONAL = (np.arange(1, _COUNT_DEGREE), np.arange(_COUNT_DEGREE - 1))
+_EYE = np.eye(_COUNT_DEGREE, dtype=bool)
 
 
 def _certified_roots(g: FloatArray, snr: FloatArray) -> tuple[ComplexArray, FloatArray, BoolArray]:
@@ -1258,7 +1282,7 @@ def _certified_roots(g: FloatArray, snr: FloatArray) -> tuple[ComplexArray, Floa
     every other ``z_i`` misses the half-line ``[0, inf)``.
     """
     n, d = g.shape[0], _COUNT_DEGREE
-    size = np.max(np.abs(g), axis=1)
+    size = np.abs(g).max(axis=1)
     lead = g[:, d]
     eta = _ROOT_NOISE_SAFETY / np.maximum(snr, 1.0) + _ROOT_NOISE_FLOOR
     slack = eta * size
@@ -1266,10 +1290,10 @@ def _certified_roots(g: FloatArray, snr: FloatArray) -> tuple[ComplexArray, Floa
     lead = np.where(ok, lead, 1.0)
     companion = np.zeros((n, d, d))
     companion[:, 0, :] = -g[:, d - 1 :: -1] / lead[:, None]
-    companion[:, np.arange(1, d), np.arange(d - 1)] = 1.0
+    companion[:, _SUBDIAGONAL[0], _SUBDIAGONAL[1]] = 1.0
     companion = np.where(np.isfinite(companion), companion, 0.0)
     u = np.linalg.eigvals(companion).astype(np.complex128)
-    eye = np.eye(d, dtype=bool)
+    eye = _EYE
     diff = u[:, :, None] - u[:, None, :]
     with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
         value = np.zeros_like(u)
@@ -1278,16 +1302,16 @@ def _certified_roots(g: FloatArray, snr: FloatArray) -> tuple[ComplexArray, Floa
         absu, spread = np.abs(u), np.ones(u.shape)
         for _ in range(d):
             spread = spread * absu + 1.0  # sum_k |u|^k
-        product = np.prod(np.where(eye, 1.0, np.abs(diff)), axis=-1)
+        product = np.where(eye, 1.0, np.abs(diff)).prod(axis=-1)
         lead_low = np.abs(lead) - slack
         weierstrass = (np.abs(value) + slack[:, None] * spread) / (lead_low[:, None] * product)
         radius = _ROOT_DISC * d * weierstrass
         positive = (u.imag == 0.0) & (u.real > 0.0)
         apart = radius[:, :, None] + radius[:, None, :] < np.abs(diff)
-        isolated = np.all(apart | eye | ~(positive[:, :, None] | positive[:, None, :]), axis=2)
+        isolated = (apart | eye | ~(positive[:, :, None] | positive[:, None, :])).all(axis=2)
         to_half_line = np.where(u.real > 0.0, np.abs(u.imag), np.abs(u))
         certain = np.where(positive, isolated & (radius < u.real), radius < to_half_line)
-    ok &= np.all(certain, axis=1)
+    ok &= certain.all(axis=1)
     return u, radius, ok
 
 
@@ -1298,18 +1322,21 @@ def _count_candidates(
     (indices into ``chains``): ``theta2``, ``theta3`` from ``F12 = 0``, ``F31 = 0`` (as in
     :func:`_reconstruct`, the clipped double root where a discriminant is just negative), the
     branch pair with the least ``|F23|``; and whether that is at most ``_COUNT_F23``."""
-    w1 = np.stack([np.cos(phi1), np.sin(phi1), np.ones_like(phi1)], axis=-1)
+    w1 = _trig_rows(phi1)
     row = np.einsum("mi,mij->mj", w1, chains.m12[cand])
     theta2, _ = _solve_trig(row[:, 0], row[:, 1], row[:, 2])
     col = np.einsum("mji,mi->mj", chains.m31[cand], w1)
     theta3, _ = _solve_trig(col[:, 0], col[:, 1], col[:, 2])
-    w2 = np.stack([np.cos(theta2), np.sin(theta2), np.ones_like(theta2)], axis=-1)
-    w3 = np.stack([np.cos(theta3), np.sin(theta3), np.ones_like(theta3)], axis=-1)
+    w2 = _trig_rows(theta2)
+    w3 = _trig_rows(theta3)
     f23 = np.abs(np.einsum("mai,mij,mbj->mab", w2, chains.m23[cand], w3)).reshape(-1, 4)
     best = np.argmin(f23, axis=1)
     take = np.arange(cand.size)
     good = f23[take, best] <= _COUNT_F23
-    angles = np.stack([phi1, theta2[take, best // 2], theta3[take, best % 2]], axis=-1)
+    angles = np.empty((cand.size, 3))
+    angles[:, 0] = phi1
+    angles[:, 1] = theta2[take, best // 2]
+    angles[:, 2] = theta3[take, best % 2]
     c, s = np.cos(angles)[..., None], np.sin(angles)[..., None]
     e1, e2 = chains.bases[:, :, 0], chains.bases[:, :, 1]  # (3, 3): joint j, xyz
     local = chains.centres[cand] + chains.radii[cand][..., None] * (c * e1 + s * e2)
@@ -1325,9 +1352,14 @@ def _rigid_fit(distal: FloatArray, world: FloatArray) -> tuple[FloatArray, Float
     def frames(b: FloatArray) -> FloatArray:
         x = b[..., 1, :] - b[..., 0, :]
         z = _cross(x, b[..., 2, :] - b[..., 0, :])
-        x = x / np.linalg.norm(x, axis=-1, keepdims=True)
-        z = z / np.linalg.norm(z, axis=-1, keepdims=True)
-        return np.stack([x, _cross(z, x), z], axis=-1)
+        # np.linalg.norm's arithmetic (sqrt of the sum of squares) without its wrapper
+        x = x / np.sqrt((x * x).sum(axis=-1, keepdims=True))
+        z = z / np.sqrt((z * z).sum(axis=-1, keepdims=True))
+        out = np.empty(x.shape + (3,))
+        out[..., 0] = x
+        out[..., 1] = _cross(z, x)
+        out[..., 2] = z
+        return out
 
     r = frames(world) @ frames(distal).T
     p = world.mean(axis=-2) - r @ distal.mean(axis=0)
@@ -1339,7 +1371,7 @@ def _well_conditioned(frame: Frame, p: FloatArray, r: FloatArray) -> BoolArray:
     ``_COUNT_CONDITION``: first by ``s_min / s_max >= |det J| / |J|_F^6``, then exactly
     (:func:`forward.condition_numbers_of`) where that does not tell."""
     j = dimensionless_jacobian(frame, p, r)
-    frobenius = np.sum(j * j, axis=(-1, -2))
+    frobenius = (j * j).sum(axis=(-1, -2))
     good: BoolArray = np.asarray(np.abs(np.linalg.det(j)) >= frobenius**3 / _COUNT_CONDITION)
     unsure = np.nonzero(~good)[0]
     if unsure.size:

@@ -46,13 +46,37 @@ class Poses:
     iterations: np.ndarray
 
 
+# Index pairs of the cross product: component i is a[j] b[k] - a[k] b[j] with (j, k) the
+# columns of rows 0 and 1.
+_CROSS_INDEX = np.array([[1, 2, 0], [2, 0, 1]])
+
+
 def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    # np.cross moves axes around for every call; on small batches that costs more than the
-    # arithmetic itself.
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    # np.cross moves axes around for every call, and nine component-wise products cost more
+    # than the arithmetic itself on small batches: two takes give both products of every
+    # component at once.
+    prod = a.take(_CROSS_INDEX, axis=-1) * b.take(_CROSS_INDEX[::-1], axis=-1)
+    out: FloatArray = prod[..., 0, :] - prod[..., 1, :]
+    return out
+
+
+def _struts(
+    frame: Frame, p: FloatArray, r: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Arms ``R b_k`` (..., 6, 3), strut vectors (..., 6, 3) and lengths (..., 6) at poses,
+    mm, computed as :meth:`Frame.strut_lengths_mm` does (the same roundings)."""
+    arm = np.swapaxes(r @ frame.strut_distal_mm.T, -1, -2)
+    v = p[..., None, :] + arm - frame.strut_proximal_mm
+    length: FloatArray = np.sqrt((v * v).sum(axis=-1))
+    return arm, v, length
+
+
+def _jacobian_of(arm: FloatArray, v: FloatArray, length: FloatArray) -> FloatArray:
+    """The Jacobian of :func:`jacobian` from the arms, strut vectors and lengths at a pose."""
+    n = v / length[..., None]
+    out = np.empty(n.shape[:-1] + (6,))
+    out[..., :3] = n
+    out[..., 3:] = _cross(arm, n)
     return out
 
 
@@ -64,13 +88,7 @@ def jacobian(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> Float
     """
     p = np.asarray(position_mm, dtype=np.float64)
     r = np.asarray(rotation, dtype=np.float64)
-    arm = np.swapaxes(r @ frame.strut_distal_mm.T, -1, -2)
-    strut = p[..., None, :] + arm - frame.strut_proximal_mm
-    n = strut / np.sqrt(np.sum(strut * strut, axis=-1, keepdims=True))
-    out = np.empty(n.shape[:-1] + (6,))
-    out[..., :3] = n
-    out[..., 3:] = _cross(arm, n)
-    return out
+    return _jacobian_of(*_struts(frame, p, r))
 
 
 def dimensionless_jacobian(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
@@ -152,9 +170,9 @@ def _solve_one(
     distal, proximal = frame.strut_distal_mm, frame.strut_proximal_mm
     arm = distal @ r.T
     v = p + arm - proximal
-    length = np.sqrt(np.sum(v * v, axis=1))
+    length = np.sqrt((v * v).sum(axis=1))
     res = length - target
-    err = float(np.max(np.abs(res)))
+    err = float(np.abs(res).max())
     iterations = 0
     j = np.empty((6, 6))
     while err >= polish_mm and iterations < max_iterations:
@@ -171,9 +189,9 @@ def _solve_one(
             rn = _exp_one(scale * step[3:]) @ r
             armn = distal @ rn.T
             vn = pn + armn - proximal
-            ln = np.sqrt(np.sum(vn * vn, axis=1))
+            ln = np.sqrt((vn * vn).sum(axis=1))
             resn = ln - target
-            errn = float(np.max(np.abs(resn)))
+            errn = float(np.abs(resn).max())
             if errn < err:
                 break
             scale /= 2.0
@@ -229,42 +247,73 @@ def solve_poses(
         if e1 >= tolerance_mm:
             raise _unreachable(e1, 0, field)
         return Poses(p1[None], r1[None], np.array([its]))
-    iterations = np.zeros(target.shape[0], dtype=np.int64)
-    residual = frame.strut_lengths_mm(p, r) - target
-    err = np.max(np.abs(residual), axis=-1)
+    n = target.shape[0]
+    iterations = np.zeros(n, dtype=np.int64)
+    # The arms, strut vectors and lengths at the accepted poses are kept: the Jacobian there
+    # is built from them instead of recomputing them.
+    arm, v, length = _struts(frame, p, r)
+    residual = length - target
+    err = np.abs(residual).max(axis=-1)
     active = err >= polish_mm
     for _ in range(max_iterations):
-        if not np.any(active):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
             break
-        idx = np.nonzero(active)[0]
-        pa, ra, res = p[idx], r[idx], residual[idx]
-        step = _newton_steps(jacobian(frame, pa, ra), res)
+        everyone = idx.size == n  # no gather or scatter needed (the common case)
+        if everyone:
+            pa, ra, arm_a, v_a, length_a = p, r, arm, v, length
+            res, err_a, target_a = residual, err, target
+        else:
+            pa, ra, arm_a, v_a, length_a = p[idx], r[idx], arm[idx], v[idx], length[idx]
+            res, err_a, target_a = residual[idx], err[idx], target[idx]
+        step = _newton_steps(_jacobian_of(arm_a, v_a, length_a), res)
         # Backtracking: halve the step of any pose whose residual would grow.
         scale = np.ones(idx.size)
-        best_p, best_r = pa, ra
-        best_res, best_err = res, err[idx]
+        best: tuple[FloatArray, ...] = (pa, ra, arm_a, v_a, length_a, res)
+        best_err = err_a
         pending = np.ones(idx.size, dtype=bool)
-        for _halving in range(12):
-            sp = pa + scale[:, None] * step[:, :3]
-            sr = exp_so3(scale[:, None] * step[:, 3:]) @ ra
-            sres = frame.strut_lengths_mm(sp, sr) - target[idx]
-            serr = np.max(np.abs(sres), axis=-1)
+        for halving in range(12):
+            if halving == 0:
+                sp = pa + step[:, :3]  # scale 1: the same numbers as scale * step
+                sr = exp_so3(step[:, 3:]) @ ra
+            else:
+                sp = pa + scale[:, None] * step[:, :3]
+                sr = exp_so3(scale[:, None] * step[:, 3:]) @ ra
+            s_arm, s_v, s_length = _struts(frame, sp, sr)
+            sres = s_length - target_a
+            serr = np.abs(sres).max(axis=-1)
             good = pending & (serr < best_err)
-            best_p = np.where(good[:, None], sp, best_p)
-            best_r = np.where(good[:, None, None], sr, best_r)
-            best_res = np.where(good[:, None], sres, best_res)
+            if good.all():
+                # Every pose still pending takes this step: nothing to merge.
+                best, best_err = (sp, sr, s_arm, s_v, s_length, sres), serr
+                pending = ~good
+                break
+            trial = (sp, sr, s_arm, s_v, s_length, sres)
+            best = tuple(
+                np.where(good.reshape(good.shape + (1,) * (x.ndim - 1)), x, b)
+                for x, b in zip(trial, best, strict=True)
+            )
             best_err = np.where(good, serr, best_err)
             pending &= ~good
-            if not np.any(pending):
+            if not pending.any():
                 break
             scale = np.where(pending, scale / 2.0, scale)
-        p[idx], r[idx], residual[idx], err[idx] = best_p, best_r, best_res, best_err
-        iterations[idx] += 1
-        stalled = np.zeros(target.shape[0], dtype=bool)
-        stalled[idx] = pending
-        active = (err >= polish_mm) & ~stalled
+        if everyone:
+            p, r, arm, v, length, residual = best
+            err = best_err
+            iterations += 1
+        else:
+            p[idx], r[idx], arm[idx], v[idx], length[idx], residual[idx] = best
+            err[idx] = best_err
+            iterations[idx] += 1
+        if pending.any():
+            stalled = np.zeros(n, dtype=bool)
+            stalled[idx] = pending
+            active = (err >= polish_mm) & ~stalled
+        else:
+            active = err >= polish_mm
     failed = err >= tolerance_mm
-    if np.any(failed):
+    if failed.any():
         k = int(np.nonzero(failed)[0][0])
         raise _unreachable(float(err[k]), k, field)
     return Poses(p, r, iterations)

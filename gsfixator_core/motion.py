@@ -68,27 +68,29 @@ def equal_strut_steps_mm(initial_mm: ArrayLike, final_mm: ArrayLike, steps: int)
 def relative_rotation_vectors(rotation_from: FloatArray, rotation_to: FloatArray) -> FloatArray:
     """Rotation vectors ``w`` with ``rotation_to = exp(w) rotation_from``, (..., 3), rad."""
     rel = np.asarray(rotation_to) @ np.swapaxes(np.asarray(rotation_from), -1, -2)
-    cos_t = np.clip((rel[..., 0, 0] + rel[..., 1, 1] + rel[..., 2, 2] - 1.0) / 2.0, -1.0, 1.0)
+    flat = rel.reshape(rel.shape[:-2] + (9,))
+    # minimum(maximum()) is np.clip's arithmetic without its Python wrapper.
+    trace = flat[..., 0] + flat[..., 4] + flat[..., 8]
+    cos_t = np.minimum(np.maximum((trace - 1.0) / 2.0, -1.0), 1.0)
     theta = np.arccos(cos_t)
-    vee = np.stack(
-        [
-            rel[..., 2, 1] - rel[..., 1, 2],
-            rel[..., 0, 2] - rel[..., 2, 0],
-            rel[..., 1, 0] - rel[..., 0, 1],
-        ],
-        axis=-1,
-    )
+    # (R32 - R23, R13 - R31, R21 - R12) by two takes of the flat matrices
+    vee = flat.take(_VEE_PLUS, axis=-1) - flat.take(_VEE_MINUS, axis=-1)
     small = theta < 1e-6
     sin_t = np.where(small, 1.0, np.sin(theta))
     scale = np.where(small, 0.5 + theta * theta / 12.0, theta / (2.0 * sin_t))
     out: FloatArray = scale[..., None] * vee
     near_pi = theta > np.pi - 1e-3
-    if np.any(near_pi):
+    if near_pi.any():
         # The antisymmetric part vanishes at pi; scipy takes the axis from the symmetric part.
         from scipy.spatial.transform import Rotation
 
         out[near_pi] = Rotation.from_matrix(rel[near_pi]).as_rotvec()
     return out
+
+
+#: Flat indices of ``R[2, 1], R[0, 2], R[1, 0]`` and of ``R[1, 2], R[2, 0], R[0, 1]``.
+_VEE_PLUS = np.array([7, 2, 3])
+_VEE_MINUS = np.array([5, 6, 1])
 
 
 def pose_distance_mm(
@@ -126,7 +128,7 @@ class Path:
 
 def _scaled_motion(frame: Frame, dp: FloatArray, dw: FloatArray) -> FloatArray:
     return np.asarray(
-        np.sqrt(np.sum(dp**2, axis=-1) + (frame.distal_radius_mm**2) * np.sum(dw**2, axis=-1))
+        np.sqrt((dp**2).sum(axis=-1) + (frame.distal_radius_mm**2) * (dw**2).sum(axis=-1))
     )
 
 
@@ -162,7 +164,7 @@ def _batch_path(
         return None
     p, r = poses.position_mm, poses.rotation
     path = _path_at(frame, p, r)
-    if np.any(np.sign(path.jacobian_determinant) != sign0):
+    if (np.sign(path.jacobian_determinant) != sign0).any():
         return None
     # Each step must be what the tangent at its start predicts, to second order.
     try:
@@ -177,7 +179,7 @@ def _batch_path(
     actual_dw = relative_rotation_vectors(r[:-1], r[1:])
     miss = _scaled_motion(frame, actual_dp - predicted[:, :3], actual_dw - predicted[:, 3:])
     size = _scaled_motion(frame, predicted[:, :3], predicted[:, 3:])
-    if np.any(miss > CONTINUATION_RATIO * size + 1e-9):
+    if (miss > CONTINUATION_RATIO * size + 1e-9).any():
         return None
     return path
 

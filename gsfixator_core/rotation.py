@@ -71,25 +71,44 @@ def exp_so3(rotation_vector: ArrayLike) -> FloatArray:
     ndarray, shape (..., 3, 3)
     """
     w = np.asarray(rotation_vector, dtype=np.float64)
-    x, y, z = w[..., 0], w[..., 1], w[..., 2]
-    theta2 = x * x + y * y + z * z
+    ww = w * w
+    theta2 = ww.sum(axis=-1)  # x x + y y + z z, in that order
     small = theta2 < 1e-12
-    theta = np.sqrt(np.where(small, 1.0, theta2))
-    # Taylor series below 1e-6 rad keeps full precision where sin(t)/t loses it.
-    a = np.where(small, 1.0 - theta2 / 6.0, np.sin(theta) / theta)
-    b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(theta)) / (theta * theta))
-    out = np.empty(w.shape[:-1] + (3, 3))
-    # R = I + a [w]x + b [w]x^2, written out: [w]x^2 = w w^T - |w|^2 I.
-    out[..., 0, 0] = 1.0 + b * (x * x - theta2)
-    out[..., 1, 1] = 1.0 + b * (y * y - theta2)
-    out[..., 2, 2] = 1.0 + b * (z * z - theta2)
-    out[..., 0, 1] = b * x * y - a * z
-    out[..., 1, 0] = b * x * y + a * z
-    out[..., 0, 2] = b * x * z + a * y
-    out[..., 2, 0] = b * x * z - a * y
-    out[..., 1, 2] = b * y * z - a * x
-    out[..., 2, 1] = b * y * z + a * x
+    # Taylor series below 1e-6 rad keeps full precision where sin(t)/t loses it. A batch is
+    # mostly all large (a Newton step) or all small (the last, polishing one): the masks are
+    # needed for a mixed one only.
+    if not small.any():
+        theta = np.sqrt(theta2)
+        a = np.sin(theta) / theta
+        b = (1.0 - np.cos(theta)) / (theta * theta)
+    elif small.all():
+        a = 1.0 - theta2 / 6.0
+        b = 0.5 - theta2 / 24.0
+    else:
+        theta = np.sqrt(np.where(small, 1.0, theta2))
+        a = np.where(small, 1.0 - theta2 / 6.0, np.sin(theta) / theta)
+        b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(theta)) / (theta * theta))
+    # R = I + a [w]x + b [w]x^2, [w]x^2 = w w^T - |w|^2 I: the diagonal, then (b w_i) w_j
+    # (i < j, for both entries of a pair) -+ a w_k above and below it, in a flat (..., 9)
+    # buffer put in place by one take (per-entry assignments cost more than the arithmetic).
+    flat = np.empty(w.shape[:-1] + (9,))
+    np.add(1.0, b[..., None] * (ww - theta2[..., None]), out=flat[..., :3])
+    pair = (b[..., None] * w).take(_PAIR_I, axis=-1) * w.take(_PAIR_J, axis=-1)
+    cross = a[..., None] * (w.take(_PAIR_K, axis=-1) * _PAIR_SIGN)
+    np.add(pair, cross, out=flat[..., 3:6])
+    np.subtract(pair, cross, out=flat[..., 6:])
+    out: FloatArray = flat.take(_FLAT_ORDER, axis=-1).reshape(w.shape[:-1] + (3, 3))
     return out
+
+
+#: Entries (i, j), i < j, of the pairs (0, 1), (0, 2), (1, 2) of ``exp_so3``; the component
+#: ``k`` of ``a [w]x`` in each and its sign above the diagonal; where each of the nine entries
+#: sits in the flat buffer [diagonal, above, below].
+_PAIR_I = np.array([0, 0, 1])
+_PAIR_J = np.array([1, 2, 2])
+_PAIR_K = np.array([2, 1, 0])
+_PAIR_SIGN = np.array([-1.0, 1.0, -1.0])
+_FLAT_ORDER = np.array([0, 3, 4, 6, 1, 5, 7, 8, 2])
 
 
 def skew(v: ArrayLike) -> FloatArray:
