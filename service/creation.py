@@ -121,8 +121,9 @@ def _begin(
 
 
 def _document(content: dict[str, Any], parent: PlanRecord | None) -> tuple[dict[str, Any], str]:
-    """The plan document and its JSON text (pydantic's serialiser: several times faster than
-    ``json.dumps`` of the dumped document; ``Plan`` refuses NaN and infinity on validation)."""
+    """The plan's stored columns (as :meth:`PlanRepository.insert` reads them from a
+    document) and the document's JSON text, validated against ``Plan`` (which refuses NaN and
+    infinity) and serialised by pydantic (several times faster than ``json.dumps``)."""
     plan = Plan.model_validate(
         {
             **content,
@@ -133,10 +134,16 @@ def _document(content: dict[str, Any], parent: PlanRecord | None) -> tuple[dict[
             "software_version": __version__,
         }
     )
+    columns = {
+        "id": plan.id,
+        "created_at": plan.created_at.isoformat(),
+        "patient_ref": plan.patient_ref,
+        "parent_id": plan.parent_id,
+        "revision": plan.revision,
+        "software_version": plan.software_version,
+    }
     # exclude_unset: the echoed request holds the fields the client gave, not nulls for the rest
-    return plan.model_dump(mode="json", exclude_unset=True), plan.model_dump_json(
-        exclude_unset=True
-    )
+    return columns, plan.model_dump_json(exclude_unset=True)
 
 
 def _request_text(raw_body: bytes) -> str:
