@@ -89,19 +89,22 @@ def _body_value(body: bytes) -> Any:
     if not body:
         return None
     try:
-        value = json.loads(body, parse_constant=_refuse_constant)
-        canonical_json(value)
+        return json.loads(body, parse_constant=_refuse_constant)
     except (ValueError, RecursionError):
-        return {"unparsed_body_sha256": sha256_hex(body)}
-    return value
+        return _unparsed(body)
+
+
+def _unparsed(body: bytes) -> dict[str, str]:
+    return {"unparsed_body_sha256": sha256_hex(body)}
 
 
 def canonical_request(method: str, path: str, query: Iterable[tuple[str, str]], body: bytes) -> str:
     """Hex SHA-256 of the canonical JSON of ``{"method", "path", "query", "body"}``.
 
     ``query`` becomes sorted ``[name, value]`` pairs; ``body`` its parsed JSON (``null`` when
-    empty; ``{"unparsed_body_sha256": ...}`` when it is not JSON). The same request, whatever
-    its key order or spacing, has the same hash.
+    empty; ``{"unparsed_body_sha256": ...}`` when it is not JSON, or JSON that cannot be
+    written back canonically, e.g. nested too deep). The same request, whatever its key order
+    or spacing, has the same hash.
     """
     envelope = {
         "method": method.upper(),
@@ -109,7 +112,10 @@ def canonical_request(method: str, path: str, query: Iterable[tuple[str, str]], 
         "query": sorted([name, value] for name, value in query),
         "body": _body_value(body),
     }
-    return sha256_hex(canonical_json(envelope))
+    try:
+        return sha256_hex(canonical_json(envelope))
+    except (ValueError, RecursionError):
+        return sha256_hex(canonical_json({**envelope, "body": _unparsed(body)}))
 
 
 def entry_hash(fields: Mapping[str, Any]) -> str:
