@@ -173,9 +173,10 @@ class Origin:
 
 # The statements of an append, built once: SQLAlchemy then finds each compiled form in its
 # cache by identity instead of building and keying a new statement per entry.
-_HEAD: Final = (
-    sa.select(AuditHeadRow.last_seq, AuditHeadRow.last_hash)
-    .where(AuditHeadRow.id == 1)
+_HEAD_TABLE: Final = cast(sa.Table, AuditHeadRow.__table__)
+_HEAD: Final = (  # on the table's columns: a Core select skips the ORM's compile state
+    sa.select(_HEAD_TABLE.c.last_seq, _HEAD_TABLE.c.last_hash)
+    .where(_HEAD_TABLE.c.id == 1)
     .with_for_update()
 )
 _INSERT_ENTRY: Final = sa.insert(cast(sa.Table, AuditRow.__table__))
