@@ -37,7 +37,23 @@ def core_frame(frame: schemas.Frame) -> Frame:
     if frame.proximal_joints_mm is not None and frame.distal_joints_mm is not None:
         return Frame.from_joints(frame.proximal_joints_mm, frame.distal_joints_mm)
     assert frame.proximal_ring_sides_mm is not None and frame.distal_ring_sides_mm is not None
-    return Frame.from_triangles(frame.proximal_ring_sides_mm, frame.distal_ring_sides_mm)
+    return _triangle_frame(tuple(frame.proximal_ring_sides_mm), tuple(frame.distal_ring_sides_mm))
+
+
+@lru_cache(maxsize=256)
+def _triangle_frame(
+    proximal_sides_mm: tuple[float, ...], distal_sides_mm: tuple[float, ...]
+) -> Frame:
+    """``Frame.from_triangles``, kept for the next request with the same rings (a clinic has
+    a few ring sizes; building one costs about 3 % of a plan). Its arrays are made read-only,
+    so a frame shared by requests cannot be changed by one of them; a refused triangle raises
+    every time (exceptions are not cached)."""
+    built = Frame.from_triangles(proximal_sides_mm, distal_sides_mm)
+    for holder in (built, built.proximal_ring, built.distal_ring):
+        for value in vars(holder).values():
+            if isinstance(value, np.ndarray):
+                value.flags.writeable = False
+    return built
 
 
 def core_measurements(mounting_case: int, m: schemas.Measurements) -> Measurements:
