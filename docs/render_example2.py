@@ -24,32 +24,16 @@ from fastapi.testclient import TestClient
 
 from service.app import create_app
 from service.db import migrate
+from service.examples import paper_example_request
 from service.settings import Settings
 
 DOCS = Path(__file__).resolve().parent
 
-EXAMPLE_2 = {
-    "patient_ref": "EXAMPLE-2 (paper, Section 2.2)",
-    "frame": {"proximal_ring_sides_mm": [100, 100, 100], "distal_ring_sides_mm": [100, 100, 100]},
-    "mounting_case": 2,
-    "measurements": {
-        "e_x_mm": -35.8,
-        "e_y_mm": 10.3,
-        "e_z_mm": 10.0,
-        "b_mm": 120,
-        "c_L_mm": 70.5,
-        "beta_L_deg": -6.75,
-        "beta_AP_deg": 28.34,
-        "q_x_mm": 5,
-        "q_y_mm": 6,
-        "r_x_mm": 7,
-        "r_y_mm": 8,
-        "delta_0_deg": 60,
-        "delta_Ax_deg": 20,
-        "h_0_mm": 200,
-    },
-    "correction": {"start_date": "2027-01-04", "adjustments_per_day": 1},
-}
+EXAMPLE_2 = paper_example_request(
+    2,
+    patient_ref="EXAMPLE-2 (paper, Section 2.2)",
+    correction={"start_date": "2027-01-04", "adjustments_per_day": 1},
+)
 
 
 def main() -> int:

@@ -176,6 +176,8 @@ def _solve_one(
     iterations = 0
     j = np.empty((6, 6))
     while err >= polish_mm and iterations < max_iterations:
+        if length.min() <= 0.0:
+            break  # a strut of zero length has no direction: no step is defined from here
         n = v / length[:, None]
         j[:, :3] = n
         j[:, 3:] = _cross(arm, n)
@@ -254,7 +256,9 @@ def solve_poses(
     arm, v, length = _struts(frame, p, r)
     residual = length - target
     err = np.abs(residual).max(axis=-1)
-    active = err >= polish_mm
+    # A pose with a strut of zero length has no Jacobian (the strut has no direction): it is
+    # left where it is, and its residual is reported.
+    active = (err >= polish_mm) & (length.min(axis=-1) > 0.0)
     for _ in range(max_iterations):
         idx = np.flatnonzero(active)
         if idx.size == 0:
@@ -312,6 +316,7 @@ def solve_poses(
             active = (err >= polish_mm) & ~stalled
         else:
             active = err >= polish_mm
+        active &= length.min(axis=-1) > 0.0
     failed = err >= tolerance_mm
     if failed.any():
         k = int(np.nonzero(failed)[0][0])

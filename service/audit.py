@@ -36,6 +36,7 @@ from sqlalchemy.orm import Session
 from service import __version__
 from service.db.engine import SQLITE_BEGIN_OPTION, WRITE
 from service.db.models import AuditHeadRow, AuditRow, PlanRow
+from service.db.repository import summary_query
 
 if TYPE_CHECKING:
     from service.auth import Principal
@@ -181,8 +182,8 @@ _HEAD: Final = (  # on the table's columns: a Core select skips the ORM's compil
 )
 _INSERT_ENTRY: Final = sa.insert(cast(sa.Table, AuditRow.__table__))
 _MOVE_HEAD: Final = (
-    sa.update(cast(sa.Table, AuditHeadRow.__table__))
-    .where(cast(sa.Table, AuditHeadRow.__table__).c.id == 1)
+    sa.update(_HEAD_TABLE)
+    .where(_HEAD_TABLE.c.id == 1)
     .values(last_seq=sa.bindparam("new_seq"), last_hash=sa.bindparam("new_hash"))
 )
 
@@ -364,17 +365,9 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
                 entries, 0, f"{named} but the newest entry is {entries}: entries were removed"
             )
         plans = session.execute(
-            sa.select(
-                PlanRow.id,
-                PlanRow.created_at,
-                PlanRow.patient_ref,
-                PlanRow.parent_id,
-                PlanRow.revision,
-                PlanRow.software_version,
-                PlanRow.created_by,
-                PlanRow.plan_json,
-                PlanRow.request_json,
-                PlanRow.request_sha256,
+            summary_query()
+            .add_columns(
+                PlanRow.created_by, PlanRow.plan_json, PlanRow.request_json, PlanRow.request_sha256
             )
             .order_by(PlanRow.created_at, PlanRow.id)
             .execution_options(yield_per=batch_size)

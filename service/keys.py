@@ -80,30 +80,19 @@ def check_name(name: str) -> str:
     return stripped
 
 
+_KEYS: Final = cast(sa.Table, ApiKeyRow.__table__)
+
+
 def _columns() -> tuple[Any, ...]:
-    return (
-        ApiKeyRow.id,
-        ApiKeyRow.name,
-        ApiKeyRow.role,
-        ApiKeyRow.created_at,
-        ApiKeyRow.revoked_at,
-        ApiKeyRow.owner_id,
-    )
+    # the table's columns, not the ORM class's: a Core select skips the ORM's per-execution
+    # compile state (80 us of the 230 us a key lookup took)
+    c = _KEYS.c
+    return (c.id, c.name, c.role, c.created_at, c.revoked_at, c.owner_id)
 
 
 #: The lookup of every authenticated request, built once (SQLAlchemy's compiled cache then
-#: finds it by identity) and on the table's columns, not the ORM class's: a Core select skips
-#: the ORM's per-execution compile state (80 us of the 230 us a lookup took).
-_KEYS: Final = cast(sa.Table, ApiKeyRow.__table__)
-_KEY_BY_ID: Final = sa.select(
-    _KEYS.c.id,
-    _KEYS.c.name,
-    _KEYS.c.role,
-    _KEYS.c.created_at,
-    _KEYS.c.revoked_at,
-    _KEYS.c.owner_id,
-    _KEYS.c.hash,
-).where(_KEYS.c.id == sa.bindparam("key_id"))
+#: finds it by identity).
+_KEY_BY_ID: Final = sa.select(*_columns(), _KEYS.c.hash).where(_KEYS.c.id == sa.bindparam("key_id"))
 _OWNER_BY_ID: Final = sa.select(_KEYS.c.owner_id).where(_KEYS.c.id == sa.bindparam("key_id"))
 
 

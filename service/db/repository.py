@@ -140,7 +140,7 @@ class PlanRepository:
         """The listing columns, creator and JSON text of a plan, or ``None`` if there is none."""
         with self._session.begin():
             row = self._session.execute(
-                _summary_query()
+                summary_query()
                 .add_columns(PlanRow.created_by, PlanRow.plan_json)
                 .where(PlanRow.id == plan_id)
             ).first()
@@ -160,7 +160,7 @@ class PlanRepository:
     def get_summary(self, plan_id: str) -> PlanSummaryRow | None:
         """The listing columns of a plan, or ``None`` if there is none with that id."""
         with self._session.begin():
-            row = self._session.execute(_summary_query().where(PlanRow.id == plan_id)).first()
+            row = self._session.execute(summary_query().where(PlanRow.id == plan_id)).first()
         return None if row is None else PlanSummaryRow._make(row)
 
     def get_request_json(self, plan_id: str) -> str | None:
@@ -191,7 +191,7 @@ class PlanRepository:
         """
         if limit < 1:
             raise ValueError(f"limit must be >= 1, got {limit}")
-        query = _summary_query().where(PlanRow.patient_ref == patient_ref)
+        query = summary_query().where(PlanRow.patient_ref == patient_ref)
         if after is not None:
             query = query.where(
                 sa.or_(
@@ -216,7 +216,8 @@ class PlanRepository:
             return int(self._session.scalar(query) or 0)
 
 
-def _summary_query() -> sa.Select[str, datetime, str, str | None, int, str]:
+def summary_query() -> sa.Select[str, datetime, str, str | None, int, str]:
+    """The listing columns of plans (:class:`PlanSummaryRow`), a select to refine."""
     return sa.select(
         PlanRow.id,
         PlanRow.created_at,

@@ -9,20 +9,11 @@ from fastapi import APIRouter, Depends, Query
 from service import audit
 from service.auth import Principal, require_roles
 from service.deps import SessionDep, SettingsDep
-from service.problems import HTTPProblem, problem_responses
+from service.problems import problem_responses
+from service.routes.paging import Limit, not_a_cursor, page_size
 from service.schemas.audit import AuditEntry, AuditPage
 
 router = APIRouter(prefix="/v1/audit", tags=["audit"])
-
-
-def _bad_parameter(name: str, detail: str, code: str) -> HTTPProblem:
-    return HTTPProblem(
-        422,
-        "validation",
-        f"{name}: {detail}",
-        title="The request is invalid",
-        errors=[{"parameter": name, "detail": detail, "code": code}],
-    )
 
 
 @router.get(
@@ -35,10 +26,7 @@ def list_audit(
     _: Annotated[Principal, Depends(require_roles("auditor", action="audit.read"))],
     session: SessionDep,
     settings: SettingsDep,
-    limit: Annotated[
-        int | None,
-        Query(ge=1, description="Entries per page (default and maximum: GSFIXATOR_MAX_PAGE_SIZE)."),
-    ] = None,
+    limit: Limit = None,
     cursor: Annotated[
         str | None,
         Query(max_length=20, description="next_cursor of the previous page."),
@@ -46,15 +34,13 @@ def list_audit(
 ) -> AuditPage:
     """Entries in chain order (``seq``); follow ``next_cursor`` until it is null. Each carries
     its ``prev_hash`` and ``hash``, so a reader can check the chain for itself."""
-    page_size = settings.max_page_size if limit is None else limit
-    if page_size > settings.max_page_size:
-        raise _bad_parameter("limit", f"at most {settings.max_page_size}", "less_than_equal")
+    size = page_size(limit, settings)
     after = 0
     if cursor is not None:
         if not cursor.isascii() or not cursor.isdigit() or len(cursor) > 18:
-            raise _bad_parameter("cursor", "not a cursor of this listing", "invalid_cursor")
+            raise not_a_cursor()
         after = int(cursor)
-    entries, next_after = audit.page(session, after=after, limit=page_size)
+    entries, next_after = audit.page(session, after=after, limit=size)
     return AuditPage(
         items=[AuditEntry.model_validate(entry) for entry in entries],
         next_cursor=None if next_after is None else str(next_after),

@@ -24,6 +24,7 @@ from service.db.repository import PlanKey, PlanRecord, PlanRepository
 from service.deps import PlannerDep, RawBodyDep, RepositoryDep, SessionDep, SettingsDep
 from service.idempotency import HEADER, KEY_PATTERN
 from service.problems import HTTPProblem, problem_responses
+from service.routes.paging import Limit, not_a_cursor, page_size
 from service.schemas import Plan, PlanPage, PlanRequest, PlanSummary
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"])
@@ -180,21 +181,16 @@ def list_plans(
             description="Whose plans (as in the plans' patient_ref).",
         ),
     ],
-    limit: Annotated[
-        int | None,
-        Query(ge=1, description="Plans per page (default and maximum: GSFIXATOR_MAX_PAGE_SIZE)."),
-    ] = None,
+    limit: Limit = None,
     cursor: Annotated[
         str | None,
         Query(max_length=512, description="next_cursor of the previous page."),
     ] = None,
 ) -> PlanPage:
     """Summaries of the patient's plans; follow ``next_cursor`` until it is null."""
-    page_size = settings.max_page_size if limit is None else limit
-    if page_size > settings.max_page_size:
-        raise _bad_parameter("limit", f"at most {settings.max_page_size}", "less_than_equal")
+    size = page_size(limit, settings)
     rows, next_key = repository.list(
-        patient_ref, limit=page_size, after=None if cursor is None else _decode_cursor(cursor)
+        patient_ref, limit=size, after=None if cursor is None else _decode_cursor(cursor)
     )
     audit.record(session, principal, action="plan.list", request=request)
     return PlanPage(
@@ -233,16 +229,6 @@ def _not_found(plan_id: str) -> HTTPProblem:
     )
 
 
-def _bad_parameter(name: str, detail: str, code: str) -> HTTPProblem:
-    return HTTPProblem(
-        422,
-        "validation",
-        f"{name}: {detail}",
-        title="The request is invalid",
-        errors=[{"parameter": name, "detail": detail, "code": code}],
-    )
-
-
 def _encode_cursor(key: PlanKey) -> str:
     raw = json.dumps([key.created_at.isoformat(), key.id], separators=(",", ":"))
     return base64.urlsafe_b64encode(raw.encode()).decode().rstrip("=")
@@ -254,7 +240,7 @@ def _decode_cursor(cursor: str) -> PlanKey:
         created_at, plan_id = json.loads(base64.urlsafe_b64decode(padded.encode()))
         key = PlanKey(datetime.fromisoformat(created_at), str(plan_id))
     except (ValueError, TypeError, binascii.Error):
-        raise _bad_parameter("cursor", "not a cursor of this listing", "invalid_cursor") from None
+        raise not_a_cursor() from None
     if key.created_at.tzinfo is None or "\x00" in key.id:
-        raise _bad_parameter("cursor", "not a cursor of this listing", "invalid_cursor")
+        raise not_a_cursor()
     return key

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -19,6 +21,8 @@ from gsfixator_core import (
     rot_matrix,
     solve_pose,
 )
+from gsfixator_core.errors import UnreachableLengthsError
+from gsfixator_core.forward import solve_poses
 from gsfixator_core.motion import _sequential_path, equal_strut_steps_mm
 from tests.core.random_plans import random_frame, random_measurements
 
@@ -261,3 +265,18 @@ def test_inverse_kinematics_pose_is_among_the_assembly_modes(case: int) -> None:
                 np.linalg.norm(joints - frame.distal_joints_world_mm(p, r), axis=-1), axis=-1
             )
             assert np.min(gap) < 1e-6
+
+
+@pytest.mark.parametrize("poses", [1, 3])
+def test_a_start_with_a_zero_length_strut_is_refused_without_arithmetic_warnings(
+    poses: int,
+) -> None:
+    """Both rings' centres at one point, unrotated: struts 1, 3 and 5 join coincident joints
+    (A1 = B1 etc. on equal rings), so they have no direction to move along."""
+    frame = Frame.from_triangles([100] * 3, [100] * 3)
+    p, r = np.zeros((poses, 3)), np.tile(np.eye(3), (poses, 1, 1))
+    assert np.isclose(frame.strut_lengths_mm(p[0], r[0])[[0, 2, 4]], 0.0).all()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a division by a zero length would warn (and be NaN)
+        with pytest.raises(UnreachableLengthsError):
+            solve_poses(frame, np.full((poses, 6), 200.0), p, r)

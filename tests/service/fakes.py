@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from service.examples import paper_example_request
 from service.schemas import ForwardRequest, InverseRequest, PlanRequest
 from service.settings import Settings
 
@@ -138,31 +139,8 @@ class FakePlanner:
 
 
 def example_request(**changes: Any) -> dict[str, Any]:
-    """The plan request of issue 3 ("The contract"), mounting case 1, with ``changes`` applied
-    at the top level."""
-    request: dict[str, Any] = {
-        "patient_ref": "MRN-0042",
-        "frame": {
-            "proximal_ring_sides_mm": [100, 100, 100],
-            "distal_ring_sides_mm": [100, 100, 100],
-        },
-        "mounting_case": 1,
-        "measurements": {
-            "e_x_mm": -25.9,
-            "e_y_mm": -17.0,
-            "e_z_mm": 2.1,
-            "b_mm": 120,
-            "c_L_mm": 75.8,
-            "beta_L_deg": 12.48,
-            "beta_AP_deg": 19.01,
-            "q_x_mm": 5,
-            "q_y_mm": 6,
-            "r_x_mm": 7,
-            "r_y_mm": 8,
-            "delta_0_deg": 60,
-            "delta_Ax_deg": -3.87,
-        },
-        "correction": {"steps": 10},
-    }
+    """The plan request of issue 3 ("The contract"): the paper's Example 1 (mounting case 1)
+    in 10 steps, with ``changes`` applied at the top level."""
+    request = paper_example_request(1, patient_ref="MRN-0042", correction={"steps": 10})
     request.update(changes)
     return request

@@ -14,77 +14,30 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
+from service.examples import PAPER_EXAMPLES, PAPER_FRAME
 from service.settings import Settings
 from tests.service.conftest import requires_planning
 
 pytestmark = requires_planning
 TOLERANCE_MM = 0.15
 
-_COMMON: dict[str, Any] = {
-    "frame": {"proximal_ring_sides_mm": [100, 100, 100], "distal_ring_sides_mm": [100, 100, 100]},
-    "correction": {"steps": 10},
-}
-_SHARED = {"q_x_mm": 5, "q_y_mm": 6, "r_x_mm": 7, "r_y_mm": 8, "delta_0_deg": 60}
+_COMMON: dict[str, Any] = {"frame": PAPER_FRAME, "correction": {"steps": 10}}
 
+
+def _body(number: int) -> dict[str, Any]:
+    case, measurements = PAPER_EXAMPLES[number]
+    return {"mounting_case": case, "measurements": dict(measurements)}
+
+
+#: The paper's examples with its printed strut lengths at mounting and after correction (mm).
 EXAMPLES: dict[str, tuple[dict[str, Any], list[float], list[float]]] = {
     "example1": (
-        {
-            "mounting_case": 1,
-            "measurements": {
-                **_SHARED,
-                "e_x_mm": -25.9,
-                "e_y_mm": -17.0,
-                "e_z_mm": 2.1,
-                "b_mm": 120,
-                "c_L_mm": 75.8,
-                "beta_L_deg": 12.48,
-                "beta_AP_deg": 19.01,
-                "delta_Ax_deg": -3.87,
-            },
-        },
+        _body(1),
         [188.6, 188.2, 225.0, 225.8, 209.0, 210.9],
         [208.0, 207.6, 208.9, 208.0, 207.6, 208.9],
     ),
-    "example2": (
-        {
-            "mounting_case": 2,
-            "measurements": {
-                **_SHARED,
-                "e_x_mm": -35.8,
-                "e_y_mm": 10.3,
-                "e_z_mm": 10.0,
-                "b_mm": 120,
-                "c_L_mm": 70.5,
-                "beta_L_deg": -6.75,
-                "beta_AP_deg": 28.34,
-                "delta_Ax_deg": 20,
-                "h_0_mm": 200,
-            },
-        },
-        [208.2] * 6,
-        [211.0, 216.3, 175.8, 183.2, 219.1, 228.9],
-    ),
-    "example3": (
-        {
-            "mounting_case": 3,
-            "measurements": {
-                **_SHARED,
-                "e_x_mm": -66.4,
-                "e_y_mm": 31.1,
-                "e_z_mm": 15.8,
-                "b_L_mm": 116.1,
-                "c_L_mm": 70.5,
-                "beta_L_deg": -6.75,
-                "beta_AP_deg": 28.34,
-                "beta_L_prox_deg": -10.35,
-                "beta_AP_prox_deg": 15.0,
-                "delta_Ax_deg": 20,
-                "h_0_mm": 200,
-            },
-        },
-        [208.2] * 6,
-        [196.2, 231.5, 191.4, 182.5, 217.8, 215.5],
-    ),
+    "example2": (_body(2), [208.2] * 6, [211.0, 216.3, 175.8, 183.2, 219.1, 228.9]),
+    "example3": (_body(3), [208.2] * 6, [196.2, 231.5, 191.4, 182.5, 217.8, 215.5]),
 }
 
 

@@ -159,7 +159,7 @@ def test_sqlite_connections_have_the_pragmas(database: Database, backend: str) -
 
 
 @pytest.mark.postgres
-def test_postgresql_pool_matches_the_thread_pool(database_url: str, backend: str) -> None:
+def test_postgresql_pool_has_its_size_and_pre_ping(database_url: str, backend: str) -> None:
     if backend != "postgresql":
         pytest.skip("runs in the PostgreSQL pass (GSFIXATOR_TEST_DATABASE_URL)")
     database = Database.connect(database_url)

@@ -6,15 +6,12 @@ from __future__ import annotations
 import datetime as dt
 from typing import Any
 
+from service.examples import PAPER_EXAMPLES
 from tests.service.fakes import example_request
 
-# The paper's Example 2 measurements (case 2, Section 4.2), in mm: a check-up X-ray after the
-# case 1 correction of Example 1, which ends with the rings parallel at b + c = 200 mm.
-EXAMPLE_2 = {
-    "e_x_mm": -35.8, "e_y_mm": 10.3, "e_z_mm": 10.0, "b_mm": 120, "c_L_mm": 70.5,
-    "beta_L_deg": -6.75, "beta_AP_deg": 28.34, "q_x_mm": 5, "q_y_mm": 6, "r_x_mm": 7,
-    "r_y_mm": 8, "delta_0_deg": 60, "delta_Ax_deg": 20, "h_0_mm": 200,
-}  # fmt: skip
+# The paper's Example 2 measurements (case 2, Section 4.2): a check-up X-ray after the case 1
+# correction of Example 1, which ends with the rings parallel at b + c = 200 mm.
+EXAMPLE_2 = dict(PAPER_EXAMPLES[2][1])
 
 
 def test_revision_starts_from_the_parent_last_readings_and_next_day(

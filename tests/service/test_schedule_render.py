@@ -25,6 +25,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
+from service.examples import paper_example_request
 from service.problems import PROBLEM_JSON
 from service.render.csv import HEADER
 from service.render.html import render_html
@@ -71,31 +72,11 @@ CHROMIUM_FLAGS = (
 
 def example2_request(patient_ref: str, **correction: Any) -> dict[str, Any]:
     """The paper's Example 2 (Section 2.2, case 2) with a clinical calendar."""
-    return {
-        "patient_ref": patient_ref,
-        "frame": {
-            "proximal_ring_sides_mm": [100, 100, 100],
-            "distal_ring_sides_mm": [100, 100, 100],
-        },
-        "mounting_case": 2,
-        "measurements": {
-            "e_x_mm": -35.8,
-            "e_y_mm": 10.3,
-            "e_z_mm": 10.0,
-            "b_mm": 120,
-            "c_L_mm": 70.5,
-            "beta_L_deg": -6.75,
-            "beta_AP_deg": 28.34,
-            "q_x_mm": 5,
-            "q_y_mm": 6,
-            "r_x_mm": 7,
-            "r_y_mm": 8,
-            "delta_0_deg": 60,
-            "delta_Ax_deg": 20,
-            "h_0_mm": 200,
-        },
-        "correction": {"start_date": "2027-01-04", "adjustments_per_day": 2, **correction},
-    }
+    return paper_example_request(
+        2,
+        patient_ref=patient_ref,
+        correction={"start_date": "2027-01-04", "adjustments_per_day": 2, **correction},
+    )
 
 
 @pytest.fixture(scope="module")
