@@ -133,9 +133,13 @@ def bone_end_separation_mm(
     a = _penetration(dist, proximal_end_mm, k_axis, radius)
     # proximal samples against the distal face (out of the distal bone = proximally)
     b = _penetration(prox, distal_end_mm, -d_axis, radius)
-    over = np.minimum(a.min(axis=1), b.min(axis=1))
-    apart = np.linalg.norm(prox[:, :, None, :] - dist[:, None, :, :], axis=-1).min(axis=(1, 2))
-    out: FloatArray = np.where(np.isfinite(over), over, apart)
+    out: FloatArray = np.minimum(a.min(axis=1), b.min(axis=1))
+    # The all-pairs distance is the costly part: only the steps where the ends slid past
+    # each other (no sample over the other face) need it.
+    slid = ~np.isfinite(out)
+    if np.any(slid):
+        gaps = prox[slid][:, :, None, :] - dist[slid][:, None, :, :]
+        out[slid] = np.linalg.norm(gaps, axis=-1).min(axis=(1, 2))
     return out
 
 

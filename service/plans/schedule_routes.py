@@ -13,6 +13,7 @@ from collections.abc import Callable, Sequence
 from typing import Annotated, Any, Final, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
+from sqlalchemy.orm import Session
 
 from service.deps import SessionDep
 from service.plans.checkup_repository import CheckupRepository
@@ -38,6 +39,7 @@ JSON: Final = "application/json"
 CSV: Final = "text/csv"
 HTML: Final = "text/html"
 PDF: Final = "application/pdf"
+OCTET_STREAM: Final = "application/octet-stream"
 #: What the route offers, in its order of preference when the client likes several equally.
 OFFERED: Final = (JSON, HTML, PDF, CSV)
 #: The media type of each ``?format=`` value.
@@ -161,6 +163,13 @@ def get_schedule(
             "The schedule is available as " + ", ".join(OFFERED) + "; Accept names none of them.",
             title="Not acceptable",
         )
+    return _schedule_response(principal, request, plan_id, session, media_type)
+
+
+def _schedule_response(
+    principal: Principal, request: Request, plan_id: str, session: Session, media_type: str
+) -> Response:
+    """The stored plan's schedule as ``media_type``, once the read is admitted and audited."""
     origin = request_origin(request, principal)
     # 404 if there is none, or if it is another owner's and the caller an integration key
     record = visible_record(principal, origin, session, plan_id, action="schedule.read")
@@ -173,3 +182,73 @@ def get_schedule(
     # Patient data: no shared cache may keep it.
     response.headers["Cache-Control"] = "private, no-store"
     return response
+
+
+#: The schedule's fixed-format routes: path suffix, operation id, media types declared (the
+#: first is the one served unless ``Accept`` prefers another), and what the 200 holds.
+_FIXED: Final = (
+    (
+        "schedule.pdf",
+        "get_schedule_pdf",
+        (PDF, OCTET_STREAM),
+        "The prescription as a PDF (A4, plots as vector drawings). Declared also as "
+        "`application/octet-stream` (the same bytes, sent with that type when `Accept` prefers "
+        "it), so that generated clients return it as a file.",
+    ),
+    (
+        "schedule.csv",
+        "get_schedule_csv",
+        (CSV,),
+        "The schedule as CSV (RFC 4180, one row per step, header row with units).",
+    ),
+    (
+        "schedule.html",
+        "get_schedule_html",
+        (HTML,),
+        "The prescription as a printable A4 HTML page with SVG plots and sign-off fields.",
+    ),
+)
+
+
+def _fixed_route(suffix: str, operation_id: str, types: tuple[str, ...], what: str) -> None:
+    """Register ``GET /v1/plans/{plan_id}/<suffix>``: the schedule in one format, for links
+    and for generated clients (which type a response by its first declared media type)."""
+    binary = types[0] == PDF
+    schema = {"type": "string", "format": "binary"} if binary else _STRING
+
+    def route(
+        principal: Annotated[
+            Principal, Depends(require_roles(*READ_SCHEDULES, action="schedule.read"))
+        ],
+        request: Request,
+        plan_id: PlanId,
+        session: SessionDep,
+    ) -> Response:
+        media_type = negotiate(request.headers.get("accept"), types) or types[0]
+        rendered = PDF if media_type == OCTET_STREAM else media_type
+        response = _schedule_response(principal, request, plan_id, session, rendered)
+        if media_type != rendered:
+            response.headers["Content-Type"] = media_type
+        return response
+
+    route.__doc__ = (
+        f"{what} The same as `GET /v1/plans/{{id}}/schedule?format={suffix.split('.')[-1]}`; "
+        "an integration key reads its owner's plans only (another's is 404)."
+    )
+    router.add_api_route(
+        f"/{{plan_id}}/{suffix}",
+        route,
+        methods=["GET"],
+        operation_id=operation_id,
+        name=operation_id,
+        summary=f"A plan's prescription as {suffix.split('.')[-1].upper()}",
+        response_class=Response,
+        responses={
+            200: {"description": what, "content": {t: {"schema": schema} for t in types}},
+            **problem_responses(404, 422, 500, 503),
+        },
+    )
+
+
+for _suffix, _operation_id, _types, _what in _FIXED:
+    _fixed_route(_suffix, _operation_id, _types, _what)

@@ -109,3 +109,15 @@ def test_bone_end_separation_of_aligned_and_overlapping_ends() -> None:
     # Ends slid 40 mm apart sideways never overlap: the separation is their distance.
     got = bone_end_separation_mm(k[:1], axis, k[:1] + [40.0, 0.0, -2.0], axis, 30.0)
     assert got[0] == pytest.approx(np.hypot(10.0, 2.0), abs=0.2)
+
+
+def test_bone_end_separation_mixes_slid_and_facing_steps_in_one_batch() -> None:
+    # Step 0: 4 mm apart along the axis; step 1: slid 40 mm sideways and 2 mm back (only the
+    # distance between the discs applies, about hypot(40 - 30, 2)); step 2: 3 mm overlap.
+    k = np.zeros((3, 3))
+    axis = np.array([0.0, 0.0, 1.0])
+    g1 = np.array([[0.0, 0.0, 4.0], [40.0, 0.0, -2.0], [0.0, 0.0, -3.0]])
+    got = bone_end_separation_mm(k, axis, g1, axis, 30.0)
+    assert got[0] == pytest.approx(4.0, abs=1e-9)
+    assert got[1] == pytest.approx(np.hypot(10.0, 2.0), abs=0.2)
+    assert got[2] == pytest.approx(-3.0, abs=1e-9)

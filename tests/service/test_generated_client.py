@@ -88,6 +88,7 @@ def test_a_generated_client_plans_reads_lists_revises_and_downloads_the_pdf(
         create_revision,
         get_plan,
         get_schedule,
+        get_schedule_pdf,
         list_plans,
     )
     from gsfixator_client.models import (  # type: ignore[import-not-found]
@@ -129,15 +130,9 @@ def test_a_generated_client_plans_reads_lists_revises_and_downloads_the_pdf(
         page = list_plans.sync(client=api, patient_ref=patient_ref)
         assert [item.id for item in page.items] == [revision.id, plan.id]
 
-        # The generated operation parses a 200 as its first media type (JSON); the other
-        # media types come through the client's own HTTP connection (its base URL and key),
-        # with the generated enum naming the format.
         schedule = get_schedule.sync(plan.id, client=api, format_=GetScheduleFormatType0.JSON)
         assert schedule is not None and schedule.plan_id == plan.id
-        pdf = api.get_httpx_client().get(
-            f"/v1/plans/{revision.id}/schedule",
-            params={"format": GetScheduleFormatType0.PDF.value},
-        )
-        assert pdf.status_code == 200, pdf.text
-        assert pdf.headers["content-type"] == "application/pdf"
-        assert pdf.content.startswith(b"%PDF")
+        # The PDF's own operation gives a File (its bytes), the generated code as it is.
+        pdf = get_schedule_pdf.sync(revision.id, client=api)
+        assert pdf is not None
+        assert pdf.payload.read().startswith(b"%PDF")

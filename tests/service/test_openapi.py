@@ -39,7 +39,12 @@ def test_every_route_has_a_summary_a_success_model_and_problem_failures(
         responses = operation["responses"]
         success = [code for code in responses if code.startswith("2")]
         assert len(success) == 1, where
-        assert "$ref" in responses[success[0]]["content"]["application/json"]["schema"], where
+        content = responses[success[0]]["content"]
+        if path.endswith((".pdf", ".csv", ".html")):  # one non-JSON format a route
+            assert "application/json" not in content, where
+            assert all(c["schema"]["type"] == "string" for c in content.values()), where
+        else:
+            assert "$ref" in content["application/json"]["schema"], where
         failures = [code for code in responses if code[0] in "45"]
         assert failures, where
         for code in failures:

@@ -21,6 +21,9 @@ OPERATION_IDS = {
     ("post", "/v1/plans/{plan_id}/checkups"): "create_checkup",
     ("get", "/v1/plans/{plan_id}/checkups"): "list_checkups",
     ("get", "/v1/plans/{plan_id}/schedule"): "get_schedule",
+    ("get", "/v1/plans/{plan_id}/schedule.pdf"): "get_schedule_pdf",
+    ("get", "/v1/plans/{plan_id}/schedule.csv"): "get_schedule_csv",
+    ("get", "/v1/plans/{plan_id}/schedule.html"): "get_schedule_html",
     ("post", "/v1/kinematics/forward"): "forward_kinematics",
     ("post", "/v1/kinematics/inverse"): "inverse_kinematics",
     ("get", "/v1/audit"): "list_audit",
@@ -87,6 +90,45 @@ def test_format_wins_over_accept(
     assert response.headers["content-type"].split(";")[0] == media_type
     if fmt == "pdf":
         assert response.content.startswith(b"%PDF")
+
+
+@pytest.mark.parametrize("fmt", ["csv", "html", "pdf"])
+def test_each_format_has_its_own_route_with_the_same_content(
+    client: TestClient, patient_ref: str, fmt: str
+) -> None:
+    created = client.post("/v1/plans", json=example_request(patient_ref=patient_ref))
+    assert created.status_code == 201, created.text
+    plan_id = created.json()["id"]
+    by_query = client.get(f"/v1/plans/{plan_id}/schedule", params={"format": fmt})
+    fixed = client.get(f"/v1/plans/{plan_id}/schedule.{fmt}")
+    assert fixed.status_code == by_query.status_code == 200, fixed.text
+    assert fixed.headers["content-type"] == by_query.headers["content-type"]
+    # byte for byte (the PDF's creation date is the plan's)
+    assert fixed.content == by_query.content
+    # A generator types a response by its first declared media type it knows: the PDF route
+    # declares application/octet-stream after application/pdf, so a client gets bytes.
+    content = spec(client)["paths"][f"/v1/plans/{{plan_id}}/schedule.{fmt}"]["get"]["responses"][
+        "200"
+    ]["content"]
+    expected = {
+        "csv": ["text/csv"],
+        "html": ["text/html"],
+        "pdf": ["application/pdf", "application/octet-stream"],
+    }[fmt]
+    assert list(content) == expected
+
+
+def test_the_pdf_route_answers_octet_stream_when_asked(
+    client: TestClient, patient_ref: str
+) -> None:
+    created = client.post("/v1/plans", json=example_request(patient_ref=patient_ref))
+    response = client.get(
+        f"/v1/plans/{created.json()['id']}/schedule.pdf",
+        headers={"Accept": "application/octet-stream"},
+    )
+    assert response.status_code == 200
+    assert response.headers["content-type"] == "application/octet-stream"
+    assert response.content.startswith(b"%PDF")
 
 
 def test_an_unknown_format_is_a_422_problem(client: TestClient, patient_ref: str) -> None:

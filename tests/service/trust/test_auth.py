@@ -43,6 +43,9 @@ EXPECTED: dict[tuple[str, str], frozenset[str]] = {
     ("POST", "/v1/plans/{plan_id}/checkups"): frozenset({"integration", "clinician"}),
     ("GET", "/v1/plans/{plan_id}/checkups"): frozenset({"integration", "clinician"}),
     ("GET", "/v1/plans/{plan_id}/schedule"): frozenset({"integration", "clinician"}),
+    ("GET", "/v1/plans/{plan_id}/schedule.pdf"): frozenset({"integration", "clinician"}),
+    ("GET", "/v1/plans/{plan_id}/schedule.csv"): frozenset({"integration", "clinician"}),
+    ("GET", "/v1/plans/{plan_id}/schedule.html"): frozenset({"integration", "clinician"}),
     ("POST", "/v1/kinematics/forward"): frozenset({"integration", "clinician"}),
     ("POST", "/v1/kinematics/inverse"): frozenset({"integration", "clinician"}),
     ("GET", "/v1/audit"): frozenset({"auditor"}),
@@ -297,6 +300,12 @@ def test_integration_reads_the_schedules_and_lists_the_plans_of_its_owner_only(
             f"/v1/plans/{their_plan}/schedule", params={"format": fmt}, headers=bearer(mine)
         )
         assert hidden.status_code == 404 and hidden.json()["code"] == "plan_not_found"
+        if fmt != "json":
+            fixed = keyed.get(f"/v1/plans/{my_plan}/schedule.{fmt}", headers=bearer(mine))
+            assert fixed.status_code == 200, (fmt, fixed.text)
+            assert fixed.headers["content-type"].split(";")[0] == media_type
+            hidden = keyed.get(f"/v1/plans/{their_plan}/schedule.{fmt}", headers=bearer(mine))
+            assert hidden.status_code == 404 and hidden.json()["code"] == "plan_not_found"
 
     def listed(key: str) -> list[str]:
         response = keyed.get("/v1/plans", params={"patient_ref": patient_ref}, headers=bearer(key))
