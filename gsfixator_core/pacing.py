@@ -256,11 +256,15 @@ def fewest_days(
             works = None
             for k_fewer in range(k - 1, 0, -1):
                 try:
-                    fewest_days(frame, mounting, options, start, points, calendar, k_fewer)
+                    slower = fewest_days(
+                        frame, mounting, options, start, points, calendar, k_fewer
+                    )
                 except RateLimitError:
                     continue
-                works = k_fewer
-                break
+                # advised only if it would then plan: no adjustment without a reading change
+                if not slower.delivery.empty_steps:
+                    works = k_fewer
+                    break
             instead = (
                 f"{works} adjustment{'s' if works > 1 else ''} a day would hold it"
                 if works is not None
@@ -295,6 +299,8 @@ def realisable(
     cand: Candidate,
     remake: Callable[[int], Candidate],
     points: PointsOfInterest,
+    *,
+    steps_given: bool,
 ) -> None:
     """Refuse a schedule with an adjustment in which no strut changes.
 
@@ -304,6 +310,9 @@ def realisable(
     remake : callable
         ``remake(k)``: the same days with ``k`` adjustments a day.
     points : PointsOfInterest
+    steps_given : bool
+        The request fixed the number of adjustments (fewer of them is then advice it can
+        follow); otherwise the schedule is already the fewest days the limits allow.
 
     Raises
     ------
@@ -328,8 +337,12 @@ def realisable(
     instead = (
         f"{works} adjustment{'s' if works > 1 else ''} a day work{'' if works > 1 else 's'}"
         if works is not None
-        else "even one adjustment a day leaves days on which no strut changes; raise the rate "
-        "limit or give fewer steps"
+        else "even one adjustment a day leaves days on which no strut changes; "
+        + (
+            "give fewer steps, or raise the rate limit"
+            if steps_given
+            else "raise the rate limit, or use struts with a finer graduation"
+        )
     )
     raise GraduationError(
         f"{len(empty)} of the {cand.motion.lengths_mm.shape[0] - 1} adjustments change no "

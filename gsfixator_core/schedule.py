@@ -299,6 +299,7 @@ def plan_correction(
             frame, mounting, options, start, points, dated, days * fewer, fewer
         ),
         points,
+        steps_given=options.steps is not None,
     )
     motion, delivery = cand.motion, cand.delivery
     n = motion.lengths_mm.shape[0] - 1

@@ -223,3 +223,46 @@ def test_a_measured_opening_that_disagrees_warns_from_2_and_refuses_past_5_mm(
     s = plan_correction(paper.frame("example2"), shifted, options)
     codes = {w.code for w in s.warnings}
     assert ("fracture_opening_disagrees" in codes) == (outcome == "warn")
+
+
+def test_the_adjustments_a_day_a_refusal_advises_do_plan() -> None:
+    # Whatever the refusal, the pace it names as working must plan, and it must not tell the
+    # surgeon to give fewer steps when the service chose the steps itself.
+    with pytest.raises((GraduationError, RateLimitError)) as info:
+        plan_correction(
+            FRAME,
+            _case1(e_z_mm=-20.0),
+            CorrectionOptions(adjustments_per_day=4, catalogue=GENERIC, count_assembly_modes=False),
+        )
+    assert "fewer steps" not in info.value.reason
+    works = int(info.value.values["largest_adjustments_per_day"])
+    s = plan_correction(
+        FRAME,
+        _case1(e_z_mm=-20.0),
+        CorrectionOptions(
+            adjustments_per_day=works,
+            catalogue=GENERIC,
+            count_assembly_modes=False,
+            uncertainty_trials=0,
+        ),
+    )
+    assert s.readings_mm is not None
+    assert np.all(np.any(np.abs(np.diff(s.readings_mm, axis=0)) > 1e-9, axis=1))
+
+
+def test_too_many_given_steps_for_the_graduation_are_refused_with_fewer_steps_advised() -> None:
+    # 2 mm of lengthening in 10 adjustments is 0.2 mm of strut each, under the 0.5 mm
+    # graduation: some adjustments would change no reading even at one a day.
+    with pytest.raises(GraduationError) as info:
+        plan_correction(
+            FRAME,
+            _case1(e_z_mm=-2.0),
+            CorrectionOptions(
+                steps=10,
+                adjustments_per_day=1,
+                catalogue=GENERIC,
+                count_assembly_modes=False,
+                uncertainty_trials=0,
+            ),
+        )
+    assert "give fewer steps" in info.value.reason
