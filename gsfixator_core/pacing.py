@@ -256,9 +256,7 @@ def fewest_days(
             works = None
             for k_fewer in range(k - 1, 0, -1):
                 try:
-                    slower = fewest_days(
-                        frame, mounting, options, start, points, calendar, k_fewer
-                    )
+                    slower = fewest_days(frame, mounting, options, start, points, calendar, k_fewer)
                 except RateLimitError:
                     continue
                 # advised only if it would then plan: no adjustment without a reading change
