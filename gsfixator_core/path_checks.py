@@ -181,15 +181,21 @@ def segment_distances_mm(
 
 
 def strut_clearance_mm(
-    frame: Frame, position_mm: FloatArray, rotation: FloatArray
+    frame: Frame, position_mm: FloatArray, rotation: FloatArray, joint_length_mm: float = 0.0
 ) -> tuple[FloatArray, FloatArray]:
-    """Smallest distance between the axes of struts that share no joint, at each pose.
+    """Smallest distance between the axes of the bodies of struts that share no joint, at
+    each pose.
 
     Parameters
     ----------
     frame : Frame
     position_mm : ndarray, shape (n, 3)
     rotation : ndarray, shape (n, 3, 3)
+    joint_length_mm : float
+        Where each body begins, from each joint centre along the strut, mm (at most 45 % of
+        the strut's length): the slimmer joints of struts on neighbouring holes of a 6-6
+        frame meet closer than the bodies' diameter by design, while bodies that cross
+        still count.
 
     Returns
     -------
@@ -200,9 +206,12 @@ def strut_clearance_mm(
     """
     pairs = np.array(independent_strut_pairs(frame))
     prox = np.broadcast_to(frame.strut_proximal_mm, (position_mm.shape[0], 6, 3))
-    dist = prox + frame.strut_vectors_mm(position_mm, rotation)
+    vectors = frame.strut_vectors_mm(position_mm, rotation)
+    length = np.linalg.norm(vectors, axis=-1, keepdims=True)
+    inset = np.minimum(joint_length_mm, 0.45 * length) * vectors / length
+    start, end = prox + inset, prox + vectors - inset
     d = segment_distances_mm(
-        prox[:, pairs[:, 0]], dist[:, pairs[:, 0]], prox[:, pairs[:, 1]], dist[:, pairs[:, 1]]
+        start[:, pairs[:, 0]], end[:, pairs[:, 0]], start[:, pairs[:, 1]], end[:, pairs[:, 1]]
     )
     worst = np.argmin(d, axis=1)
     return d[np.arange(d.shape[0]), worst], pairs[worst] + 1

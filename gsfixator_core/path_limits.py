@@ -95,7 +95,8 @@ def path_report(
         mounting.distal_bone_rotation(r)[:, :, 2],
         bone_diameter_mm,
     )
-    clearance, pair = strut_clearance_mm(frame, p, r)
+    joint_length = 0.0 if catalogue is None else catalogue.joint_length_mm
+    clearance, pair = strut_clearance_mm(frame, p, r, joint_length)
     near = np.zeros((n1, 6), dtype=bool)
     if catalogue is not None and delivery.struts is not None:
         idx = delivery.struts.size_index
@@ -170,11 +171,16 @@ def path_verdicts(
         "strut_clearance_mm": float(clear[step]),
         "strut_diameter_mm": catalogue.diameter_mm,
     }
+    bodies = (
+        f" (their bodies, from {catalogue.joint_length_mm:g} mm of each joint)"
+        if catalogue.joint_length_mm > 0
+        else ""
+    )
     if clear[step] < catalogue.diameter_mm:
         raise StrutCollisionError(
             f"at {step_names[step]} struts {a} and {b} come {clear[step]:.1f} mm apart, axis "
-            f"to axis, less than their {catalogue.diameter_mm:g} mm diameter: they would "
-            "collide; choose other ring holes or another ring rotation",
+            f"to axis{bodies}, less than their {catalogue.diameter_mm:g} mm diameter: they "
+            "would collide; choose other ring holes or another ring rotation",
             field="frame",
             values=values,
         )
@@ -183,8 +189,8 @@ def path_verdicts(
             PlanWarning(
                 "struts_close",
                 f"at {step_names[step]} struts {a} and {b} pass {clear[step]:.1f} mm apart, "
-                f"axis to axis ({catalogue.diameter_mm:g} mm diameter): check they clear each "
-                "other",
+                f"axis to axis{bodies} ({catalogue.diameter_mm:g} mm diameter): check they "
+                "clear each other",
                 values,
             )
         )

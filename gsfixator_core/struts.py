@@ -69,6 +69,10 @@ class StrutCatalogue:
         Outer diameter of a strut body, mm: two strut axes closer than this collide.
     max_joint_angle_deg : float
         Largest angle between a strut and its ring's normal its joints allow, deg.
+    joint_length_mm : float
+        Length along a strut from each joint centre to where its body (``diameter_mm``)
+        begins, mm: the joint and its bolt are slimmer than the body, so two struts on
+        neighbouring ring holes may lie closer than ``diameter_mm`` there by design.
     strut_colours : tuple of 6 str
         Colour word of the clip of each strut number 1-6 (``STRUT_COLOURS`` by default).
     """
@@ -78,6 +82,7 @@ class StrutCatalogue:
     diameter_mm: float = 14.0
     max_joint_angle_deg: float = 55.0
     strut_colours: tuple[str, ...] = STRUT_COLOURS
+    joint_length_mm: float = 0.0
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> StrutCatalogue:
@@ -117,6 +122,7 @@ class StrutCatalogue:
         try:
             diameter = float(data.get("diameter_mm", 14.0))
             max_angle = float(data.get("max_joint_angle_deg", 55.0))
+            joint_length = float(data.get("joint_length_mm", 0.0))
             colours = tuple(str(c) for c in data.get("strut_colours", STRUT_COLOURS))
         except (TypeError, ValueError) as exc:
             raise InvalidInputError(
@@ -132,6 +138,11 @@ class StrutCatalogue:
                 "a strut catalogue's max_joint_angle_deg must lie between 0 and 90 deg",
                 field="strut_catalogue",
             )
+        if not (np.isfinite(joint_length) and 0 <= joint_length < 100):
+            raise InvalidInputError(
+                "a strut catalogue's joint_length_mm must lie between 0 and 100 mm",
+                field="strut_catalogue",
+            )
         if len(colours) != 6 or not all(c.strip() for c in colours):
             raise InvalidInputError(
                 "a strut catalogue's strut_colours names six colours, one per strut number",
@@ -143,6 +154,7 @@ class StrutCatalogue:
             diameter_mm=diameter,
             max_joint_angle_deg=max_angle,
             strut_colours=colours,
+            joint_length_mm=joint_length,
         )
 
     @classmethod

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
-from gsfixator_core import Frame
+from gsfixator_core import CorrectionOptions, Frame, Measurements, StrutCatalogue, plan_correction
+from gsfixator_core.errors import StrutCollisionError
 from gsfixator_core.path_checks import (
     bone_end_separation_mm,
     cortex_points_mm,
@@ -121,3 +124,70 @@ def test_bone_end_separation_mixes_slid_and_facing_steps_in_one_batch() -> None:
     assert got[0] == pytest.approx(4.0, abs=1e-9)
     assert got[1] == pytest.approx(np.hypot(10.0, 2.0), abs=0.2)
     assert got[2] == pytest.approx(-3.0, abs=1e-9)
+
+
+def _split_frame(gap_mm: float) -> Frame:
+    """The 170 mm 3-3 frame with each shared joint split into two holes ``gap_mm`` apart along
+    its ring, each strut keeping the hole on the side its other end lies (struts diverge)."""
+    base = Frame.from_triangles([170.0] * 3, [170.0] * 3)
+
+    def holes(joints: np.ndarray, index: tuple[int, ...], other: np.ndarray) -> np.ndarray:
+        out = []
+        for k, j in enumerate(index):
+            tangent = np.cross([0.0, 0.0, 1.0], joints[j])
+            tangent /= np.linalg.norm(tangent)
+            side = np.sign(np.dot(other[k] - joints[j], tangent))
+            out.append(joints[j] + side * 0.5 * gap_mm * tangent)
+        return np.array(out)
+
+    prox, dist = base.strut_proximal_mm, base.strut_distal_mm
+    return Frame.from_joints(
+        holes(base.proximal_joints_mm, base.strut_proximal_index, dist),
+        holes(base.distal_joints_mm, base.strut_distal_index, prox),
+    )
+
+
+def test_clearance_is_measured_between_the_bodies_beyond_the_joints() -> None:
+    # Brute force: points along each strut's body (from joint_length of each joint centre),
+    # every pair of the fifteen, nearest distance.
+    frame = _split_frame(12.0)
+    pose_p, pose_r = np.array([[0.0, 0.0, 150.0]]), np.eye(3)[None]
+    prox = frame.strut_proximal_mm
+    vec = frame.strut_vectors_mm(pose_p[0], pose_r[0])
+    for joint_length in (0.0, 20.0):
+        clearance, _ = strut_clearance_mm(frame, pose_p, pose_r, joint_length)
+        brute = np.inf
+        for i, j in independent_strut_pairs(frame):
+            bodies = []
+            for k in (i, j):
+                length = np.linalg.norm(vec[k])
+                s = np.linspace(joint_length, length - joint_length, 801) / length
+                bodies.append(prox[k] + s[:, None] * vec[k])
+            brute = min(
+                brute, np.min(np.linalg.norm(bodies[0][:, None] - bodies[1][None], axis=-1))
+            )
+        assert clearance[0] <= brute + 1e-9
+        assert clearance[0] == pytest.approx(brute, abs=0.2)
+    # The whole joint-to-joint axes come closer than the generic 14 mm body diameter (near
+    # the neighbouring holes); the bodies do not.
+    assert strut_clearance_mm(frame, pose_p, pose_r)[0][0] < 14.0
+    assert strut_clearance_mm(frame, pose_p, pose_r, 20.0)[0][0] > 14.0
+
+
+def test_a_6_6_frame_on_neighbouring_holes_plans_and_crossed_struts_are_refused() -> None:
+    catalogue = StrutCatalogue.from_file(
+        Path(__file__).parents[2] / "gsfixator_core" / "data" / "generic_struts.json"
+    )
+    m = Measurements(
+        mounting_case=1, b_mm=150.0, c_L_mm=120.0, q_x_mm=0.0, q_y_mm=0.0, r_x_mm=0.0,
+        r_y_mm=0.0, delta_0_deg=60.0, beta_AP_deg=0.0, beta_L_deg=0.0, delta_Ax_deg=0.0,
+        e_x_mm=0.0, e_y_mm=0.0, e_z_mm=-10.0, bone_diameter_mm=30.0,
+    )  # fmt: skip
+    options = CorrectionOptions(
+        catalogue=catalogue, count_assembly_modes=False, uncertainty_trials=0
+    )
+    plan = plan_correction(_split_frame(12.0), m, options)
+    assert all(w.code != "struts_close" for w in plan.warnings)
+    # Each strut on the hole on the far side: the struts of a former pair cross mid-way.
+    with pytest.raises(StrutCollisionError):
+        plan_correction(_split_frame(-12.0), m, options)
