@@ -391,7 +391,10 @@ class Step(OutputModel):
     )
     strut_clearance_mm: FiniteFloat | None = Field(
         None,
-        description="Smallest distance between the axes of two struts that share no joint, mm.",
+        description=(
+            "Smallest distance between the axes of the bodies of two struts that share no "
+            "joint (from the catalogue's joint_length_mm of each joint centre), mm."
+        ),
     )
     max_joint_angle_deg: FiniteFloat | None = Field(
         None, description="Largest angle between a strut and its ring's normal, deg."
