@@ -32,39 +32,19 @@ from fastapi.testclient import TestClient
 
 from service.app import create_app
 from service.db import migrate
-from service.examples import paper_example_request
+from service.examples import clinic_tibia_request, paper_example_request
 from service.settings import Settings
 
 DOCS = Path(__file__).resolve().parent
 
-TIBIA: dict[str, Any] = {
-    "patient_ref": "EXAMPLE-TIBIA",
-    "frame": {"proximal_ring_sides_mm": [170, 170, 170], "distal_ring_sides_mm": [170, 170, 170]},
-    "mounting_case": 1,
-    "deformity": {
-        "side": "right",
-        "bone": "tibia",
-        "a1_direction": "anterior",
-        "coronal_angulation": {"deg": 10, "type": "varus"},
-        "axial_translation": {"mm": 15, "type": "short"},
-    },
-    "measurements": {
-        "b_mm": 150,
-        "c_L_mm": 120,
-        "q_x_mm": 0,
-        "q_y_mm": 0,
-        "r_x_mm": 0,
-        "r_y_mm": 0,
-        "delta_0_deg": 60,
-        "bone_diameter_mm": 28,
-    },
-    "correction": {"start_date": "2027-01-04", "latency_days": 7, "checkup_every_days": 7},
-    "clinic": {
+TIBIA: dict[str, Any] = clinic_tibia_request(
+    patient_ref="EXAMPLE-TIBIA",
+    clinic={
         "name": "Limb Reconstruction Unit",
         "phone": "0100 000 0000",
         "surgeon": "the operating surgeon",
     },
-}
+)
 
 EXAMPLE_2 = paper_example_request(
     2,

@@ -12,11 +12,13 @@ import copy
 from typing import Any, Final
 
 __all__ = [
+    "CLINIC_TIBIA_REQUEST",
     "PAPER_CORRECTION",
     "PAPER_EXAMPLES",
     "PAPER_FRAME",
     "SAFE_PAPER_DEFORMITY",
     "SAFE_REQUEST",
+    "clinic_tibia_request",
     "paper_example_request",
     "safe_request",
 ]
@@ -155,6 +157,48 @@ def safe_request(
         del body["deformity"]
         body["measurements"].update(SAFE_PAPER_DEFORMITY)
     return body
+
+
+#: A right tibia as a clinic plans it: 170 mm rings, 10 deg varus and 15 mm short in clinical
+#: terms, a 28 mm bone, a week's latency, check-ups every week and the clinic block of the
+#: patient's sheet. The prescriptions shown in the documentation and their tests use it.
+CLINIC_TIBIA_REQUEST: Final[dict[str, Any]] = {
+    "patient_ref": "clinic-tibia",
+    "frame": {
+        "proximal_ring_sides_mm": [170, 170, 170],
+        "distal_ring_sides_mm": [170, 170, 170],
+    },
+    "mounting_case": 1,
+    "deformity": {
+        "side": "right",
+        "bone": "tibia",
+        "a1_direction": "anterior",
+        "coronal_angulation": {"deg": 10, "type": "varus"},
+        "axial_translation": {"mm": 15, "type": "short"},
+    },
+    "measurements": {
+        "b_mm": 150,
+        "c_L_mm": 120,
+        "q_x_mm": 0,
+        "q_y_mm": 0,
+        "r_x_mm": 0,
+        "r_y_mm": 0,
+        "delta_0_deg": 60,
+        "bone_diameter_mm": 28,
+    },
+    "correction": {"start_date": "2027-01-04", "latency_days": 7, "checkup_every_days": 7},
+    "clinic": {
+        "name": "Limb Reconstruction Unit",
+        "phone": "+44 20 7946 0000",
+        "surgeon": "Ms A. Surgeon",
+    },
+}
+
+
+def clinic_tibia_request(*, patient_ref: str, **changes: Any) -> dict[str, Any]:
+    """``CLINIC_TIBIA_REQUEST`` for ``patient_ref``, top-level members replaced by
+    ``changes`` (a fresh dict each call: callers may change it)."""
+    return {**copy.deepcopy(CLINIC_TIBIA_REQUEST), "patient_ref": patient_ref, **changes}
 
 
 def paper_example_request(

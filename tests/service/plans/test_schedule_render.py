@@ -30,7 +30,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
-from service.examples import paper_example_request
+from service.examples import clinic_tibia_request, paper_example_request
 from service.problems import PROBLEM_JSON
 from service.render.csv import HEADER
 from service.render.html import render_html
@@ -103,38 +103,7 @@ def example2_request(patient_ref: str, **correction: Any) -> dict[str, Any]:
 
 def tibia_request(patient_ref: str, **changes: Any) -> dict[str, Any]:
     """A right tibia in clinical terms: 170 mm rings, 10 deg varus, 15 mm short."""
-    return {
-        "patient_ref": patient_ref,
-        "frame": {
-            "proximal_ring_sides_mm": [170, 170, 170],
-            "distal_ring_sides_mm": [170, 170, 170],
-        },
-        "mounting_case": 1,
-        "deformity": {
-            "side": "right",
-            "bone": "tibia",
-            "a1_direction": "anterior",
-            "coronal_angulation": {"deg": 10, "type": "varus"},
-            "axial_translation": {"mm": 15, "type": "short"},
-        },
-        "measurements": {
-            "b_mm": 150,
-            "c_L_mm": 120,
-            "q_x_mm": 0,
-            "q_y_mm": 0,
-            "r_x_mm": 0,
-            "r_y_mm": 0,
-            "delta_0_deg": 60,
-            "bone_diameter_mm": 28,
-        },
-        "correction": {"start_date": "2027-01-04", "latency_days": 7, "checkup_every_days": 7},
-        "clinic": {
-            "name": "Limb Reconstruction Unit",
-            "phone": "+44 20 7946 0000",
-            "surgeon": "Ms A. Surgeon",
-        },
-        **changes,
-    }
+    return clinic_tibia_request(patient_ref=patient_ref, **changes)
 
 
 def plain_date(iso: str) -> str:
