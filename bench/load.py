@@ -14,8 +14,10 @@ each scenario for ``--duration`` seconds (at most ``--max-requests`` requests):
 
 - closed loop, ``--clients`` keep-alive connections that each send the next request when the
   last is answered: ``GET /livez`` (the trivial endpoint of the same app), ``POST /v1/plans``
-  (every body differs: patient, offsets; no cache could help), the same with an
-  ``Idempotency-Key`` each, and ``GET /v1/plans/{id}/schedule`` with ``Accept: text/html``
+  (every body differs: patient, offsets; no cache could help) with the uncertainty's
+  ``--uncertainty-trials`` Monte Carlo trials (1000, the service's default) and with it off
+  (``uncertainty_trials: 0``), the same with an ``Idempotency-Key`` each, and
+  ``GET /v1/plans/{id}/schedule`` with ``Accept: text/html``
   (rotating over stored plans);
 - open loop: ``POST /v1/plans`` offered at ``--rate`` plans/s as Poisson arrivals (exponential
   gaps drawn in advance), each sent at its scheduled time whatever is still unanswered, its
@@ -24,7 +26,7 @@ each scenario for ``--duration`` seconds (at most ``--max-requests`` requests):
 
 It prints requests/s, p50/p99 latency and errors of each, the closed-loop ones with their
 ratio to ``/livez``, the open loop with the generator's own send lag, then the targets
-(>= 200 plans/s, p99 < 50 ms at 16 clients).
+(>= 200 plans/s with 16 closed-loop clients; p99 < 50 ms open loop at ``--rate``).
 
 The closed-loop generator is ``wrk`` (``apt-get install wrk``; Lua scripts vary the bodies) or,
 when it is missing (or ``--client python``), a small asyncio HTTP/1.1 client in this process,
@@ -157,18 +159,19 @@ def _lua_string(text: str) -> str:
 UNCERTAINTY_TRIALS = 1000
 
 
-def plan_correction(steps: int) -> dict[str, Any]:
+def plan_correction(steps: int, trials: int | None = None) -> dict[str, Any]:
     """The correction of every benchmark plan: the paper's Example 1 in ``steps`` adjustments,
-    with the overrides its small rings need (``PAPER_CORRECTION``), and the uncertainty's
-    trials as asked."""
-    return {**PAPER_CORRECTION, "steps": steps, "uncertainty_trials": UNCERTAINTY_TRIALS}
+    with the overrides its small rings need (``PAPER_CORRECTION``), and ``trials`` Monte Carlo
+    trials of its uncertainty (``UNCERTAINTY_TRIALS`` when ``None``)."""
+    trials = UNCERTAINTY_TRIALS if trials is None else trials
+    return {**PAPER_CORRECTION, "steps": steps, "uncertainty_trials": trials}
 
 
-def plan_template(steps: int) -> str:
+def plan_template(steps: int, trials: int | None = None) -> str:
     """Example 1 as a format string: patient (run, thread, counter) and e_x, e_y, e_z vary."""
     body = example_request(patient_ref="MRN-load-{run}-{tid}-{n}")
     body["measurements"].update(e_x_mm=0.0, e_y_mm=0.0, e_z_mm=0.0)
-    body["correction"] = plan_correction(steps)
+    body["correction"] = plan_correction(steps, trials)
     text = json.dumps(body, separators=(",", ":")).replace("%", "%%")
     text = text.replace("{run}-{tid}-{n}", "%s-%d-%d")
     for name in ("e_x_mm", "e_y_mm", "e_z_mm"):
@@ -222,6 +225,8 @@ class Scenario:
     key: str
     extra: str = "-"
     open_loop: bool = False
+    #: POST scenarios: Monte Carlo trials of each plan's uncertainty (None: --uncertainty-trials)
+    trials: int | None = None
     # for the Python client: (client number, request number) -> body, headers, path
     body: Callable[[int, int], bytes] | None = None
     headers: Callable[[int, int], dict[str, str]] | None = None
@@ -235,7 +240,7 @@ def run_wrk(
     scenario: Scenario, port: int, args: argparse.Namespace, directory: Path, steps: int
 ) -> Result:
     if scenario.method == "POST":
-        script = _WRK_COMMON + _WRK_POST % _lua_string(plan_template(steps))
+        script = _WRK_COMMON + _WRK_POST % _lua_string(plan_template(steps, scenario.trials))
     else:
         script = _WRK_COMMON + _WRK_GET
     path = directory / f"{scenario.name.replace(' ', '_').replace('/', '_')}.lua"
@@ -498,7 +503,6 @@ def run_open(scenario: Scenario, port: int, args: argparse.Namespace) -> Result:
 
 def python_scenarios(scenarios: list[Scenario], steps: int, plan_ids: Sequence[str]) -> None:
     """Give the scenarios what the Python client needs (bodies, headers, paths)."""
-    template = plan_template(steps)
     rng = random.Random()
     run = os.urandom(4).hex()
     for scenario in scenarios:
@@ -509,8 +513,9 @@ def python_scenarios(scenarios: list[Scenario], steps: int, plan_ids: Sequence[s
 
         if scenario.method == "POST":
             idempotent = scenario.extra == "idempotent"
+            template = plan_template(steps, scenario.trials)
 
-            def body(tid: int, n: int) -> bytes:
+            def body(tid: int, n: int, template: str = template) -> bytes:
                 values = (run, tid, n, -25.9 + rng.uniform(-1, 1), -17 + rng.uniform(-1, 1), 2.1)
                 return (template % values).encode()
 
@@ -616,15 +621,23 @@ def report(results: list[Result]) -> None:
         )
     if opened:
         print("  (latency from each request's scheduled time to the end of its answer)")
-    plans = next((r for r in results if r.name == "POST /v1/plans"), None)
-    if plans is None:
-        return
+    # Throughput is judged closed loop, latency open loop below saturation (a closed loop's
+    # mean latency is only clients / throughput).
     print()
-    for what, met, value in (
-        (f">= {TARGET_PLANS_PER_S:g} plans/s", plans.rps >= TARGET_PLANS_PER_S, f"{plans.rps:.1f}"),
-        (f"p99 < {TARGET_P99_MS:g} ms", plans.p99_ms < TARGET_P99_MS, f"{plans.p99_ms:.1f} ms"),
-    ):
-        print(f"target POST /v1/plans {what}: {'MET' if met else 'NOT MET'} ({value})")
+    for r in results:
+        if r.name.startswith("POST /v1/plans (") and r.offered_rps is None:
+            met = r.rps >= TARGET_PLANS_PER_S
+            print(
+                f"target {r.name} >= {TARGET_PLANS_PER_S:g} plans/s closed loop: "
+                f"{'MET' if met else 'NOT MET'} ({r.rps:.1f})"
+            )
+        if r.offered_rps is not None:
+            met = r.p99_ms < TARGET_P99_MS and r.requests == r.scheduled
+            print(
+                f"target {r.name} p99 < {TARGET_P99_MS:g} ms, every request answered: "
+                f"{'MET' if met else 'NOT MET'} ({r.p99_ms:.1f} ms, {r.requests} of "
+                f"{r.scheduled})"
+            )
 
 
 # --- profile --------------------------------------------------------------------------------
@@ -823,8 +836,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--client", choices=("auto", "wrk", "python"), default="auto")
     parser.add_argument(
         "--scenarios",
-        default="plans,idempotent,schedule,open",
-        help="besides livez (always first): any of plans, idempotent, schedule, open",
+        default="plans,plans-certain,idempotent,schedule,open",
+        help="besides livez (always first): any of plans, plans-certain (the uncertainty "
+        "off), idempotent, schedule, open",
     )
     parser.add_argument(
         "--rate", type=float, default=100.0, help="open loop: plans offered per second (100)"
@@ -856,8 +870,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 0 <= args.open_grace <= 60:
         parser.error("--open-grace must be 0-60 s")
     wanted = [name.strip() for name in args.scenarios.split(",") if name.strip()]
-    if not set(wanted) <= {"plans", "idempotent", "schedule", "open"}:
-        parser.error("--scenarios takes plans, idempotent, schedule, open")
+    if not set(wanted) <= {"plans", "plans-certain", "idempotent", "schedule", "open"}:
+        parser.error("--scenarios takes plans, plans-certain, idempotent, schedule, open")
     if args.profile and "plans" not in wanted:
         wanted.insert(0, "plans")
     if args.client == "auto":
@@ -885,7 +899,15 @@ def measure(args: argparse.Namespace, wanted: list[str], directory: Path) -> int
     with server:
         plan_ids = seed_plans(server, integration, 20, args.steps)
         available = {
-            "plans": Scenario("POST /v1/plans", "POST", "/v1/plans", integration),
+            "plans": Scenario(
+                f"POST /v1/plans ({args.uncertainty_trials} trials)",
+                "POST",
+                "/v1/plans",
+                integration,
+            ),
+            "plans-certain": Scenario(
+                "POST /v1/plans (uncertainty off)", "POST", "/v1/plans", integration, trials=0
+            ),
             "idempotent": Scenario(
                 "POST /v1/plans + Idempotency-Key", "POST", "/v1/plans", integration, "idempotent"
             ),
