@@ -163,19 +163,8 @@ def safe_request(
 #: terms, a 28 mm bone, a week's latency, check-ups every week and the clinic block of the
 #: patient's sheet. The prescriptions shown in the documentation and their tests use it.
 CLINIC_TIBIA_REQUEST: Final[dict[str, Any]] = {
+    **copy.deepcopy(SAFE_REQUEST),  # its frame and deformity
     "patient_ref": "clinic-tibia",
-    "frame": {
-        "proximal_ring_sides_mm": [170, 170, 170],
-        "distal_ring_sides_mm": [170, 170, 170],
-    },
-    "mounting_case": 1,
-    "deformity": {
-        "side": "right",
-        "bone": "tibia",
-        "a1_direction": "anterior",
-        "coronal_angulation": {"deg": 10, "type": "varus"},
-        "axial_translation": {"mm": 15, "type": "short"},
-    },
     "measurements": {
         "b_mm": 150,
         "c_L_mm": 120,
