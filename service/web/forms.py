@@ -10,8 +10,16 @@ the field (or fieldset) its pointer names. A new part of the request (a ``deform
 clinical terms, say) is a new :class:`Section` whose fields carry its pointers; nothing else
 changes.
 
+A section may offer a :class:`Choice` between forms of one part of the request (the frame as
+ring triangles or as six joints; the deformity in clinical terms or as the paper's six
+measurements): its groups name the option they belong to (``Group.when``), and only the
+chosen option's fields are read, whatever else was posted (without script every field is
+shown; the choice decides).
+
 The measurement fields are read from the :class:`~service.schemas.Measurements` model (its
-descriptions are their help), with the mounting cases that use each one (``REQUIRED``).
+descriptions are their help), with the mounting cases that use each one (``REQUIRED``); the
+deformity's from the :class:`~service.schemas.deformity.Deformity` model (its fields, their
+allowed words and their descriptions).
 """
 
 from __future__ import annotations
@@ -19,20 +27,26 @@ from __future__ import annotations
 import datetime as dt
 import json
 import re
+import types
+import typing
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Final, Literal
 
-from pydantic import ValidationError
+from pydantic import BaseModel, ValidationError
 
 from gsfixator_core.errors import FixatorError
 from service.problems import fixator_problem, validation_problem
 from service.schemas import REQUIRED, Measurements, PlanRequest
+from service.schemas.deformity import Deformity
+from service.schemas.measurements import DEFORMITY_FIELDS
 from service.schemas.plan import MAX_STRUCTURES
 
 __all__ = [
+    "DEFORMITY_KINDS",
     "FRAME_KINDS",
     "STRUCTURE_ROWS",
+    "Choice",
     "Field",
     "FieldError",
     "Group",
@@ -42,6 +56,7 @@ __all__ = [
     "fixator_errors",
     "form_values",
     "in_form_rows",
+    "new_plan_values",
     "parse_field",
     "place_errors",
     "plan_form",
@@ -54,6 +69,22 @@ Kind = Literal["text", "number", "integer", "date", "choice", "radio"]
 
 #: The two ways of giving a frame, as the form's ``frame_kind`` field names them.
 FRAME_KINDS: Final = {"triangles": "Ring triangles (3-3 frame)", "joints": "Six joints (6-6 frame)"}
+#: The two ways of giving the deformity, as the form's ``deformity_kind`` field names them.
+DEFORMITY_KINDS: Final = {
+    "clinical": "In clinical terms: side, bone, angulations, rotation and translations",
+    "paper": "As the paper's radiographic angles and offsets "
+    "(beta_AP, beta_L, delta_Ax, e_x, e_y, e_z)",
+}
+_DEFORMITY: Final = "/deformity"
+#: The parts of a clinical deformity, each a fieldset of its size and its direction.
+_DEFORMITY_PARTS: Final = (
+    "coronal_angulation",
+    "sagittal_angulation",
+    "axial_rotation",
+    "coronal_translation",
+    "sagittal_translation",
+    "axial_translation",
+)
 #: Rows of the structures-at-risk table (blank rows are left out of the request).
 STRUCTURE_ROWS: Final = min(4, MAX_STRUCTURES)
 _STRUCTURES: Final = "/correction/structures_at_risk"
@@ -111,6 +142,24 @@ class Group:
     """A row of a table of like groups (the structures at risk)."""
     always: bool = False
     """Send the object at ``pointer`` even when every field is blank (all defaults)."""
+    when: str = ""
+    """The option of its section's :class:`Choice` it belongs to (``""``: always read)."""
+
+
+@dataclass(frozen=True)
+class Choice:
+    """A radio choice between forms of one part of the request: a form field that is not
+    part of the request (``name`` is no pointer), whose value says which groups are read."""
+
+    name: str
+    legend: str
+    options: Mapping[str, str]
+    default: str
+
+    def chosen(self, posted: Mapping[str, str]) -> str:
+        """The option posted, or the default (for none or an unknown one)."""
+        value = posted.get(self.name, "")
+        return value if value in self.options else self.default
 
 
 @dataclass(frozen=True)
@@ -121,6 +170,12 @@ class Section:
     groups: tuple[Group, ...]
     pointer: str = ""
     note: str = ""
+    choice: Choice | None = None
+
+    def read(self, group: Group, posted: Mapping[str, str]) -> bool:
+        """Whether ``group``'s fields are read from ``posted``: it belongs to no option, or to
+        the one chosen."""
+        return not group.when or self.choice is None or group.when == self.choice.chosen(posted)
 
 
 @dataclass(frozen=True)
@@ -185,9 +240,13 @@ def _unit(name: str) -> str:
     return ""
 
 
-def _measurement_fields() -> tuple[Field, ...]:
+def _measurement_fields(*, deformity: bool) -> tuple[Field, ...]:
+    """The measurement fields: the six a clinical deformity replaces (``deformity``), or the
+    others."""
     fields = []
     for name, info in Measurements.model_fields.items():
+        if (name in DEFORMITY_FIELDS) != deformity:
+            continue
         cases = tuple(
             case
             for case, needed in REQUIRED.items()
@@ -204,6 +263,121 @@ def _measurement_fields() -> tuple[Field, ...]:
             )
         )
     return tuple(fields)
+
+
+def _words(annotation: Any) -> tuple[str, ...]:
+    """The words a ``Literal`` annotation allows (inside an optional, too), in its order."""
+    if typing.get_origin(annotation) is Literal:
+        return tuple(str(value) for value in typing.get_args(annotation))
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        return tuple(word for arg in typing.get_args(annotation) for word in _words(arg))
+    return ()
+
+
+def _model_of(annotation: Any) -> type[BaseModel]:
+    """The model of an optional part (``CoronalAngulation | None`` -> ``CoronalAngulation``)."""
+    for arg in typing.get_args(annotation):
+        if isinstance(arg, type) and issubclass(arg, BaseModel):
+            return arg
+    raise TypeError(f"no model in {annotation!r}")
+
+
+def _word_choices(annotation: Any, blank: str) -> tuple[tuple[str, str], ...]:
+    """A select's options: ``blank`` (not given) first, then the words the model allows."""
+    return (("", blank), *((word, word) for word in _words(annotation)))
+
+
+def _limb_group() -> Group:
+    """Side, bone and where A1 points; its errors of the whole deformity (one of A1's two
+    forms) are shown at its fieldset."""
+    model = Deformity.model_fields
+    labels = {
+        "side": ("Side", "choose"),
+        "bone": ("Bone", "choose"),
+        "a1_direction": ("Where joint A1 points", "not given (an angle below)"),
+    }
+    fields = [
+        Field(
+            f"{_DEFORMITY}/{name}",
+            label,
+            kind="choice",
+            choices=_word_choices(model[name].annotation, blank),
+            help=model[name].description or "",
+        )
+        for name, (label, blank) in labels.items()
+    ]
+    fields.append(
+        Field(
+            f"{_DEFORMITY}/a1_angle_deg",
+            "A1 angle from anterior",
+            unit="deg",
+            placeholder="a ring turned between them",
+            help=model["a1_angle_deg"].description or "",
+        )
+    )
+    return Group(
+        "Limb and ring",
+        tuple(fields),
+        pointer=_DEFORMITY,
+        kind="deformity-clinical",
+        # a clinical deformity left blank is sent empty, so that its own fields say what is
+        # missing (rather than the paper's measurements, which are not on show)
+        always=True,
+        when="clinical",
+    )
+
+
+def _part_group(name: str) -> Group:
+    """One part of a clinical deformity: its size and its direction (blank: not given)."""
+    part = _model_of(Deformity.model_fields[name].annotation)
+    size_name = "deg" if "deg" in part.model_fields else "mm"
+    size, kind = part.model_fields[size_name], part.model_fields["type"]
+    legend = name.replace("_", " ").capitalize()
+    words = _words(kind.annotation)
+    return Group(
+        legend,
+        (
+            Field(
+                f"{_DEFORMITY}/{name}/{size_name}",
+                legend,
+                unit=size_name,
+                help=size.description or "",
+            ),
+            Field(
+                f"{_DEFORMITY}/{name}/type",
+                " or ".join(words).capitalize(),
+                kind="choice",
+                choices=_word_choices(kind.annotation, "not given"),
+                help=kind.description or "",
+            ),
+        ),
+        pointer=f"{_DEFORMITY}/{name}",
+        note=(part.__doc__ or "").strip(),
+        kind="deformity-clinical",
+        when="clinical",
+    )
+
+
+def _deformity_section() -> Section:
+    """The deformity, in clinical terms or as the paper's six measurements."""
+    return Section(
+        "Deformity",
+        (
+            _limb_group(),
+            *(_part_group(name) for name in _DEFORMITY_PARTS),
+            Group(
+                "The paper's radiographic angles and offsets",
+                _measurement_fields(deformity=True),
+                kind="deformity-paper",
+                note="The distal fragment against the proximal fragment in the proximal ring "
+                "frame Gxyz (docs/conventions.md).",
+                when="paper",
+            ),
+        ),
+        note="The distal (moving) fragment relative to the proximal (reference) fragment; a "
+        "part left blank is zero.",
+        choice=Choice("deformity_kind", "How the deformity is given", DEFORMITY_KINDS, "clinical"),
+    )
 
 
 def _joint_fields(ring: str, frame_of: str) -> tuple[Field, ...]:
@@ -286,6 +460,7 @@ def plan_form(*, revision: bool = False) -> PlanForm:
                 ),
                 kind="frame-triangles",
                 note="Side lengths of the joint triangles on each ring.",
+                when="triangles",
             ),
             Group(
                 "Six joints (6-6 frame)",
@@ -296,9 +471,11 @@ def plan_form(*, revision: bool = False) -> PlanForm:
                 pointer="/frame/proximal_joints_mm",
                 kind="frame-joints",
                 note="Joint centres of struts 1-6 on each ring.",
+                when="joints",
             ),
         ),
         pointer="/frame",
+        choice=Choice("frame_kind", "How the frame is given", FRAME_KINDS, "triangles"),
     )
     mounting = Section(
         "Mounting and measurements",
@@ -320,7 +497,7 @@ def plan_form(*, revision: bool = False) -> PlanForm:
             ),
             Group(
                 "Measurements",
-                _measurement_fields(),
+                _measurement_fields(deformity=False),
                 pointer="/measurements",
                 note="Radiographic and clinical measurements; the mounting case says which.",
             ),
@@ -397,7 +574,10 @@ def plan_form(*, revision: bool = False) -> PlanForm:
         note="Points whose speed is limited besides the distal fragment end; blank rows are "
         "left out.",
     )
-    return PlanForm((patient, frame, mounting, correction, structures), revision=revision)
+    return PlanForm(
+        (patient, frame, _deformity_section(), mounting, correction, structures),
+        revision=revision,
+    )
 
 
 # --- posted form -> request ---------------------------------------------------------------------
@@ -462,13 +642,10 @@ def request_data(
     one, a vector given in part; at the form's pointers), and which form row each structure
     at risk of the request came from."""
     out = _Posted()
-    kind = posted.get("frame_kind", "triangles")
     structure_index = 0
     for section in form.sections:
         for group in section.groups:
-            if group.kind == "frame-triangles" and kind != "triangles":
-                continue
-            if group.kind == "frame-joints" and kind != "joints":
+            if not section.read(group, posted):
                 continue
             if group.kind == "frame-joints":
                 _read_joints(group, posted, out)
@@ -533,16 +710,31 @@ def _read_joints(group: Group, posted: Mapping[str, str], out: _Posted) -> None:
 
 
 def validate(data: Mapping[str, Any]) -> tuple[PlanRequest | None, list[FieldError]]:
-    """The request, checked by the API's model; or its errors, at the API's pointers."""
+    """The request, checked by the API's model; or its errors, at the API's pointers.
+
+    When the request gives a deformity in clinical terms that is itself refused, the model
+    also misses the six paper measurements it would have given; those errors are left out,
+    since the form did not offer those fields (the deformity's own errors say what to fix).
+    """
     try:
         return PlanRequest.model_validate(dict(data)), []
     except ValidationError as exc:
         errors = [{**error, "loc": ("body", *error["loc"])} for error in exc.errors()]
         problem = validation_problem(errors)
+        unsent = _unsent_paper_measurements(data)
         return None, [
             FieldError(entry.get("pointer") or "", entry["detail"])
             for entry in problem.get("errors", [])
+            if (entry.get("pointer") or "") not in unsent
         ]
+
+
+def _unsent_paper_measurements(data: Mapping[str, Any]) -> frozenset[str]:
+    """The pointers of the paper's six measurements a clinical request does not hold."""
+    if "deformity" not in data:
+        return frozenset()
+    given = data.get("measurements") or {}
+    return frozenset(f"/measurements/{name}" for name in DEFORMITY_FIELDS if name not in given)
 
 
 def fixator_errors(exc: FixatorError) -> list[FieldError]:
@@ -620,7 +812,18 @@ def form_values(request: Mapping[str, Any]) -> dict[str, str]:
     walk(dict(request), "")
     frame = request.get("frame", {})
     values["frame_kind"] = "joints" if frame.get("proximal_joints_mm") else "triangles"
+    values["deformity_kind"] = "clinical" if request.get("deformity") else "paper"
     return values
+
+
+def new_plan_values() -> dict[str, str]:
+    """The field texts of a new plan's form: only the choices, at their defaults (a new plan
+    is given in clinical terms)."""
+    return {
+        section.choice.name: section.choice.default
+        for section in plan_form().sections
+        if section.choice is not None
+    }
 
 
 def _text(value: Any) -> str:

@@ -267,7 +267,7 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
 @router.get("/plans/new", name="web_new_plan")
 def new_plan(request: Request, caller: PlanFormReader) -> Response:
     """The form of a new plan."""
-    return _form_page(request, caller, forms.plan_form(), {"frame_kind": "triangles"}, None)
+    return _form_page(request, caller, forms.plan_form(), forms.new_plan_values(), None)
 
 
 @router.post("/plans/new", name="web_create_plan")
@@ -342,7 +342,6 @@ def _form_page(
         "parent": parent,
         "idempotency_key": idempotency_key or str(uuid.uuid4()),
         "preview": None if preview is None else _plan_context(preview),
-        "frame_kinds": forms.FRAME_KINDS,
         "action": f"{PREFIX}/plans/new"
         if parent is None
         else f"{PREFIX}/plans/{quote(parent.id, safe='')}/revise",

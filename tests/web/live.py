@@ -95,7 +95,9 @@ def sign_in(page: Any, base_url: str, key: str) -> None:
 def fill_plan_form(page: Any, request: Mapping[str, Any]) -> None:
     """Type a plan request into the planning form, field by field, as a person would."""
     values = forms.form_values(request)
+    # the choices first: they show (and enable) the fields of the options chosen
     page.check(f'input[name="frame_kind"][value="{values.pop("frame_kind")}"]')
+    page.check(f'input[name="deformity_kind"][value="{values.pop("deformity_kind")}"]')
     case = values.pop("/mounting_case", None)
     if case is not None:
         page.check(f'input[name="/mounting_case"][value="{case}"]')

@@ -1,6 +1,8 @@
-// The planning form: shows the fields of the frame form and of the mounting case chosen (the
-// others are hidden and not sent), and brings the error summary into focus. Without script
-// every field is shown, and the service ignores the frame form not chosen.
+// The planning form: shows the fields of the option chosen in each section's choice (the
+// frame as ring triangles or six joints, the deformity in clinical terms or as the paper's
+// measurements) and of the mounting case chosen; the others are hidden and not sent. It also
+// brings the error summary into focus. Without script every field is shown, and the service
+// reads only the options chosen.
 (function () {
   "use strict";
 
@@ -21,21 +23,31 @@
     return input ? input.value : null;
   }
 
+  var choices = [];
+  form.querySelectorAll("[data-choice]").forEach(function (group) {
+    var name = group.getAttribute("data-choice");
+    if (choices.indexOf(name) < 0) {
+      choices.push(name);
+    }
+  });
+
   function update() {
-    var kind = checked("frame_kind") || "triangles";
-    form.querySelectorAll("[data-frame-kind]").forEach(function (group) {
-      setEnabled(group, group.getAttribute("data-frame-kind") === kind);
+    form.querySelectorAll("[data-choice]").forEach(function (group) {
+      var chosen = checked(group.getAttribute("data-choice"));
+      setEnabled(group, chosen === null || group.getAttribute("data-when") === chosen);
     });
     var mountingCase = checked("/mounting_case");
     form.querySelectorAll("[data-cases]").forEach(function (field) {
       var cases = field.getAttribute("data-cases").split(" ");
-      setEnabled(field, mountingCase === null || cases.indexOf(mountingCase) >= 0);
+      // a field of an option not chosen stays off whatever the mounting case
+      var shown = field.closest("[data-choice][hidden]") === null;
+      setEnabled(field, shown && (mountingCase === null || cases.indexOf(mountingCase) >= 0));
     });
   }
 
   form.addEventListener("change", function (event) {
     var name = event.target && event.target.name;
-    if (name === "frame_kind" || name === "/mounting_case") {
+    if (choices.indexOf(name) >= 0 || name === "/mounting_case") {
       update();
     }
   });
