@@ -27,6 +27,7 @@ from pydantic import TypeAdapter
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
+from service.schemas.plan import MountingConsistencyOut, UncertaintyOut
 
 __all__ = [
     "DEFAULT_CALL_IF",
@@ -40,17 +41,21 @@ __all__ = [
     "SizeEntry",
     "StrutEntry",
     "colour_rgb",
+    "consistency_sentence",
     "css_colour",
     "decimals_of",
+    "error_sources",
     "fmt_change",
     "fmt_fixed",
     "fmt_mm",
     "fmt_number",
+    "measurement_words",
     "ordinal",
     "plain_date",
     "prescription",
     "rows",
     "strut_colours",
+    "uncertainty_sentence",
     "weekday",
 ]
 
@@ -296,6 +301,7 @@ class Prescription:
     sizes: tuple[SizeEntry, ...]
     mounted: tuple[Cell, ...]
     facts: tuple[tuple[str, str], ...]
+    """The calendar's facts, then the uncertainty's and the readings at mounting's."""
     points: tuple[str, ...]
     warnings: tuple[str, ...]
     changes: tuple[ChangeEntry, ...]
@@ -316,6 +322,8 @@ class Prescription:
     any_near_end: bool = False
     any_checkup: bool = False
     checkups: tuple[str, ...] = ()
+    schedule_facts: tuple[tuple[str, str], ...] = ()
+    """The calendar's facts alone (the pages show the uncertainty in a section of its own)."""
 
     @property
     def running_header(self) -> str:
@@ -486,6 +494,10 @@ def _measurements(measurements: Measurements) -> tuple[tuple[str, str], ...]:
 
 
 def _facts(plan: Plan) -> tuple[tuple[str, str], ...]:
+    return (*_schedule_facts(plan), *_uncertainty_facts(plan), *_consistency_facts(plan))
+
+
+def _schedule_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
     s = plan.schedule
     per_day = s.adjustments_per_day
     start = "not given (days only)" if s.start_date is None else s.start_date.isoformat()
@@ -502,8 +514,6 @@ def _facts(plan: Plan) -> tuple[tuple[str, str], ...]:
         *((("Latency", f"{s.latency_days} days"),) if s.latency_days is not None else ()),
         *((("Surgery", s.surgery_date.isoformat()),) if s.surgery_date is not None else ()),
         *((("Check-ups", f"every {s.checkup_every_days} days"),) if s.checkup_every_days else ()),
-        *_uncertainty_facts(plan),
-        *_consistency_facts(plan),
     )
 
 
@@ -527,7 +537,9 @@ _CONFIRM = {
 }
 
 
-def _measurement_words(name: str) -> str:
+def measurement_words(name: str) -> str:
+    """How the clinician's report names a measurement (``delta_Ax_deg``: "the axial rotation
+    estimate (delta_Ax)"); a name it has no words for is itself."""
     if name in _MEASUREMENT_WORDS:
         return _MEASUREMENT_WORDS[name]
     if name[:2] in ("q_", "r_"):
@@ -536,32 +548,50 @@ def _measurement_words(name: str) -> str:
     return name
 
 
+def uncertainty_sentence(u: UncertaintyOut) -> str:
+    """The Monte Carlo figures in one line: p50 and p95 of the residual at the fracture and of
+    its angle (one decimal), and the trials."""
+    return (
+        f"residual at the fracture {fmt_fixed(u.residual_mm.p50, 1)} mm (p50), "
+        f"{fmt_fixed(u.residual_mm.p95, 1)} mm (p95); angle {fmt_fixed(u.residual_deg.p50, 1)}"
+        f" deg (p50), {fmt_fixed(u.residual_deg.p95, 1)} deg (p95); {u.trials} trials"
+    )
+
+
+def error_sources(u: UncertaintyOut, count: int = 3) -> tuple[str, ...]:
+    """The ``count`` largest sources of the residual at the fracture in words, each with its
+    share and what to do about it (a source without a share left out)."""
+    sentences = []
+    for name in u.largest_mm[:count]:
+        share = u.share_mm.get(name, 0.0)
+        if share <= 0.0:
+            continue
+        advice = _CONFIRM.get(name, "measure it again")
+        sentences.append(
+            f"{measurement_words(name)} gives {share * 100:.0f} % of the expected error at "
+            f"the fracture: {advice}"
+        )
+    return tuple(sentences)
+
+
 def _uncertainty_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
     """The Monte Carlo figures, and the largest sources of error said in words."""
     u = plan.uncertainty
     if u is None:
         return ()
-    out = [
-        (
-            "Uncertainty",
-            f"residual at the fracture {fmt_fixed(u.residual_mm.p50, 1)} mm (p50), "
-            f"{fmt_fixed(u.residual_mm.p95, 1)} mm (p95); angle {fmt_fixed(u.residual_deg.p50, 1)}"
-            f" deg (p50), {fmt_fixed(u.residual_deg.p95, 1)} deg (p95); {u.trials} trials",
-        )
-    ]
-    for name in u.largest_mm[:3]:
-        share = u.share_mm.get(name, 0.0)
-        if share <= 0.0:
-            continue
-        advice = _CONFIRM.get(name, "measure it again")
-        out.append(
-            (
-                "Source of error",
-                f"{_measurement_words(name)} gives {share * 100:.0f} % of the expected error at "
-                f"the fracture: {advice}",
-            )
-        )
-    return tuple(out)
+    return (
+        ("Uncertainty", uncertainty_sentence(u)),
+        *(("Source of error", sentence) for sentence in error_sources(u)),
+    )
+
+
+def consistency_sentence(m: MountingConsistencyOut) -> str:
+    """How far the strut readings at mounting put the fragment end and the ring from where
+    the radiographs put them (one decimal)."""
+    return (
+        f"the struts as read put the fragment end {fmt_fixed(m.distance_mm, 1)} mm and the "
+        f"ring {fmt_fixed(m.angle_deg, 1)} deg from where the radiographs put them"
+    )
 
 
 def _consistency_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
@@ -569,13 +599,7 @@ def _consistency_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
     m = plan.mounting_consistency
     if m is None:
         return ()
-    return (
-        (
-            "Readings at mounting",
-            f"the struts as read put the fragment end {fmt_fixed(m.distance_mm, 1)} mm and the "
-            f"ring {fmt_fixed(m.angle_deg, 1)} deg from where the radiographs put them",
-        ),
-    )
+    return (("Readings at mounting", consistency_sentence(m)),)
 
 
 def _calendar(plan: Plan) -> tuple[str, ...]:
@@ -825,6 +849,7 @@ def prescription(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> Prescriptio
         sizes=tuple(_size_entries(plan).values()),
         mounted=mounted,
         facts=_facts(plan),
+        schedule_facts=_schedule_facts(plan),
         points=_points(plan),
         warnings=tuple(w.message for w in plan.warnings),
         changes=_changes(plan),

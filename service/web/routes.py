@@ -257,6 +257,8 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
         "plan": plan,
         "p": prescription(plan),
         "facts": summaries.facts(plan, _today()),
+        "uncertainty": summaries.uncertainty(plan),
+        "mounting": summaries.mounting(plan),
         "scene": data,
         "drawings": [views.drawing(data, 0, view) for view in views.VIEWS],
         "figures": (*plot.figures(plan), plot.speed_figure(plan)),

@@ -1,8 +1,10 @@
-"""What the pages say of plans: a patient's timeline, a plan's status, two plans compared.
+"""What the pages say of plans: a patient's timeline, a plan's status, two plans compared,
+how sure a plan is and how its readings at mounting agree with the radiographs.
 
-Nothing clinical is computed: days, dates, readings and warnings are the stored plans'; the
-status only sets today's date against the plan's calendar, and a difference is one stored
-reading less another.
+Nothing clinical is computed: days, dates, readings, warnings, the uncertainty's figures and
+the implied deformity are the stored plans'; the status only sets today's date against the
+plan's calendar, and a difference is one stored reading less another. The uncertainty's
+sentences are the clinician's report's (:mod:`service.render.view`), written once.
 """
 
 from __future__ import annotations
@@ -10,20 +12,36 @@ from __future__ import annotations
 import datetime as dt
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Final
 
-from service.render.view import decimals_of, fmt_change, fmt_mm
+from service.render.view import (
+    consistency_sentence,
+    decimals_of,
+    error_sources,
+    fmt_change,
+    fmt_fixed,
+    fmt_mm,
+    fmt_number,
+    measurement_words,
+)
 from service.schemas import Plan
 from service.web.views import STRUT_COLOURS
 
 __all__ = [
+    "Agreement",
     "Comparison",
+    "MountingSummary",
     "PlanFacts",
+    "Share",
     "Status",
     "StrutComparison",
+    "UncertaintySummary",
     "compare",
     "facts",
+    "mounting",
     "status",
     "timeline",
+    "uncertainty",
 ]
 
 
@@ -184,4 +202,164 @@ def compare(first: Plan, second: Plan, today: dt.date) -> Comparison:
         struts=tuple(struts),
         days_difference=second.schedule.days - first.schedule.days,
         adjustments_difference=second.schedule.adjustments - first.schedule.adjustments,
+    )
+
+
+@dataclass(frozen=True)
+class Share:
+    """One measurement's part in the uncertainty: its error's standard deviation and its
+    shares of the residual's variance at the fracture and of its angle."""
+
+    name: str
+    words: str
+    sd: str
+    share_mm: str
+    share_deg: str
+
+
+@dataclass(frozen=True)
+class UncertaintySummary:
+    """How sure the correction is, as the page shows it (figures to one decimal, as the
+    clinician's report rounds them)."""
+
+    trials: int
+    failed_trials: int
+    residual_mm_p50: str
+    residual_mm_p95: str
+    residual_deg_p50: str
+    residual_deg_p95: str
+    sources: tuple[str, ...]
+    """The three largest sources in the report's words."""
+    shares: tuple[Share, ...]
+    """Every measurement, largest share of the residual at the fracture first."""
+
+
+def _percent(share: float) -> str:
+    return f"{share * 100:.0f} %"
+
+
+def _with_unit(name: str, text: str) -> str:
+    """``text`` with the unit of measurement ``name`` (``_mm``: " mm", ``_deg``: "°")."""
+    unit = " mm" if name.endswith("_mm") else "\N{DEGREE SIGN}" if name.endswith("_deg") else ""
+    return text + unit
+
+
+def uncertainty(plan: Plan) -> UncertaintySummary | None:
+    """The plan's uncertainty as the page shows it, or ``None`` for a plan without one."""
+    u = plan.uncertainty
+    if u is None:
+        return None
+    names = sorted(u.sd, key=lambda name: (-u.share_mm.get(name, 0.0), name))
+    return UncertaintySummary(
+        trials=u.trials,
+        failed_trials=u.failed_trials,
+        residual_mm_p50=fmt_fixed(u.residual_mm.p50, 1),
+        residual_mm_p95=fmt_fixed(u.residual_mm.p95, 1),
+        residual_deg_p50=fmt_fixed(u.residual_deg.p50, 1),
+        residual_deg_p95=fmt_fixed(u.residual_deg.p95, 1),
+        sources=error_sources(u),
+        shares=tuple(
+            Share(
+                name=name,
+                words=measurement_words(name),
+                sd=_with_unit(name, fmt_number(u.sd[name])),
+                share_mm=_percent(u.share_mm.get(name, 0.0)),
+                share_deg=_percent(u.share_deg.get(name, 0.0)),
+            )
+            for name in names
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class Agreement:
+    """One quantity of the deformity: as the plan used it and as the readings imply it."""
+
+    quantity: str
+    measured: str
+    implied: str
+
+
+@dataclass(frozen=True)
+class MountingSummary:
+    """The readings at mounting against the radiographs."""
+
+    distance: str
+    angle: str
+    sentence: str
+    paper: tuple[Agreement, ...]
+    """The six paper measurements: the plan's against the readings'."""
+    clinical: tuple[Agreement, ...]
+    """The clinical deformity, when the request gave one: the request's against the
+    readings'."""
+
+
+#: The clinical components as the core signs them: label, the word of a positive value, of a
+#: negative one, the unit.
+_SIGNED: Final = {
+    "varus_deg": ("Coronal angulation", "varus", "valgus", "\N{DEGREE SIGN}"),
+    "procurvatum_deg": ("Sagittal angulation", "procurvatum", "recurvatum", "\N{DEGREE SIGN}"),
+    "internal_rotation_deg": ("Axial rotation", "internal", "external", "\N{DEGREE SIGN}"),
+    "medial_translation_mm": ("Coronal translation", "medial", "lateral", " mm"),
+    "anterior_translation_mm": ("Sagittal translation", "anterior", "posterior", " mm"),
+    "short_mm": ("Axial translation", "short", "long", " mm"),
+}
+
+
+def _signed_words(key: str, value: float) -> str:
+    """A signed component in words (``-2.04`` of ``varus_deg``: "2.0° valgus"; zero: "0")."""
+    _, positive, negative, unit = _SIGNED[key]
+    text = fmt_fixed(abs(value), 1)
+    if float(text) == 0:
+        return f"0.0{unit}"
+    return f"{text}{unit} {positive if value > 0 else negative}"
+
+
+def _paper_agreements(plan: Plan) -> tuple[Agreement, ...]:
+    m = plan.mounting_consistency
+    assert m is not None
+    used = plan.paper_measurements
+    rows = []
+    for name, implied in m.implied_measurements.model_dump().items():
+        measured = None if used is None else getattr(used, name)
+        symbol = name.removesuffix("_mm").removesuffix("_deg")
+        rows.append(
+            Agreement(
+                quantity=symbol,
+                measured="" if measured is None else _with_unit(name, fmt_fixed(measured)),
+                implied="" if implied is None else _with_unit(name, fmt_fixed(implied)),
+            )
+        )
+    return tuple(rows)
+
+
+def _clinical_agreements(plan: Plan) -> tuple[Agreement, ...]:
+    m = plan.mounting_consistency
+    d = plan.request.deformity
+    if m is None or d is None or m.implied_deformity is None:
+        return ()
+    measured = d.signed()
+    return tuple(
+        Agreement(
+            quantity=label,
+            measured=_signed_words(key, measured[key]),
+            implied=_signed_words(key, m.implied_deformity[key]),
+        )
+        for key, (label, *_) in _SIGNED.items()
+        if key in m.implied_deformity
+    )
+
+
+def mounting(plan: Plan) -> MountingSummary | None:
+    """The plan's readings at mounting against its radiographs, or ``None`` for a plan
+    without readings (no ``frame_state``)."""
+    m = plan.mounting_consistency
+    if m is None:
+        return None
+    return MountingSummary(
+        distance=fmt_fixed(m.distance_mm, 1),
+        angle=fmt_fixed(m.angle_deg, 1),
+        sentence=consistency_sentence(m),
+        paper=_paper_agreements(plan),
+        clinical=_clinical_agreements(plan),
     )
