@@ -5,7 +5,9 @@
 Runs the service end to end on a throwaway SQLite database, served on a loopback port: a
 clinician key, the paper's Example 1 planned from the form (mounting case 1, ten adjustments
 a day apart from 2027-01-04), its revision after the check-up radiographs (Example 2, case
-2), then the pages as a clinician sees them at laptop width. Needs the system's Chromium
+2), then the pages as a clinician sees them at laptop width; last, the examples' right tibia
+(``examples/plan-right-tibia.json``) typed into the form in clinical terms, and how sure its
+plan is. Needs the system's Chromium
 (``apt-get install chromium``) and Playwright (the dev extra); nothing is downloaded. The
 plan ids and times differ on each run. ``tests/web/test_screenshots.py`` runs the same into
 a temporary directory.
@@ -13,6 +15,7 @@ a temporary directory.
 
 from __future__ import annotations
 
+import json
 import shutil
 import sys
 import tempfile
@@ -34,7 +37,17 @@ from tests.web.live import LiveServer, fill_plan_form, launch, sign_in  # noqa: 
 
 DOCS = Path(__file__).resolve().parent
 PATIENT = "MRN-0042"
-NAMES = ("web-sign-in", "web-patient", "web-plan", "web-views", "web-form-error", "web-compare")
+NAMES = (
+    "web-sign-in",
+    "web-patient",
+    "web-plan",
+    "web-views",
+    "web-form-error",
+    "web-compare",
+    "web-form-deformity",
+    "web-uncertainty",
+)
+TIBIA = ROOT / "examples" / "plan-right-tibia.json"
 
 
 def take(out: Path, chromium: str) -> list[Path]:
@@ -114,6 +127,16 @@ def take(out: Path, chromium: str) -> list[Path]:
                 page.locator(".timeline a", has_text="Compare with revision 1").click()
                 page.wait_for_load_state()
                 shot("web-compare")
+                page.goto(f"{server.url}/app/plans/new")
+                fill_plan_form(page, json.loads(TIBIA.read_text("utf-8")))
+                deformity = page.locator(
+                    "section.form-section",
+                    has=page.get_by_role("heading", name="Deformity", exact=True),
+                )
+                shot("web-form-deformity", deformity)
+                page.get_by_role("button", name="Create plan").click()
+                page.wait_for_url("**/app/plans/*")
+                shot("web-uncertainty", page.locator("section.uncertainty"))
                 context.close()
                 browser.close()
         finally:

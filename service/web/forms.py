@@ -353,7 +353,7 @@ def _part_group(name: str) -> Group:
         ),
         pointer=f"{_DEFORMITY}/{name}",
         note=(part.__doc__ or "").strip(),
-        kind="deformity-clinical",
+        kind="deformity-part",
         when="clinical",
     )
 
