@@ -40,7 +40,7 @@ from service.problems import fixator_problem, validation_problem
 from service.schemas import REQUIRED, Measurements, PlanRequest
 from service.schemas.deformity import Deformity
 from service.schemas.measurements import DEFORMITY_FIELDS
-from service.schemas.plan import MAX_STRUCTURES
+from service.schemas.plan import MAX_STRUCTURES, FrameStateIn
 
 __all__ = [
     "DEFORMITY_KINDS",
@@ -88,6 +88,7 @@ _DEFORMITY_PARTS: Final = (
 #: Rows of the structures-at-risk table (blank rows are left out of the request).
 STRUCTURE_ROWS: Final = min(4, MAX_STRUCTURES)
 _STRUCTURES: Final = "/correction/structures_at_risk"
+_FRAME_STATE: Final = "/frame_state"
 _OVERRIDES: Final = "/correction/overrides"
 #: The overrides a form offers: none, each alone, and the pair an acute correction needs
 #: (values are the names, comma-separated).
@@ -380,6 +381,38 @@ def _deformity_section() -> Section:
     )
 
 
+def _struts_section() -> Section:
+    """The struts as mounted: each strut's size and scale reading, all six or none."""
+    sizes = FrameStateIn.model_fields["strut_sizes"].description or ""
+    readings = FrameStateIn.model_fields["strut_readings_mm"].description or ""
+    fields = []
+    for k in range(6):
+        fields.append(
+            Field(
+                f"{_FRAME_STATE}/strut_sizes/{k}",
+                f"Strut {k + 1} size",
+                kind="text",
+                placeholder="as the catalogue names it",
+            )
+        )
+        fields.append(
+            Field(f"{_FRAME_STATE}/strut_readings_mm/{k}", f"Strut {k + 1} reading", unit="mm")
+        )
+    return Section(
+        "Struts as mounted (optional)",
+        (
+            Group(
+                "Struts 1-6 as read after surgery",
+                tuple(fields),
+                kind="struts",
+                note=f"{sizes} {readings} Give all six or none.",
+            ),
+        ),
+        pointer=_FRAME_STATE,
+        note=PlanRequest.model_fields["frame_state"].description or "",
+    )
+
+
 def _joint_fields(ring: str, frame_of: str) -> tuple[Field, ...]:
     letter = "A" if ring == "proximal" else "B"
     return tuple(
@@ -575,7 +608,7 @@ def plan_form(*, revision: bool = False) -> PlanForm:
         "left out.",
     )
     return PlanForm(
-        (patient, frame, _deformity_section(), mounting, correction, structures),
+        (patient, frame, _deformity_section(), mounting, _struts_section(), correction, structures),
         revision=revision,
     )
 
@@ -650,6 +683,9 @@ def request_data(
             if group.kind == "frame-joints":
                 _read_joints(group, posted, out)
                 continue
+            if group.kind == "struts":
+                _read_struts(group, posted, out)
+                continue
             if group.kind == "structure":
                 if not any(
                     posted.get(name, "").strip() for f in group.fields for name in f.names()
@@ -707,6 +743,21 @@ def _read_joints(group: Group, posted: Mapping[str, str], out: _Posted) -> None:
                 out.errors.append(FieldError(f.pointer, "enter x, y and z"))
             else:
                 _read(f, posted, out, f.pointer)
+
+
+def _read_struts(group: Group, posted: Mapping[str, str], out: _Posted) -> None:
+    """The struts as mounted: all twelve values, or none (a blank one is asked for, and none
+    is sent, so that the request's own errors do not repeat it)."""
+    blank = [f for f in group.fields if not posted.get(f.pointer, "").strip()]
+    if len(blank) == len(group.fields):
+        return
+    if blank:
+        out.errors.extend(
+            FieldError(f.pointer, "give the size and reading of every strut") for f in blank
+        )
+        return
+    for f in group.fields:
+        _read(f, posted, out, f.pointer)
 
 
 def validate(data: Mapping[str, Any]) -> tuple[PlanRequest | None, list[FieldError]]:

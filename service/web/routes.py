@@ -302,6 +302,8 @@ def revise_form(
     _record_read(request, caller, session, plan_id, text)
     request_value = parent.request.model_dump(mode="json", exclude_unset=True)
     request_value.get("correction", {}).pop("start_date", None)
+    # the parent's readings at its mounting are not the frame the revision starts from
+    request_value.pop("frame_state", None)
     values = forms.form_values(request_value)
     return _form_page(request, caller, forms.plan_form(revision=True), values, parent)
 

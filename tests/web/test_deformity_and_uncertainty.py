@@ -251,6 +251,10 @@ def test_the_plan_page_shows_the_uncertainty_and_the_readings_at_mounting(
     )
     beta = re.findall(r"<tr><th scope=\"row\">beta_L</th>.*?</tr>", html)[0]
     assert f"{m.implied_measurements.beta_L_deg:.2f}\N{DEGREE SIGN}" in beta
+    # its revision's form does not offer the readings at its mounting again: the revision
+    # starts from the struts as the plan leaves them
+    revise = pages.get(f"/app/plans/{plan.id}/revise").text
+    assert re.search(r'name="/frame_state/strut_readings_mm/0" value=""', revise)
     # a plan without readings shows no such section
     plain = unescape(pages.get(f"/app/plans/{first['id']}").text)
     assert "How sure the correction is" in plain
@@ -275,3 +279,56 @@ def test_the_preview_of_a_clinical_form_shows_the_uncertainty(
     figures = _figures(html)
     assert figures["residual_mm.p95"] == f"{plan.uncertainty.residual_mm.p95:.1f} mm"
     assert figures["residual_deg.p50"] == f"{plan.uncertainty.residual_deg.p50:.1f} deg"
+
+
+def test_the_struts_as_mounted_are_all_six_or_none() -> None:
+    spec = forms.plan_form()
+    posted = {**rest_of_the_form("MRN-1"), **TYPED_DEFORMITY}
+    struts = {f"/frame_state/strut_sizes/{k}": "M" for k in range(6)}
+    struts.update({f"/frame_state/strut_readings_mm/{k}": f"{100 + k},5" for k in range(6)})
+    data, errors, _ = forms.request_data(spec, {**posted, **struts})
+    assert errors == []
+    assert data["frame_state"] == {
+        "strut_sizes": ["M"] * 6,
+        "strut_readings_mm": [100.5, 101.5, 102.5, 103.5, 104.5, 105.5],
+    }
+    # one left blank: asked for at its field, and no part of the readings is sent
+    struts["/frame_state/strut_readings_mm/4"] = " "
+    data, own, rows = forms.request_data(spec, {**posted, **struts})
+    assert "frame_state" not in data
+    _, api = forms.validate(data)
+    placed = forms.place_errors(spec, forms.combined(own, api, rows))
+    assert placed == {
+        "/frame_state/strut_readings_mm/4": ["give the size and reading of every strut"]
+    }
+    # none given: no readings, no error
+    data, errors, _ = forms.request_data(spec, posted)
+    assert errors == [] and "frame_state" not in data
+
+
+def test_a_preview_with_the_struts_as_mounted_shows_how_they_agree(
+    api_and_pages: tuple[TestClient, TestClient, str], patient_ref: str
+) -> None:
+    api, pages, key = api_and_pages
+    posted = {**rest_of_the_form(patient_ref), **TYPED_DEFORMITY}
+    unmounted = forms.request_data(forms.plan_form(), posted)[0]
+    first = api.post("/v1/plans", json=unmounted, headers=bearer(key)).json()
+    step = first["steps"][0]
+    for k in range(6):
+        posted[f"/frame_state/strut_sizes/{k}"] = step["strut_sizes"][k]
+        # strut 3 read one graduation (0.5 mm) short of what the radiographs' pose gives
+        reading = step["strut_readings_mm"][k] - (0.5 if k == 2 else 0.0)
+        posted[f"/frame_state/strut_readings_mm/{k}"] = repr(reading)
+    posted.update(csrf_token=csrf_of(pages.get("/app/plans/new").text), action="preview")
+    answer = pages.post("/app/plans/new", data=posted)
+    assert answer.status_code == 200, answer.text
+    html = unescape(answer.text)
+    assert "Readings at mounting against the radiographs" in html
+    request = forms.request_data(forms.plan_form(), posted)[0]
+    assert request["frame_state"]["strut_sizes"] == step["strut_sizes"]
+    plan = Plan.model_validate(api.post("/v1/plans", json=request, headers=bearer(key)).json())
+    m = plan.mounting_consistency
+    assert m is not None and m.distance_mm > 0
+    figures = _figures(html)
+    assert figures["distance_mm"] == f"{m.distance_mm:.1f} mm"
+    assert figures["angle_deg"] == f"{m.angle_deg:.1f} deg"
