@@ -29,6 +29,7 @@ from service.schemas.measurements import DEFORMITY_FIELDS
 from service.web import forms
 from tests.service.conftest import KeyMaker, bearer
 from tests.web.conftest import csrf_of, signed_in
+from tests.web.test_pages_browser import plan_of
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "plan-right-tibia.json"
 
@@ -171,7 +172,7 @@ def api_and_pages(
 
 
 def test_a_clinical_plans_revision_form_is_filled_in_clinical_terms(
-    api_and_pages: tuple[TestClient, TestClient, str], patient_ref: str
+    api_and_pages: tuple[TestClient, TestClient, str], patient_ref: str, database_url: str
 ) -> None:
     api, pages, key = api_and_pages
     request = json.loads(EXAMPLE.read_text("utf-8"))
@@ -194,6 +195,21 @@ def test_a_clinical_plans_revision_form_is_filled_in_clinical_terms(
         'value="5"' in html
     )
     assert re.search(r'<option value="procurvatum" selected>', html)
+    # the revision's radiographs, in clinical terms too: the correction left 1 deg of varus
+    values = forms.form_values(plan.request.model_dump(mode="json", exclude_unset=True))
+    for name in list(values):
+        if name.startswith(("/deformity/sagittal_angulation/", "/deformity/axial_translation/")):
+            values[name] = ""
+    values["/deformity/coronal_angulation/deg"] = "1"
+    values["/correction/start_date"] = "2027-06-01"  # after the plan's last adjustment
+    values.update(csrf_token=csrf_of(html), action="create")
+    made = pages.post(f"/app/plans/{plan.id}/revise", data=values, follow_redirects=False)
+    assert made.status_code == 303, made.text
+    child_id = made.headers["location"].rsplit("/", 1)[1]
+    child = plan_of(database_url, child_id)  # made with the clinician's key, in the pages
+    assert child.parent_id == plan.id and child.request.deformity is not None
+    assert child.request.deformity.signed()["varus_deg"] == 1
+    assert child.request.deformity.signed()["short_mm"] == 0
     # the plan's page shows the deformity as given beside the paper's measurements it became
     page = unescape(pages.get(f"/app/plans/{plan.id}").text)
     assert "Deformity, as given" in page
