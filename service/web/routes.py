@@ -257,6 +257,8 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
         "plan": plan,
         "p": prescription(plan),
         "facts": summaries.facts(plan, _today()),
+        "uncertainty": summaries.uncertainty(plan),
+        "mounting": summaries.mounting(plan),
         "scene": data,
         "drawings": [views.drawing(data, 0, view) for view in views.VIEWS],
         "figures": (*plot.figures(plan), plot.speed_figure(plan)),
@@ -267,7 +269,7 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
 @router.get("/plans/new", name="web_new_plan")
 def new_plan(request: Request, caller: PlanFormReader) -> Response:
     """The form of a new plan."""
-    return _form_page(request, caller, forms.plan_form(), {"frame_kind": "triangles"}, None)
+    return _form_page(request, caller, forms.plan_form(), forms.new_plan_values(), None)
 
 
 @router.post("/plans/new", name="web_create_plan")
@@ -300,6 +302,8 @@ def revise_form(
     _record_read(request, caller, session, plan_id, text)
     request_value = parent.request.model_dump(mode="json", exclude_unset=True)
     request_value.get("correction", {}).pop("start_date", None)
+    # the parent's readings at its mounting are not the frame the revision starts from
+    request_value.pop("frame_state", None)
     values = forms.form_values(request_value)
     return _form_page(request, caller, forms.plan_form(revision=True), values, parent)
 
@@ -342,7 +346,6 @@ def _form_page(
         "parent": parent,
         "idempotency_key": idempotency_key or str(uuid.uuid4()),
         "preview": None if preview is None else _plan_context(preview),
-        "frame_kinds": forms.FRAME_KINDS,
         "action": f"{PREFIX}/plans/new"
         if parent is None
         else f"{PREFIX}/plans/{quote(parent.id, safe='')}/revise",
