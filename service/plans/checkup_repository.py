@@ -55,3 +55,18 @@ class CheckupRepository:
                 sa.select(CheckupRow.checkup_json).where(CheckupRow.id == checkup_id)
             )
         return None if text is None else CheckupOut.model_validate_json(text)
+
+    def request_json(self, checkup_id: str) -> str | None:
+        """The check-up as it was posted (JSON text), or ``None``."""
+        with self._session.begin():
+            return self._session.scalar(
+                sa.select(CheckupRow.request_json).where(CheckupRow.id == checkup_id)
+            )
+
+    def get_json(self, checkup_id: str) -> str | None:
+        """A check-up's stored report (JSON text, as answered when it was recorded), or
+        ``None``."""
+        with self._session.begin():
+            return self._session.scalar(
+                sa.select(CheckupRow.checkup_json).where(CheckupRow.id == checkup_id)
+            )

@@ -13,6 +13,7 @@ import uuid
 from datetime import UTC, datetime
 
 import numpy as np
+from sqlalchemy.orm import Session
 
 from gsfixator_core import mounting_solution, rot_matrix
 from gsfixator_core.anatomy import (
@@ -24,7 +25,9 @@ from gsfixator_core.anatomy import (
 from gsfixator_core.checkups import StrutFinding, checkup_report, strut_findings
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.options import RevisionStart
+from service.db.engine import WRITE
 from service.kinematics.inputs import core_frame
+from service.plans.checkup_repository import CheckupRepository
 from service.plans.planning import plan_measurements, strut_catalogue
 from service.schemas import Plan
 from service.schemas.checkup import (
@@ -34,8 +37,10 @@ from service.schemas.checkup import (
     StrutFindingOut,
 )
 from service.settings import Settings
+from service.trust import audit
+from service.trust.canonical import sha256_hex
 
-__all__ = ["checkup_document", "checkup_revision_start", "checkup_step"]
+__all__ = ["checkup_document", "checkup_revision_start", "checkup_step", "store_checkup"]
 
 _CLINICAL = (
     "varus_deg",
@@ -184,3 +189,26 @@ def checkup_revision_start(checkup: CheckupOut, settings: Settings) -> RevisionS
         last_day=checkup.day,
         last_date=checkup.date,
     )
+
+
+def store_checkup(
+    session: Session, origin: audit.Origin, checkup: CheckupOut, *, request_json: str
+) -> str:
+    """Store ``checkup`` and its ``checkup.create`` audit entry in one write transaction (the
+    entry holds the SHA-256 of the stored report); the report's stored text.
+
+    ``origin`` names the caller, whose key id the check-up is recorded as created by."""
+    with session.begin():
+        session.connection(execution_options=WRITE)
+        text = CheckupRepository(session).insert(
+            checkup, request_json=request_json, created_by=origin.api_key_id
+        )
+        audit.append(
+            session,
+            origin,
+            action="checkup.create",
+            status=201,
+            plan_id=checkup.plan_id,
+            document_sha256=sha256_hex(text),
+        )
+    return text

@@ -15,14 +15,13 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
 from sqlalchemy.orm import Session
 
-from service.db.engine import WRITE
 from service.deps import RawBodyDep, SessionDep, SettingsDep
 from service.fhir import FHIR_JSON, FHIR_JSON_R4B, plan_bundle
 from service.fhir.edge import wants_fhir
 from service.paging import Limit, page_size
 from service.plans import store
 from service.plans.checkup_repository import CheckupRepository
-from service.plans.checkups import checkup_document, checkup_revision_start
+from service.plans.checkups import checkup_document, checkup_revision_start, store_checkup
 from service.plans.cursor import cursor_of, key_of
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import HEADER, KEY_PATTERN
@@ -200,19 +199,7 @@ def create_checkup(
     record = visible_record(principal, origin, session, plan_id, action="checkup.create")
     plan = Plan.model_validate_json(record.plan_json)
     checkup = checkup_document(plan, body, settings)
-    with session.begin():
-        session.connection(execution_options=WRITE)
-        text = CheckupRepository(session).insert(
-            checkup, request_json=raw_body.decode("utf-8"), created_by=principal.key_id
-        )
-        audit.append(
-            session,
-            origin,
-            action="checkup.create",
-            status=201,
-            plan_id=plan_id,
-            document_sha256=sha256_hex(text),
-        )
+    text = store_checkup(session, origin, checkup, request_json=raw_body.decode("utf-8"))
     return Response(text, status_code=201, media_type="application/json")
 
 

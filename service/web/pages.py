@@ -27,6 +27,7 @@ from service.web import csrf, sessions
 from service.web.access import Caller
 from service.web.roles import (
     AUDIT_PAGE,
+    CHECKUP_IN_PAGES,
     KEYS_PAGE,
     PLAN_IN_PAGES,
     PRESCRIPTION_PAGES,
@@ -84,6 +85,7 @@ def _environment() -> Environment:
         csrf_field=csrf.FIELD,
         roles=SimpleNamespace(
             plan=PLAN_IN_PAGES,
+            checkup=CHECKUP_IN_PAGES,
             prescription=PRESCRIPTION_PAGES,
             search=SEARCH_PAGE,
             audit=AUDIT_PAGE,

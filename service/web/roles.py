@@ -18,12 +18,14 @@ from service.trust.roles import (
     READ_AUDIT,
     READ_PLANS,
     READ_SCHEDULES,
+    RECORD_CHECKUPS,
     ROLES,
     Role,
 )
 
 __all__ = [
     "AUDIT_PAGE",
+    "CHECKUP_IN_PAGES",
     "KEYS_PAGE",
     "PLAN_IN_PAGES",
     "PLAN_PAGES",
@@ -44,6 +46,8 @@ PRESCRIPTION_PAGES: Final = READ_SCHEDULES
 #: The planning forms: preview, create a plan, create a revision. The API's creators, and
 #: the clinician, who plans in the pages.
 PLAN_IN_PAGES: Final[tuple[Role, ...]] = (*CREATE_PLANS, "clinician")
+#: Record a check-up (as ``POST /v1/plans/{id}/checkups``); its page is a plan page.
+CHECKUP_IN_PAGES: Final = RECORD_CHECKUPS
 #: The audit log (as ``GET /v1/audit``).
 AUDIT_PAGE: Final = READ_AUDIT
 #: API keys: list, create, rotate, revoke (as ``/v1/keys``).

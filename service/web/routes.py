@@ -26,6 +26,8 @@ from gsfixator_core.errors import FixatorError
 from service.db.models import AuditHeadRow
 from service.deps import SessionDep, SettingsDep
 from service.plans import store
+from service.plans.checkup_repository import CheckupRepository
+from service.plans.checkups import checkup_revision_start
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import Planner, checked_plan_content
@@ -36,6 +38,7 @@ from service.render import pdf as pdf_render
 from service.render import plot
 from service.render.view import prescription
 from service.schemas import Plan, PlanContent, PlanRequest
+from service.schemas.checkup import CheckupOut
 from service.settings import Settings
 from service.trust import audit, keys
 from service.trust.auth import request_origin
@@ -287,21 +290,60 @@ def create_plan(
 def plan_page(request: Request, caller: PlanReader, plan_id: str, session: SessionDep) -> Response:
     """A plan: summary, views with the day slider, plots, the schedule."""
     plan, text = _visible_plan(request, caller, session, plan_id, action="plan.read")
+    checkups = _listed_checkups(request, caller, session, plan_id)
     _record_read(request, caller, session, plan_id, text)
-    return render(request, "plan.html.j2", caller, _plan_context(plan))
+    return render(request, "plan.html.j2", caller, {**_plan_context(plan), "checkups": checkups})
+
+
+def _listed_checkups(
+    request: Request, caller: Caller, session: Session, plan_id: str
+) -> list[CheckupOut]:
+    """The plan's check-ups in the order recorded; a page that shows some records their
+    listing as ``GET /v1/plans/{id}/checkups`` does (``checkup.list``)."""
+    checkups = CheckupRepository(session).of_plan(plan_id)
+    if checkups:
+        audit.record(
+            session,
+            request_origin(request, caller.principal),
+            action="checkup.list",
+            plan_id=plan_id,
+        )
+    return checkups
+
+
+_CHECKUP_ID: Final = re.compile(r"^[!-~]{1,64}$")
+
+
+def plan_checkup(session: Session, plan_id: str, checkup_id: str) -> CheckupOut:
+    """The check-up ``checkup_id`` of the plan ``plan_id`` (already found visible); a 404 page
+    if the plan has no such check-up (as the API's ``checkup_not_found``)."""
+    found = CheckupRepository(session).get(checkup_id) if _CHECKUP_ID.match(checkup_id) else None
+    if found is None or found.plan_id != plan_id:
+        raise PageRefusal(
+            404, "No such check-up", "This plan has no check-up with this id.", record=False
+        )
+    return found
 
 
 @router.get("/plans/{plan_id}/revise", name="web_revise_form")
 def revise_form(
-    request: Request, caller: ReviseFormReader, plan_id: str, session: SessionDep
+    request: Request,
+    caller: ReviseFormReader,
+    plan_id: str,
+    session: SessionDep,
+    checkup_id: str | None = None,
 ) -> Response:
-    """The form of a revision, filled in with the plan's request."""
+    """The form of a revision, filled in with the plan's request (with ``checkup_id``: a
+    revision that starts from that check-up's readings, on its day)."""
     parent, text = _visible_plan(request, caller, session, plan_id, action="plan.read")
+    checkup = None if checkup_id is None else plan_checkup(session, plan_id, checkup_id)
     _record_read(request, caller, session, plan_id, text)
     request_value = parent.request.model_dump(mode="json", exclude_unset=True)
     request_value.get("correction", {}).pop("start_date", None)
     values = forms.form_values(request_value)
-    return _form_page(request, caller, forms.plan_form(revision=True), values, parent)
+    return _form_page(
+        request, caller, forms.plan_form(revision=True), values, parent, checkup=checkup
+    )
 
 
 @router.post("/plans/{plan_id}/revise", name="web_create_revision")
@@ -313,10 +355,15 @@ def create_revision(
     session: SessionDep,
     settings: SettingsDep,
     planner: PlannerDep,
+    checkup_id: str | None = None,
 ) -> Response:
-    """Preview or create a revision (as ``POST /v1/plans/{id}/revisions``)."""
+    """Preview or create a revision (as ``POST /v1/plans/{id}/revisions``, with
+    ``checkup_id`` from that check-up)."""
     parent, _ = _visible_plan(request, caller, session, plan_id, action="plan.revise")
-    return _post_plan_form(request, caller, form, session, settings, planner, parent)
+    checkup = None if checkup_id is None else plan_checkup(session, plan_id, checkup_id)
+    return _post_plan_form(
+        request, caller, form, session, settings, planner, parent, checkup=checkup
+    )
 
 
 def _form_page(
@@ -330,6 +377,7 @@ def _form_page(
     preview: Plan | None = None,
     idempotency_key: str | None = None,
     status: int = 200,
+    checkup: CheckupOut | None = None,
 ) -> Response:
     if parent is not None:
         values = {**values, "/patient_ref": parent.patient_ref}
@@ -345,7 +393,9 @@ def _form_page(
         "frame_kinds": forms.FRAME_KINDS,
         "action": f"{PREFIX}/plans/new"
         if parent is None
-        else f"{PREFIX}/plans/{quote(parent.id, safe='')}/revise",
+        else f"{PREFIX}/plans/{quote(parent.id, safe='')}/revise"
+        + ("" if checkup is None else f"?checkup_id={quote(checkup.id, safe='')}"),
+        "checkup": checkup,
     }
     return render(request, "plan_form.html.j2", caller, context, status=status)
 
@@ -358,8 +408,12 @@ def _post_plan_form(
     settings: Settings,
     planner: Planner,
     parent: Plan | None,
+    *,
+    checkup: CheckupOut | None = None,
 ) -> Response:
     spec = forms.plan_form(revision=parent is not None)
+    # from a check-up, the revision starts at its readings on its day (as the API's)
+    start = None if checkup is None else checkup_revision_start(checkup, settings)
     values = {name: value for name, value in form.items() if name != "csrf_token"}
     if parent is not None:
         values["/patient_ref"] = parent.patient_ref
@@ -376,7 +430,7 @@ def _post_plan_form(
         checked: PlanRequest = plan_request
 
         def compute() -> PlanContent:
-            return checked_plan_content(planner, checked, settings, parent)
+            return checked_plan_content(planner, checked, settings, parent, start=start)
 
         try:
             if not creating:
@@ -421,6 +475,7 @@ def _post_plan_form(
         preview=preview,
         idempotency_key=key,
         status=status,
+        checkup=checkup,
     )
 
 

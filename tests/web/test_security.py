@@ -45,6 +45,10 @@ EXPECTED: dict[tuple[str, str], frozenset[str]] = {
     ("GET", "/app/plans/{plan_id}/compare/{other_id}"): frozenset({"integration", "clinician"}),
     ("GET", "/app/plans/{plan_id}/prescription.pdf"): frozenset({"integration", "clinician"}),
     ("GET", "/app/plans/{plan_id}/prescription.html"): frozenset({"integration", "clinician"}),
+    # check-ups: recorded as POST /v1/plans/{id}/checkups, read as a plan
+    ("GET", "/app/plans/{plan_id}/checkups/new"): frozenset({"integration", "clinician"}),
+    ("POST", "/app/plans/{plan_id}/checkups/new"): frozenset({"integration", "clinician"}),
+    ("GET", "/app/plans/{plan_id}/checkups/{checkup_id}"): frozenset({"integration", "clinician"}),
     ("GET", "/app/audit"): frozenset({"auditor"}),
     ("GET", "/app/keys"): frozenset({"admin"}),
     ("POST", "/app/keys"): frozenset({"admin"}),
@@ -71,7 +75,9 @@ PROTECTED = [operation for operation in PAGES if operation not in OPEN]
 
 
 def fill(path: str) -> str:
-    return path.format(plan_id=uuid.uuid4(), other_id=uuid.uuid4(), key_id="0" * 12)
+    return path.format(
+        plan_id=uuid.uuid4(), other_id=uuid.uuid4(), checkup_id=uuid.uuid4(), key_id="0" * 12
+    )
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +112,7 @@ def test_every_page_is_in_the_matrix() -> None:
     unknown = pages - set(EXPECTED) - OPEN
     assert not unknown, f"pages missing from the matrix of test_security.py: {sorted(unknown)}"
     assert set(EXPECTED) <= pages and OPEN <= pages
-    assert len(PROTECTED) == len(EXPECTED) >= 14
+    assert len(PROTECTED) == len(EXPECTED) >= 17
 
 
 @pytest.mark.parametrize(("method", "path"), PROTECTED, ids=[f"{m} {p}" for m, p in PROTECTED])
