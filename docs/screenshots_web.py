@@ -5,7 +5,8 @@
 Runs the service end to end on a throwaway SQLite database, served on a loopback port: a
 clinician key, the paper's Example 1 planned from the form (mounting case 1, ten adjustments
 a day apart from 2027-01-04), its revision after the check-up radiographs (Example 2, case
-2), then the pages as a clinician sees them at laptop width. Needs the system's Chromium
+2), then the pages as a clinician sees them at laptop width, and a check-up of the first
+plan on day 5 at which one strut was not turned. Needs the system's Chromium
 (``apt-get install chromium``) and Playwright (the dev extra); nothing is downloaded. The
 plan ids and times differ on each run. ``tests/web/test_screenshots.py`` runs the same into
 a temporary directory.
@@ -28,13 +29,30 @@ from service.app import create_app  # noqa: E402
 from service.db import migrate  # noqa: E402
 from service.db.engine import Database  # noqa: E402
 from service.examples import paper_example_request  # noqa: E402
+from service.plans.repository import PlanRepository  # noqa: E402
+from service.schemas import Plan  # noqa: E402
 from service.settings import Settings  # noqa: E402
 from service.trust import audit, keys  # noqa: E402
-from tests.web.live import LiveServer, fill_plan_form, launch, sign_in  # noqa: E402
+from tests.web.live import (  # noqa: E402
+    LiveServer,
+    fill_checkup_form,
+    fill_plan_form,
+    launch,
+    not_turned,
+    sign_in,
+)
 
 DOCS = Path(__file__).resolve().parent
 PATIENT = "MRN-0042"
-NAMES = ("web-sign-in", "web-patient", "web-plan", "web-views", "web-form-error", "web-compare")
+NAMES = (
+    "web-sign-in",
+    "web-patient",
+    "web-plan",
+    "web-views",
+    "web-form-error",
+    "web-compare",
+    "web-checkup",
+)
 
 
 def take(out: Path, chromium: str) -> list[Path]:
@@ -114,6 +132,21 @@ def take(out: Path, chromium: str) -> list[Path]:
                 page.locator(".timeline a", has_text="Compare with revision 1").click()
                 page.wait_for_load_state()
                 shot("web-compare")
+                # a check-up on day 5 of the first plan, one strut not turned
+                plan_id = plan_url.rsplit("/", 1)[1]
+                database = Database.connect(url, pool_size=1)
+                with database.sessions() as session:
+                    stored = Plan.model_validate_json(
+                        PlanRepository(session).get_json(plan_id) or ""
+                    )
+                database.dispose()
+                page.goto(plan_url)
+                page.get_by_role("link", name="Record a check-up").click()
+                page.wait_for_load_state()
+                fill_checkup_form(page, 5, not_turned(stored, 5)[1])
+                page.get_by_role("button", name="Record check-up").click()
+                page.wait_for_url("**/checkups/*")
+                shot("web-checkup")
                 context.close()
                 browser.close()
         finally:

@@ -55,7 +55,7 @@ from service.web import csrf, forms
 from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render
 from service.web.roles import CHECKUP_IN_PAGES, PLAN_PAGES
-from service.web.routes import _visible_plan, plan_checkup
+from service.web.routes import plan_checkup, visible_plan
 from service.web.views import STRUT_COLOURS
 
 __all__ = [
@@ -303,7 +303,7 @@ def new_checkup(
     request: Request, caller: CheckupFormReader, plan_id: str, session: SessionDep
 ) -> Response:
     """The form of a check-up of the plan."""
-    plan, text = _visible_plan(request, caller, session, plan_id, action="plan.read")
+    plan, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     settings: Settings = request.app.state.settings
     audit.record(
         session,
@@ -362,7 +362,7 @@ def create_checkup(
     settings: SettingsDep,
 ) -> Response:
     """Record a check-up (as ``POST /v1/plans/{id}/checkups``), then show it."""
-    plan, _ = _visible_plan(request, caller, session, plan_id, action="checkup.create")
+    plan, _ = visible_plan(request, caller, session, plan_id, action="checkup.create")
     spec = checkup_form(plan, settings)
     values = {name: value for name, value in form.items() if name not in _NOT_VALUES}
     key = form.get("idempotency_key", "")
@@ -489,7 +489,7 @@ def checkup_page(
     request: Request, caller: CheckupReader, plan_id: str, checkup_id: str, session: SessionDep
 ) -> Response:
     """A check-up: each strut against the plan, the likely slips, where the frame stands."""
-    plan, _ = _visible_plan(request, caller, session, plan_id, action="checkup.read")
+    plan, _ = visible_plan(request, caller, session, plan_id, action="checkup.read")
     checkup = plan_checkup(session, plan_id, checkup_id)
     text = CheckupRepository(session).get_json(checkup.id) or ""
     audit.record(

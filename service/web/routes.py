@@ -57,7 +57,7 @@ from service.web.roles import (
     SIGNED_IN,
 )
 
-__all__ = ["router"]
+__all__ = ["plan_checkup", "router", "visible_plan"]
 
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 
@@ -218,7 +218,7 @@ def _not_found(plan_id: str) -> PageRefusal:
     return PageRefusal(404, "No such plan", "There is no plan with this id.", record=False)
 
 
-def _visible_plan(
+def visible_plan(
     request: Request, caller: Caller, session: Session, plan_id: str, *, action: str
 ) -> tuple[Plan, str]:
     """The plan and its stored text, if it exists and the caller may read it; else a 404
@@ -289,7 +289,7 @@ def create_plan(
 @router.get("/plans/{plan_id}", name="web_plan")
 def plan_page(request: Request, caller: PlanReader, plan_id: str, session: SessionDep) -> Response:
     """A plan: summary, views with the day slider, plots, the schedule."""
-    plan, text = _visible_plan(request, caller, session, plan_id, action="plan.read")
+    plan, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkups = _listed_checkups(request, caller, session, plan_id)
     _record_read(request, caller, session, plan_id, text)
     return render(request, "plan.html.j2", caller, {**_plan_context(plan), "checkups": checkups})
@@ -335,7 +335,7 @@ def revise_form(
 ) -> Response:
     """The form of a revision, filled in with the plan's request (with ``checkup_id``: a
     revision that starts from that check-up's readings, on its day)."""
-    parent, text = _visible_plan(request, caller, session, plan_id, action="plan.read")
+    parent, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkup = None if checkup_id is None else plan_checkup(session, plan_id, checkup_id)
     _record_read(request, caller, session, plan_id, text)
     request_value = parent.request.model_dump(mode="json", exclude_unset=True)
@@ -359,7 +359,7 @@ def create_revision(
 ) -> Response:
     """Preview or create a revision (as ``POST /v1/plans/{id}/revisions``, with
     ``checkup_id`` from that check-up)."""
-    parent, _ = _visible_plan(request, caller, session, plan_id, action="plan.revise")
+    parent, _ = visible_plan(request, caller, session, plan_id, action="plan.revise")
     checkup = None if checkup_id is None else plan_checkup(session, plan_id, checkup_id)
     return _post_plan_form(
         request, caller, form, session, settings, planner, parent, checkup=checkup
@@ -484,8 +484,8 @@ def compare(
     request: Request, caller: PlanReader, plan_id: str, other_id: str, session: SessionDep
 ) -> Response:
     """Two plans of a patient side by side (``other_id`` against ``plan_id``)."""
-    first, first_text = _visible_plan(request, caller, session, plan_id, action="plan.read")
-    second, second_text = _visible_plan(request, caller, session, other_id, action="plan.read")
+    first, first_text = visible_plan(request, caller, session, plan_id, action="plan.read")
+    second, second_text = visible_plan(request, caller, session, other_id, action="plan.read")
     if first.patient_ref != second.patient_ref:
         raise PageRefusal(
             422,
@@ -507,7 +507,7 @@ def compare(
 
 
 def _prescription_plan(request: Request, caller: Caller, session: Session, plan_id: str) -> Plan:
-    plan, _ = _visible_plan(request, caller, session, plan_id, action="schedule.read")
+    plan, _ = visible_plan(request, caller, session, plan_id, action="schedule.read")
     audit.record(
         session,
         request_origin(request, caller.principal),

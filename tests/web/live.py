@@ -9,6 +9,7 @@ Playwright is missing, and fails it when ``CI=true``.
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import threading
 import time
@@ -19,10 +20,19 @@ import pytest
 import uvicorn
 from fastapi import FastAPI
 
+from service.schemas import Plan
 from service.web import forms
 from tests.service.procs import LOOPBACK, free_port
 
-__all__ = ["LiveServer", "chromium_or_skip", "fill_plan_form", "launch", "sign_in"]
+__all__ = [
+    "LiveServer",
+    "chromium_or_skip",
+    "fill_checkup_form",
+    "fill_plan_form",
+    "launch",
+    "not_turned",
+    "sign_in",
+]
 
 CHROMIUM_ARGS = (
     "--no-sandbox",
@@ -107,3 +117,25 @@ def fill_plan_form(page: Any, request: Mapping[str, Any]) -> None:
             field.select_option(value)
         elif field.get_attribute("readonly") is None:
             field.fill(value)
+
+
+def not_turned(plan: Plan, day: int) -> tuple[int, list[float]]:
+    """A check-up of ``day`` at which one strut was not turned: that strut (1-6, the first
+    the day's last adjustment moves by two graduations or more) and the readings found, the
+    day's prescribed readings but that strut's the one before (all from the stored plan)."""
+    last = [s for s in plan.steps if s.day == day][-1]
+    before = plan.steps[last.step - 1]
+    strut = next(
+        k for k in range(6) if abs(last.strut_readings_mm[k] - before.strut_readings_mm[k]) >= 1.0
+    )
+    found = list(last.strut_readings_mm)
+    found[strut] = before.strut_readings_mm[strut]
+    return strut + 1, found
+
+
+def fill_checkup_form(page: Any, day: int, readings: list[float]) -> None:
+    """Type a check-up into its form, as a nurse's readings are typed: the day, then each
+    strut's reading at the field labelled with its number (and clip colour)."""
+    page.get_by_label("Day of the plan").fill(str(day))
+    for k, reading in enumerate(readings):
+        page.get_by_label(re.compile(rf"^Strut {k + 1} \(")).fill(f"{reading:g}")
