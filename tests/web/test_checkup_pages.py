@@ -251,6 +251,30 @@ def test_a_bad_reading_is_shown_at_its_field(
     assert stored_checkups(database_url, plan["id"]) == []
 
 
+def test_readings_that_hold_no_pose_are_shown_at_the_readings(
+    planned: tuple[TestClient, dict[str, Any], str], database_url: str
+) -> None:
+    client, plan, owner = planned
+    now, _ = day_steps(plan, 12)
+    readings = list(now["strut_readings_mm"])
+    readings[2] = -5.0  # within the scale's range, but no pose of the frame has it
+    api = client.post(
+        f"/v1/plans/{plan['id']}/checkups",
+        json={"day": 12, "strut_readings_mm": readings},
+        headers=bearer(owner),
+    )
+    assert api.status_code == 422
+    detail = api.json()["errors"][0]["detail"]
+    answer = post_checkup(client, plan["id"], form_values(12, readings))
+    assert answer.status_code == 422
+    page = answer.text
+    group = page.index('id="g-strut_readings_mm"')
+    assert page.index(
+        f'<p class="field-error" id="g-strut_readings_mm-error-1">{detail}</p>', group
+    ) < page.index("</fieldset>", group)
+    assert stored_checkups(database_url, plan["id"]) == []
+
+
 def test_neither_day_nor_date_is_the_apis_error(
     planned: tuple[TestClient, dict[str, Any], str],
 ) -> None:
