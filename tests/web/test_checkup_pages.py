@@ -35,6 +35,19 @@ def tibia(patient: str) -> dict[str, Any]:
 
 
 @pytest.fixture
+def owner_checkups() -> Callable[..., list[dict[str, Any]]]:
+    """``owner_checkups(client, plan_id, key)``: the plan's check-ups as the API lists them."""
+
+    def listed(client: TestClient, plan_id: str, key: str) -> list[dict[str, Any]]:
+        answer = client.get(f"/v1/plans/{plan_id}/checkups", headers=bearer(key))
+        assert answer.status_code == 200, answer.text
+        items: list[dict[str, Any]] = answer.json()["items"]
+        return items
+
+    return listed
+
+
+@pytest.fixture
 def planned(
     page_client: Callable[..., TestClient], make_key: KeyMaker, patient_ref: str
 ) -> tuple[TestClient, dict[str, Any], str]:
@@ -141,6 +154,9 @@ def test_a_checkup_with_a_strut_not_turned_is_recorded_shown_and_listed(
     assert [(e.status, e.document_sha256) for e in entries] == [(201, sha256_hex(row.checkup_json))]
     page = client.get(location)
     assert page.status_code == 200
+    read = audit_of(database_url, plan["id"])[-1]
+    assert (read.action, read.status) == ("checkup.read", 200)
+    assert read.document_sha256 == sha256_hex(row.checkup_json)
     text = page.text
     assert f'<tr class="off-plan" data-strut="{j + 1}">' in text
     assert text.count('class="off-plan"') == 1 and text.count('class="on-plan"') == 5
@@ -152,6 +168,9 @@ def test_a_checkup_with_a_strut_not_turned_is_recorded_shown_and_listed(
     assert f'href="{location}">Check-up of day 12</a>' in plan_page
     assert f"&#10007; {j + 1}</span>" in plan_page
     assert f'href="/app/plans/{plan["id"]}/checkups/new">Record a check-up</a>' in plan_page
+    # a plan page that shows check-ups records their listing, as the API's listing does
+    last = [e.action for e in audit_of(database_url, plan["id"])][-2:]
+    assert last == ["checkup.list", "plan.read"]
 
 
 def test_a_form_without_the_right_csrf_token_is_refused(
@@ -285,6 +304,45 @@ def test_neither_day_nor_date_is_the_apis_error(
     answer = post_checkup(client, plan["id"], values)
     assert answer.status_code == 422
     assert "give the day or the date of the check-up, one of them" in answer.text
+
+
+def test_a_checkup_by_date_is_the_plans_day(
+    planned: tuple[TestClient, dict[str, Any], str], owner_checkups: Callable[..., Any]
+) -> None:
+    client, plan, owner = planned
+    now, _ = day_steps(plan, 12)
+    assert now["date"] is not None  # the tibia is planned from a start date
+    values = form_values(12, now["strut_readings_mm"])
+    del values["/day"]
+    values["/date"] = now["date"]
+    answer = post_checkup(client, plan["id"], values)
+    assert answer.status_code == 303, answer.text
+    (c,) = owner_checkups(client, plan["id"], owner)
+    assert (c["day"], c["date"], c["step"]) == (12, now["date"], now["step"])
+    assert c["off_plan_struts"] == []
+    page = client.get(answer.headers["location"]).text
+    assert f"Check-up of day 12, {now['date']}" in page and "All six struts on plan" in page
+
+
+def test_a_date_on_a_plan_without_dates_is_shown_at_the_date(
+    page_client: Callable[..., TestClient], make_key: KeyMaker, patient_ref: str
+) -> None:
+    request = tibia(patient_ref)
+    del request["correction"]["start_date"]
+    owner = make_key("integration")
+    plan = page_client(real=True).post("/v1/plans", json=request, headers=bearer(owner)).json()
+    now, _ = day_steps(plan, 12)
+    client = signed_in(page_client(real=True), owner)
+    values = form_values(12, now["strut_readings_mm"])
+    del values["/day"]
+    values["/date"] = "2027-03-01"
+    answer = post_checkup(client, plan["id"], values)
+    assert answer.status_code == 422
+    field = answer.text.index('data-pointer="/date"')
+    assert (
+        '<p class="field-error" id="f-date-error-1">this plan has no dates: give the '
+        "check-up&#39;s day instead</p>"
+    ) in answer.text[field : answer.text.index("</div>", field)]
 
 
 def test_a_double_submit_stores_one_checkup(
