@@ -186,9 +186,9 @@ def checkup_data(
     reading left blank), at the fields' pointers."""
     data: dict[str, Any] = {}
     errors: list[forms.FieldError] = []
-    readings: list[float | None] = []
+    readings: list[Any] = []
     sizes: list[str] = []
-    measurements: dict[str, float] = {}
+    measurements: dict[str, Any] = {}
     for f in form.fields():
         text = posted.get(f.pointer, "").strip()
         if f.pointer.startswith(_SIZES + "/"):
@@ -203,13 +203,14 @@ def checkup_data(
         value, problem = forms.parse_field(f.kind, text)
         if problem is not None:
             errors.append(forms.FieldError(f.pointer, problem))
+            # the text stays in the value, where the model refuses it at the same pointer (an
+            # error the form's own covers); a day not read is still a day given
+            value = text
         if f.pointer.startswith(_READINGS + "/"):
-            # a placeholder keeps every other reading at its index (its error is the form's)
             readings.append(value)
         elif f.pointer.startswith(_MEASUREMENTS + "/"):
-            if problem is None:
-                measurements[f.pointer.rsplit("/", 1)[1]] = value
-        elif problem is None:
+            measurements[f.pointer.rsplit("/", 1)[1]] = value
+        else:
             data[f.pointer.lstrip("/")] = value
     data["strut_readings_mm"] = readings
     if measurements:

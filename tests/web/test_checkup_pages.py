@@ -294,6 +294,18 @@ def test_readings_that_hold_no_pose_are_shown_at_the_readings(
     assert stored_checkups(database_url, plan["id"]) == []
 
 
+def test_a_day_that_is_not_a_number_is_the_only_error(
+    planned: tuple[TestClient, dict[str, Any], str],
+) -> None:
+    client, plan, _ = planned
+    now, _ = day_steps(plan, 12)
+    values = form_values(12, now["strut_readings_mm"], **{"/day": "twelve"})
+    answer = post_checkup(client, plan["id"], values)
+    assert answer.status_code == 422
+    assert '<p class="field-error" id="f-day-error-1">enter a whole number</p>' in answer.text
+    assert answer.text.count('class="field-error"') == 1
+
+
 def test_neither_day_nor_date_is_the_apis_error(
     planned: tuple[TestClient, dict[str, Any], str],
 ) -> None:
