@@ -37,8 +37,9 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
     Checks, in order: every entry's ``seq`` follows the one before (no gap), its
     ``prev_hash`` is that entry's hash, its hash matches its content; the head names the
     newest entry; every entry that hashed a plan document agrees with the plan's creation
-    entry; every stored plan has a creation entry whose document hash matches its text, its
-    columns (id, patient, parent, revision, time, version) say what that document says, it
+    entry (a check-up's entries hash its report, not the plan); every stored plan has a
+    creation entry whose document hash matches its text, its columns (id, patient, parent,
+    revision, time, version) say what that document says, it
     is owned by the key its creation entry names, and its stored request is the request the
     document echoes and hashes to its own ``request_sha256``; every created plan is still
     there.
@@ -103,9 +104,14 @@ class _Creation:
     api_key_id: str | None
 
 
+#: Entries whose document hash is a check-up report's: they name the plan checked, but the
+#: document they hashed is not the plan's.
+_CHECKUP_ACTIONS: Final = "checkup."
+
+
 def _check_document(fields: Mapping[str, Any], created: dict[str, _Creation]) -> str | None:
     plan_id, digest = fields["plan_id"], fields["document_sha256"]
-    if plan_id is None or digest is None:
+    if plan_id is None or digest is None or str(fields["action"]).startswith(_CHECKUP_ACTIONS):
         return None
     if fields["action"] in CREATE_ACTIONS and fields["status"] == 201:
         if plan_id in created:

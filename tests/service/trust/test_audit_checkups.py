@@ -1,0 +1,67 @@
+"""The audit chain of check-ups: their entries name the plan checked and hash the check-up's
+report, and ``gsfixator audit verify`` still finds the chain and the plans as they should be
+(while a plan read that hashed another document is still a mismatch)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+from fastapi.testclient import TestClient
+
+from service.db import migrate
+from service.db.engine import Database
+from service.examples import safe_request
+from service.settings import Settings
+from service.trust import audit, verification
+from service.trust.canonical import sha256_hex
+
+
+@pytest.fixture
+def fresh(empty_database_url: str) -> Iterator[Database]:
+    """A migrated database of this test alone (its chain starts empty)."""
+    migrate.upgrade(empty_database_url)
+    database = Database.connect(empty_database_url, pool_size=2)
+    yield database
+    database.dispose()
+
+
+def verify(database: Database) -> verification.Verification:
+    with database.sessions() as session:
+        return verification.verify(session)
+
+
+def test_a_checkup_and_its_listing_verify(
+    fresh: Database,
+    empty_database_url: str,
+    make_client: Callable[..., TestClient],
+    tmp_path: Path,
+) -> None:
+    client = make_client(
+        Settings(database_url=empty_database_url, data_dir=tmp_path, auth="off"), real=True
+    )
+    plan = client.post(
+        "/v1/plans", json=safe_request(patient_ref="MRN-audit-checkup", uncertainty_trials=0)
+    ).json()
+    step = [s for s in plan["steps"] if s["day"] == 12][-1]
+    recorded = client.post(
+        f"/v1/plans/{plan['id']}/checkups",
+        json={"day": 12, "strut_readings_mm": step["strut_readings_mm"]},
+    )
+    assert recorded.status_code == 201
+    assert client.get(f"/v1/plans/{plan['id']}").status_code == 200
+    assert verify(fresh) == verification.Verification(entries=3, plans=1)
+    # a plan read that hashed another document than the plan's is still found out
+    with fresh.sessions() as session:
+        origin = audit.Origin(api_key_id=None, request_id=None, request_sha256=sha256_hex(b""))
+        audit.record(
+            session,
+            origin,
+            action="plan.read",
+            plan_id=plan["id"],
+            document_sha256=sha256_hex(recorded.text),
+        )
+    outcome = verify(fresh)
+    assert outcome.seq == 4 and outcome.problem is not None
+    assert "differs from the one plan" in outcome.problem
