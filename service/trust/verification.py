@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
 from datetime import datetime
@@ -11,7 +12,7 @@ from typing import Any, Final, cast
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
-from service.db.models import AuditHeadRow, AuditRow, PlanRow
+from service.db.models import AuditHeadRow, AuditRow, CheckupRow, PlanRow
 from service.trust.audit import CREATE_ACTIONS, GENESIS, HASHED_FIELDS, entry_hash
 from service.trust.canonical import sha256_hex
 
@@ -42,11 +43,13 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
     revision, time, version) say what that document says, it
     is owned by the key its creation entry names, and its stored request is the request the
     document echoes and hashes to its own ``request_sha256``; every created plan is still
-    there.
+    there; every stored check-up's report hashes to a ``checkup.create`` entry of its plan,
+    and every check-up those entries recorded is still there.
     """
     columns = [getattr(AuditRow, name) for name in (*HASHED_FIELDS, "hash")]
     expected_seq, prev_hash = 1, GENESIS
     created: dict[str, _Creation] = {}
+    checkups: Counter[tuple[str, str]] = Counter()
     with session.begin():
         result = session.execute(
             sa.select(*columns).order_by(AuditRow.seq).execution_options(yield_per=batch_size)
@@ -67,6 +70,8 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
             problem = _check_document(fields, created)
             if problem is not None:
                 return Verification(seq - 1, 0, problem, seq)
+            if fields["action"] == "checkup.create" and fields["status"] == 201:
+                checkups[(str(fields["plan_id"]), str(fields["document_sha256"]))] += 1
             expected_seq, prev_hash = seq + 1, str(fields["hash"])
         entries = expected_seq - 1
         head = session.execute(
@@ -88,11 +93,39 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
             problem, seq_of_plan = _check_plan(plan, created)
             if problem is not None:
                 return Verification(entries, count - 1, problem, seq_of_plan)
+        problem = _check_checkups(session, checkups, batch_size)
+        if problem is not None:
+            return Verification(entries, count, problem)
     if created:
         first = min(created.values(), key=lambda creation: creation.seq)
         missing = next(plan_id for plan_id, c in created.items() if c is first)
         return Verification(entries, count, f"plan {missing} it created is missing", first.seq)
     return Verification(entries, count)
+
+
+def _check_checkups(
+    session: Session, recorded: Counter[tuple[str, str]], batch_size: int
+) -> str | None:
+    """The first stored check-up whose report no ``checkup.create`` entry hashed (altered or
+    added outside the service), else the first recorded one that is gone; ``None`` if all
+    agree. ``recorded`` counts the entries by (plan id, report hash) and is used up."""
+    rows = session.execute(
+        sa.select(CheckupRow.id, CheckupRow.plan_id, CheckupRow.checkup_json)
+        .order_by(CheckupRow.created_at, CheckupRow.id)
+        .execution_options(yield_per=batch_size)
+    )
+    for row in rows:
+        key = (row.plan_id, sha256_hex(row.checkup_json))
+        if recorded[key] == 0:
+            return (
+                f"check-up {row.id} of plan {row.plan_id} matches no check-up entry: its report "
+                "was altered or it was added outside the service"
+            )
+        recorded[key] -= 1
+    gone = next((plan_id for (plan_id, _), n in recorded.items() if n > 0), None)
+    if gone is not None:
+        return f"a check-up of plan {gone} that the chain records is missing"
+    return None
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,6 +8,7 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
+import sqlalchemy as sa
 from fastapi.testclient import TestClient
 
 from service.db import migrate
@@ -16,6 +17,7 @@ from service.examples import safe_request
 from service.settings import Settings
 from service.trust import audit, verification
 from service.trust.canonical import sha256_hex
+from tests.service.trust.test_tamper import drop_triggers
 
 
 @pytest.fixture
@@ -65,3 +67,43 @@ def test_a_checkup_and_its_listing_verify(
     outcome = verify(fresh)
     assert outcome.seq == 4 and outcome.problem is not None
     assert "differs from the one plan" in outcome.problem
+
+
+def test_an_altered_or_removed_checkup_is_found(
+    fresh: Database,
+    empty_database_url: str,
+    make_client: Callable[..., TestClient],
+    tmp_path: Path,
+) -> None:
+    client = make_client(
+        Settings(database_url=empty_database_url, data_dir=tmp_path, auth="off"), real=True
+    )
+    plan = client.post(
+        "/v1/plans", json=safe_request(patient_ref="MRN-audit-checkup2", uncertainty_trials=0)
+    ).json()
+    step = [s for s in plan["steps"] if s["day"] == 12][-1]
+    recorded = client.post(
+        f"/v1/plans/{plan['id']}/checkups",
+        json={"day": 12, "strut_readings_mm": step["strut_readings_mm"]},
+    )
+    assert recorded.status_code == 201
+    checkup_id = recorded.json()["id"]
+    assert verify(fresh).problem is None
+    with fresh.engine.begin() as connection:
+        drop_triggers(connection)
+        text = connection.execute(
+            sa.text("SELECT checkup_json FROM checkups WHERE id = :id"), {"id": checkup_id}
+        ).scalar_one()
+        # one strut's difference rewritten: the report says something the service never said
+        altered = text.replace('"off_plan_struts":[]', '"off_plan_struts":[3]')
+        assert altered != text
+        connection.execute(
+            sa.text("UPDATE checkups SET checkup_json = :t WHERE id = :id"),
+            {"t": altered, "id": checkup_id},
+        )
+    outcome = verify(fresh)
+    assert outcome.problem is not None and checkup_id in outcome.problem
+    with fresh.engine.begin() as connection:
+        connection.execute(sa.text("DELETE FROM checkups WHERE id = :id"), {"id": checkup_id})
+    outcome = verify(fresh)
+    assert outcome.problem is not None and "missing" in outcome.problem

@@ -62,11 +62,14 @@ TRIGGERS = {
         ("audit_log_insert_only_update", "audit_log"),
         ("audit_log_insert_only_delete", "audit_log"),
         ("audit_chain_head_advances", "audit_chain_head"),
+        ("checkups_insert_only_update", "checkups"),
+        ("checkups_insert_only_delete", "checkups"),
     ],
     "postgresql": [
         ("plans_insert_only", "plans"),
         ("audit_log_insert_only", "audit_log"),
         ("audit_chain_head_advances", "audit_chain_head"),
+        ("checkups_insert_only", "checkups"),
     ],
 }
 
