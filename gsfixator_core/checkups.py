@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
-from gsfixator_core.errors import InvalidInputError
+from gsfixator_core.errors import InvalidInputError, UnreachableLengthsError
 from gsfixator_core.forward import solve_pose
 from gsfixator_core.frame import Frame
 from gsfixator_core.mounting import Mounting
@@ -195,7 +195,11 @@ def checkup_report(
     """
     p0 = np.asarray(planned_position_mm, dtype=np.float64)
     r0 = np.asarray(planned_rotation, dtype=np.float64)
-    p, r = solve_pose(frame, np.asarray(found_lengths_mm, dtype=np.float64), p0, r0)
+    try:
+        p, r = solve_pose(frame, np.asarray(found_lengths_mm, dtype=np.float64), p0, r0)
+    except UnreachableLengthsError as exc:
+        exc.field = "strut_readings_mm"  # the check-up gave readings, not lengths
+        raise
     end = mounting.distal_fragment_end_mm(p, r)
     planned_end = mounting.distal_fragment_end_mm(p0, r0)
     turn = r0.T @ r

@@ -391,7 +391,7 @@ def create_checkup(
                 )
                 return RedirectResponse(_checkup_location(plan_id, checkup_id), status_code=303)
             except FixatorError as exc:
-                errors = _at_readings(forms.fixator_errors(exc))
+                errors = forms.fixator_errors(exc)
             except IntegrityError:
                 # the same form, posted twice at once: the other post stored it first
                 raced = _earlier(session, checkup_id, plan_id, request_json)
@@ -401,21 +401,6 @@ def create_checkup(
     return _form_page(
         request, caller, plan, spec, values, errors=errors, idempotency_key=key, status=422
     )
-
-
-#: Where the core names the lengths the readings set (readings that hold no pose of the frame).
-_LENGTHS: Final = "/strut_lengths_mm"
-
-
-def _at_readings(errors: Sequence[forms.FieldError]) -> list[forms.FieldError]:
-    """The computation's errors, those of the strut lengths shown at the readings that set
-    them (the form has no lengths; the API's problem names the core's quantity)."""
-    return [
-        forms.FieldError(_READINGS + e.pointer[len(_LENGTHS) :], e.detail)
-        if e.pointer == _LENGTHS or e.pointer.startswith(_LENGTHS + "/")
-        else e
-        for e in errors
-    ]
 
 
 def _reused_form_error() -> forms.FieldError:

@@ -283,6 +283,7 @@ def test_readings_that_hold_no_pose_are_shown_at_the_readings(
         headers=bearer(owner),
     )
     assert api.status_code == 422
+    assert api.json()["errors"][0]["pointer"] == "/strut_readings_mm"
     detail = api.json()["errors"][0]["detail"]
     answer = post_checkup(client, plan["id"], form_values(12, readings))
     assert answer.status_code == 422
