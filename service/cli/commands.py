@@ -31,7 +31,7 @@ from service import __version__
 from service import logging as service_logging
 from service.body_checks import BodyProblem, parse_json
 from service.problems import fixator_problem, internal_problem, validation_problem
-from service.schemas import PlanDraft, PlanRequest
+from service.schemas import PlanDraft, plan_request
 from service.settings import Settings, check_production_catalogue
 from service.trust.roles import ROLES
 
@@ -170,7 +170,7 @@ def plan_from_bytes(raw: bytes, settings: Settings) -> tuple[int, dict[str, Any]
     except BodyProblem as refused:
         return int(refused.body["status"]), refused.body
     try:
-        request = PlanRequest.model_validate(data)
+        request = plan_request(data)
     except ValidationError as exc:
         errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]
         return 422, validation_problem(errors, max_steps=settings.max_steps)

@@ -1,7 +1,7 @@
 """A FHIR R4B Bundle of measurements, frame and correction options read as a plan request.
 
-:func:`plan_request_from_bundle` answers the dict that ``PlanRequest.model_validate`` accepts:
-the very JSON request that gives the same plan (docs/fhir.md has the mapping). Whatever is
+:func:`plan_request_from_bundle` answers the dict that :func:`~service.schemas.plan_request`
+accepts: the very JSON request that gives the same plan (docs/fhir.md has the mapping). Whatever is
 wrong with the Bundle raises :class:`~service.fhir.errors.FhirInputError` naming the element
 at fault (``Bundle.entry[3].resource.valueQuantity.unit``): a body that is not JSON, a Bundle
 the FHIR models refuse, a resource of a type the service does not read, an unknown code, a
@@ -31,7 +31,7 @@ from pydantic import BaseModel, ValidationError
 
 from service.fhir import codes as c
 from service.fhir.errors import FhirInputError, fhirpath
-from service.schemas import REQUIRED, PlanRequest
+from service.schemas import REQUIRED, plan_request
 from service.schemas.measurements import DEFORMITY_FIELDS
 
 #: Resource types a plan request Bundle may hold. CarePlan and Provenance are what
@@ -849,7 +849,7 @@ def _rate(ext: Extension, pointer: str) -> float:
 def _check(request: dict[str, Any], origins: _Origins) -> None:
     """Refuse what the plan request refuses, pointing at the element the value came from."""
     try:
-        PlanRequest.model_validate(request)
+        plan_request(request)
     except ValidationError as exc:
         error = exc.errors()[0]
         loc = tuple(error["loc"])
@@ -873,7 +873,7 @@ def plan_request_from_bundle(
     (as ``plan_bundle`` writes them) are read over. Every resource names the same patient;
     with ``patient_identifier_system`` given, by an identifier of that system.
 
-    The answer passes ``PlanRequest.model_validate``; anything else raises
+    The answer passes :func:`~service.schemas.plan_request`; anything else raises
     :class:`~service.fhir.errors.FhirInputError`.
     """
     raw = _load(bundle_json)

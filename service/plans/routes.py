@@ -29,7 +29,7 @@ from service.plans.idempotency import HEADER, KEY_PATTERN
 from service.plans.planning import checked_plan_content
 from service.plans.repository import PlanRecord, PlanRepository
 from service.problems import HTTPProblem, problem_responses
-from service.schemas import Plan, PlanPage, PlanRequest, PlanSummary
+from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
 from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
 from service.trust import audit, keys
 from service.trust.auth import request_origin, require_roles
@@ -80,7 +80,7 @@ _CREATED = "The plan as stored; Location names it."
 def create_plan(
     principal: Creator,
     request: Request,
-    body: PlanRequest,
+    body: PlanRequestBody,
     raw_body: RawBodyDep,
     settings: SettingsDep,
     session: SessionDep,
@@ -114,7 +114,7 @@ def create_revision(
     principal: Reviser,
     request: Request,
     plan_id: PlanId,
-    body: PlanRequest,
+    body: PlanRequestBody,
     raw_body: RawBodyDep,
     settings: SettingsDep,
     session: SessionDep,

@@ -24,6 +24,7 @@ from service.schemas.plan import (
     PlanWarning,
     Step,
 )
+from service.schemas.plan_variants import PlanRequestBody, plan_request
 
 __all__ = [
     "MAX_LENGTH_MM",
@@ -44,9 +45,11 @@ __all__ = [
     "PlanDraft",
     "PlanPage",
     "PlanRequest",
+    "PlanRequestBody",
     "PlanSummary",
     "PlanWarning",
     "PoseGuess",
     "Readiness",
     "Step",
+    "plan_request",
 ]

@@ -8,9 +8,12 @@ radiograph along y (the xz plane), the axial view along z.
 
 from __future__ import annotations
 
-from typing import Annotated, Final, Literal
+import types
+import typing
+from functools import cache
+from typing import Annotated, Any, Final, Literal, cast
 
-from pydantic import Field, ValidationInfo
+from pydantic import Field, ValidationInfo, create_model
 
 from service.schemas.base import (
     Coordinate,
@@ -23,11 +26,15 @@ from service.schemas.base import (
 )
 
 __all__ = [
+    "B_ALTERNATIVES",
+    "DEFORMITY_FIELDS",
     "REQUIRED",
     "Measurements",
     "MountingCase",
     "case_field_errors",
+    "case_measurements",
     "check_case_fields",
+    "required_fields",
 ]
 
 MountingCase = Literal[1, 2, 3]
@@ -209,7 +216,11 @@ REQUIRED: Final[dict[int, tuple[str, ...]]] = {
     2: (*_COMMON, "b_mm", "h_0_mm"),
     3: (*_COMMON, "beta_L_prox_deg", "beta_AP_prox_deg", "h_0_mm"),
 }
-_CASE3_EITHER: Final = ("b_mm", "b_L_mm")
+#: Case 3's alternative proximal fragment lengths: exactly one of them is given.
+B_ALTERNATIVES: Final = ("b_mm", "b_L_mm")
+_CASE3_EITHER: Final = B_ALTERNATIVES
+#: Measurements every case allows and none requires.
+_OPTIONAL: Final = ("bone_diameter_mm",)
 
 
 def case_field_errors(
@@ -292,3 +303,70 @@ def check_case_fields(measurements: Measurements, info: ValidationInfo) -> Measu
             "Measurements", case_field_errors(case, measurements, clinical_deformity=clinical)
         )
     return measurements
+
+
+def required_fields(case: int, *, clinical: bool, b_field: str | None = None) -> frozenset[str]:
+    """The measurements a request of mounting ``case`` must give: :data:`REQUIRED`, less the six
+    a clinical ``deformity`` gives (``clinical``), plus case 3's chosen ``b_field`` (one of
+    :data:`B_ALTERNATIVES`; ``None`` in cases 1 and 2)."""
+    names = set(REQUIRED[case]) | ({b_field} if b_field is not None else set())
+    return frozenset(names - set(DEFORMITY_FIELDS) if clinical else names)
+
+
+def _non_null(annotation: Any) -> Any:
+    """``X`` of a field annotated ``X | None`` (its constraints kept)."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        (value,) = (arg for arg in typing.get_args(annotation) if arg is not type(None))
+        return value
+    return annotation
+
+
+def _variant_field(name: str, needed: frozenset[str], case: int) -> tuple[Any, Any]:
+    """The field ``name`` of a case's measurements: required (not null) when ``needed`` holds
+    it, optional for :data:`_OPTIONAL`, else absent or null (what the service accepts as
+    "not given")."""
+    info = Measurements.model_fields[name]
+    if name in needed:
+        return _non_null(info.annotation), Field(..., description=info.description)
+    if name in _OPTIONAL:
+        return info.annotation, Field(None, description=info.description)
+    return None, Field(None, description=f"{_why_absent(name, needed, case)}: leave it out.")
+
+
+def _why_absent(name: str, needed: frozenset[str], case: int) -> str:
+    """Why a measurement has no place in a variant (its JSON schema's description)."""
+    if name in B_ALTERNATIVES and case == 3:
+        (given,) = needed & set(B_ALTERNATIVES)
+        return f"{given} is given instead"
+    if name in DEFORMITY_FIELDS and name in REQUIRED[case]:
+        return "Given by the deformity in clinical terms"
+    return f"Not used by mounting case {case}"
+
+
+def _variant_name(case: int, *, clinical: bool, b_field: str | None) -> str:
+    form = "Clinical" if clinical else "Measured"
+    length = {None: "", "b_mm": "B", "b_L_mm": "BL"}[b_field]
+    return f"Case{case}{form}{length}"
+
+
+@cache
+def case_measurements(
+    case: int, *, clinical: bool, b_field: str | None = None
+) -> type[Measurements]:
+    """The measurements of one variant of a plan request, a :class:`Measurements` whose JSON
+    schema requires exactly :func:`required_fields` and allows nothing else but
+    ``bone_diameter_mm`` (other fields only absent or null, as the service reads them)."""
+    needed = required_fields(case, clinical=clinical, b_field=b_field)
+    what = "the deformity in clinical terms" if clinical else "the six deformity measurements"
+    b_doc = f", {b_field}" if b_field is not None else ""
+    fields: dict[str, Any] = {
+        name: _variant_field(name, needed, case) for name in Measurements.model_fields
+    }
+    model = create_model(
+        f"Measurements{_variant_name(case, clinical=clinical, b_field=b_field)}",
+        __base__=Measurements,
+        __doc__=f"The measurements of mounting case {case} with {what}{b_doc}.",
+        __module__=__name__,
+        **fields,
+    )
+    return cast(type[Measurements], model)

@@ -4,7 +4,7 @@ The form is data: sections of groups (fieldsets) of fields, each field named by 
 Pointer of the request value it gives (``/measurements/beta_L_deg``; a vector's entries
 ``/frame/proximal_ring_sides_mm/0`` ...). :func:`request_data` turns the posted fields into
 the request's JSON value (blank fields left out, so the request holds exactly what was
-given), and :func:`validate` checks it with the API's own model, :class:`PlanRequest`: the
+given), and :func:`validate` checks it as the API does (:func:`~service.schemas.plan_request`): the
 errors come back as the API's problem pointers, and :func:`place_errors` puts each next to
 the field (or fieldset) its pointer names. A new part of the request (a ``deformity`` in
 clinical terms, say) is a new :class:`Section` whose fields carry its pointers; nothing else
@@ -27,7 +27,7 @@ from pydantic import ValidationError
 
 from gsfixator_core.errors import FixatorError
 from service.problems import fixator_problem, validation_problem
-from service.schemas import REQUIRED, Measurements, PlanRequest
+from service.schemas import REQUIRED, Measurements, PlanRequest, plan_request
 from service.schemas.plan import MAX_STRUCTURES
 
 __all__ = [
@@ -535,7 +535,7 @@ def _read_joints(group: Group, posted: Mapping[str, str], out: _Posted) -> None:
 def validate(data: Mapping[str, Any]) -> tuple[PlanRequest | None, list[FieldError]]:
     """The request, checked by the API's model; or its errors, at the API's pointers."""
     try:
-        return PlanRequest.model_validate(dict(data)), []
+        return plan_request(dict(data)), []
     except ValidationError as exc:
         errors = [{**error, "loc": ("body", *error["loc"])} for error in exc.errors()]
         problem = validation_problem(errors)

@@ -1,0 +1,165 @@
+"""The plan request as the schema publishes it: one variant per mounting case and form.
+
+:class:`~service.schemas.plan.PlanRequest` reads every measurement as optional and refuses, field
+by field, what ``mounting_case`` does not allow (:func:`~service.schemas.measurements.
+case_field_errors`). Its variants here say the same thing in their JSON schema: each requires
+exactly the measurements of its case and form and allows no other (an unused one only absent or
+null, which the service reads as not given). They are built from
+:data:`~service.schemas.measurements.REQUIRED`, so the rule is written once, and combined into
+one union chosen by ``mounting_case``, then by the form of the deformity (measured or clinical),
+then in case 3 by which of ``b_mm`` / ``b_L_mm`` is given.
+
+The union decides the schema; :func:`plan_request` decides what is accepted, and the union must
+agree with it. It validates with :class:`PlanRequest` first, so a refused request gets the very
+errors it always got (``missing_for_case`` at ``/measurements/e_x_mm``, never a union tag in a
+pointer), then with the union, whose variant (a :class:`PlanRequest` subclass) it answers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from functools import cache
+from typing import Annotated, Any, Final, Literal, Union, cast
+
+from pydantic import Discriminator, Field, PlainValidator, Tag, TypeAdapter, create_model
+
+from service.schemas.deformity import Deformity
+from service.schemas.measurements import B_ALTERNATIVES, REQUIRED, case_measurements
+from service.schemas.plan import PlanRequest
+
+__all__ = [
+    "PLAN_REQUEST_VARIANTS",
+    "PlanRequestBody",
+    "VariantKey",
+    "plan_request",
+    "plan_request_variant",
+    "variant_keys",
+]
+
+Form = Literal["measured", "clinical"]
+#: One variant: ``(mounting_case, form, b_field)``; ``b_field`` is ``None`` but in case 3.
+VariantKey = tuple[int, Form, str | None]
+
+_FORMS: Final[tuple[Form, ...]] = ("measured", "clinical")
+_DEFORMITY_DOC: Final = {
+    "measured": (
+        "Not given in this form: the six deformity measurements are in measurements. Leave it "
+        "out (or null)."
+    ),
+    "clinical": (
+        "The deformity in clinical terms (side, bone, where A1 points, angulations, rotation, "
+        "translations), in place of the six deformity measurements beta_AP_deg, beta_L_deg, "
+        "delta_Ax_deg, e_x_mm, e_y_mm, e_z_mm (docs/conventions.md)."
+    ),
+}
+
+
+def variant_keys(case: int) -> tuple[VariantKey, ...]:
+    """The variants of mounting ``case``: each form, and in case 3 each of ``b_mm`` /
+    ``b_L_mm``."""
+    lengths: tuple[str | None, ...] = B_ALTERNATIVES if case == 3 else (None,)
+    return tuple((case, form, b_field) for form in _FORMS for b_field in lengths)
+
+
+def _tag(key: VariantKey) -> str:
+    """The union tag of a variant (internal: tags never reach a problem's pointer)."""
+    case, form, b_field = key
+    return " ".join(str(part) for part in (case, form, b_field) if part is not None)
+
+
+def _literal(value: int) -> Any:
+    """``Literal[value]`` of a value known at run time only."""
+    return cast(Any, Literal)[value]
+
+
+@cache
+def plan_request_variant(key: VariantKey) -> type[PlanRequest]:
+    """The :class:`PlanRequest` of one variant: its ``mounting_case``, its ``deformity`` (required
+    in the clinical form, absent or null in the measured one) and its measurements
+    (:func:`~service.schemas.measurements.case_measurements`)."""
+    case, form, b_field = key
+    clinical = form == "clinical"
+    base = PlanRequest.model_fields
+    deformity: tuple[Any, Any] = (
+        (Deformity, Field(..., description=_DEFORMITY_DOC[form]))
+        if clinical
+        else (None, Field(None, description=_DEFORMITY_DOC[form]))
+    )
+    measurements = case_measurements(case, clinical=clinical, b_field=b_field)
+    length = {None: "", "b_mm": "B", "b_L_mm": "BL"}[b_field]
+    model = create_model(
+        f"PlanRequestCase{case}{form.capitalize()}{length}",
+        __base__=PlanRequest,
+        __doc__=(
+            f"A plan request of mounting case {case}, the deformity "
+            + ("in clinical terms" if clinical else "measured on the radiographs")
+            + (f", the proximal fragment given by {b_field}" if b_field else "")
+            + "."
+        ),
+        __module__=__name__,
+        mounting_case=(_literal(case), Field(..., description=base["mounting_case"].description)),
+        deformity=deformity,
+        measurements=(measurements, Field(..., description=base["measurements"].description)),
+    )
+    return cast(type[PlanRequest], model)
+
+
+def _get(value: object, name: str) -> object:
+    """Field ``name`` of a request as a dict (JSON) or as a model (an instance to serialise)."""
+    if isinstance(value, Mapping):
+        return value.get(name)
+    return getattr(value, name, None)
+
+
+def _case_tag(value: object) -> str | None:
+    case = _get(value, "mounting_case")
+    # bool is an int to Python, not to the schema (strict models refuse True for 1).
+    return str(case) if type(case) is int and case in REQUIRED else None
+
+
+def _form_tag(value: object) -> str:
+    return "clinical" if _get(value, "deformity") is not None else "measured"
+
+
+def _case3_tag(value: object) -> str | None:
+    measurements = _get(value, "measurements")
+    given = [name for name in B_ALTERNATIVES if _get(measurements, name) is not None]
+    return f"3 {_form_tag(value)} {given[0]}" if len(given) == 1 else None
+
+
+def _case_union(case: int) -> Any:
+    """The variants of one case, chosen by form (and in case 3 by ``b_mm`` / ``b_L_mm``)."""
+    choices = tuple(
+        Annotated[plan_request_variant(key), Tag(_tag(key))] for key in variant_keys(case)
+    )
+    chooser = _case3_tag if case == 3 else (lambda value: f"{case} {_form_tag(value)}")
+    return Annotated[Union[choices], Discriminator(chooser)]  # noqa: UP007 (built at run time)
+
+
+#: The union of every variant, chosen by ``mounting_case`` first.
+PLAN_REQUEST_VARIANTS: Final[Any] = Annotated[
+    Union[tuple(Annotated[_case_union(case), Tag(str(case))] for case in REQUIRED)],  # noqa: UP007
+    Discriminator(_case_tag),
+]
+_VARIANTS: Final[TypeAdapter[PlanRequest]] = TypeAdapter(PLAN_REQUEST_VARIANTS)
+
+
+def plan_request(data: object) -> PlanRequest:
+    """The plan request ``data`` (a JSON object's value) holds, as its variant.
+
+    Refused with the errors of :class:`PlanRequest` (every field's own, at its own location).
+    A request :class:`PlanRequest` accepts and no variant does would be a schema narrower than
+    the service: a bug, raised as such rather than answered as the client's error.
+    """
+    PlanRequest.model_validate(data)
+    try:
+        return _VARIANTS.validate_python(data)
+    except ValueError as exc:
+        raise RuntimeError(f"the plan request schema refuses an accepted request: {exc}") from exc
+
+
+#: The body of every operation that takes a plan request: validated by :func:`plan_request`,
+#: published as the union of its variants.
+PlanRequestBody = Annotated[
+    PlanRequest, PlainValidator(plan_request, json_schema_input_type=PLAN_REQUEST_VARIANTS)
+]
