@@ -7,10 +7,12 @@ and infinity too, so a response can never carry one (pydantic would write it as 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Annotated, Any
+import types
+import typing
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Annotated, Any, TypeVar, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, create_model
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 __all__ = [
@@ -27,7 +29,9 @@ __all__ = [
     "TiltAngle",
     "TurnAngle",
     "Vec3",
+    "narrowed_model",
     "raise_field_errors",
+    "tagged_union",
 ]
 
 #: Largest length or coordinate the service accepts, mm (a long bone is about 500 mm).
@@ -78,3 +82,52 @@ def raise_field_errors(title: str, errors: Sequence[FieldError]) -> None:
         for loc, kind, message, context in errors
     ]
     raise ValidationError.from_exception_data(title, details)
+
+
+_Model = TypeVar("_Model", bound=BaseModel)
+
+
+def _non_null(annotation: Any) -> Any:
+    """``X`` of a field annotated ``X | None`` (its constraints kept)."""
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        (value,) = (arg for arg in typing.get_args(annotation) if arg is not type(None))
+        return value
+    return annotation
+
+
+def narrowed_model(
+    model: type[_Model],
+    name: str,
+    doc: str,
+    *,
+    required: Iterable[str] = (),
+    absent: Mapping[str, str] | None = None,
+    types_: Mapping[str, Any] | None = None,
+) -> type[_Model]:
+    """A subclass of ``model`` whose JSON schema says one form of it: the fields ``required``
+    must hold a value (not null), those of ``absent`` may only be left out or null (each
+    described by why), ``types_`` replaces a field's type; the others are as in ``model``.
+
+    ``model``'s validators still run, so what it refuses the subclass refuses with the same
+    errors; the subclass only accepts less where the schema now says so.
+    """
+    fields: dict[str, Any] = {}
+    for field in required:
+        info = model.model_fields[field]
+        kind = (types_ or {}).get(field, _non_null(info.annotation))
+        fields[field] = (kind, Field(..., description=info.description))
+    for field, why in (absent or {}).items():
+        fields[field] = (None, Field(None, description=why))
+    for field, kind in (types_ or {}).items():
+        if field not in fields:
+            info = model.model_fields[field]
+            default = ... if info.is_required() else info.default
+            fields[field] = (kind, Field(default, description=info.description))
+    return create_model(name, __base__=model, __doc__=doc, __module__=model.__module__, **fields)
+
+
+def tagged_union(choices: Mapping[str, Any], tag: Callable[[Any], str | None]) -> Any:
+    """``Annotated[Union[...], Discriminator(tag)]`` of ``choices`` (types by tag), a union whose
+    member ``tag`` names (its JSON schema a ``oneOf``); the choices are known at run time only."""
+    members = tuple(Annotated[kind, Tag(name)] for name, kind in choices.items())
+    return Annotated[Union[members], Discriminator(tag)]  # noqa: UP007 (members built at run time)

@@ -7,11 +7,13 @@ mapping to the paper's measurements for every side and A1 direction.
 
 from __future__ import annotations
 
-from typing import Annotated, Final, Literal, Self
+from collections.abc import Mapping
+from functools import cache
+from typing import Annotated, Any, Final, Literal, Self
 
 from pydantic import Field, model_validator
 
-from service.schemas.base import InputModel
+from service.schemas.base import InputModel, narrowed_model, tagged_union
 
 Side = Literal["left", "right"]
 Bone = Literal["tibia", "femur", "humerus", "radius", "ulna", "other"]
@@ -161,3 +163,36 @@ class Deformity(InputModel):
             "anterior_translation_mm": value(self.sagittal_translation, "anterior", "mm"),
             "short_mm": value(self.axial_translation, "short", "mm"),
         }
+
+
+#: How A1 is placed: by a named direction or by an angle (exactly one of them).
+_A1_FIELDS: Final = ("a1_direction", "a1_angle_deg")
+
+
+def _a1_variant(given: str) -> type[Deformity]:
+    """The :class:`Deformity` whose A1 is given by ``given`` (the other field left out)."""
+    (other,) = (name for name in _A1_FIELDS if name != given)
+    suffix = "Direction" if given == "a1_direction" else "Angle"
+    return narrowed_model(
+        Deformity,
+        f"DeformityA1{suffix}",
+        f"The deformity in clinical terms, A1 placed by {given}.",
+        required=(given,),
+        absent={other: f"{given} is given instead: leave it out."},
+    )
+
+
+def _a1_form(value: object) -> str:
+    """The field that places A1 in a deformity (a JSON object or a :class:`Deformity`)."""
+    if isinstance(value, Mapping):
+        direction = value.get("a1_direction")
+    else:
+        direction = getattr(value, "a1_direction", None)
+    return "a1_direction" if direction is not None else "a1_angle_deg"
+
+
+@cache
+def deformity_union() -> Any:
+    """A deformity as the union of its two ways of placing A1, each a :class:`Deformity` whose
+    JSON schema requires its field and leaves the other out."""
+    return tagged_union({name: _a1_variant(name) for name in _A1_FIELDS}, _a1_form)

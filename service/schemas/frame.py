@@ -2,16 +2,26 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Self
+from collections.abc import Mapping
+from functools import cache
+from typing import Annotated, Any, Final, Self
 
 from pydantic import Field, model_validator
 
-from service.schemas.base import InputModel, InputVec3, PositiveLength, raise_field_errors
+from service.schemas.base import (
+    InputModel,
+    InputVec3,
+    PositiveLength,
+    narrowed_model,
+    raise_field_errors,
+    tagged_union,
+)
 
 __all__ = [
     "Frame",
     "SixJoints",
     "ThreeSides",
+    "frame_union",
 ]
 
 ThreeSides = Annotated[list[PositiveLength], Field(min_length=3, max_length=3)]
@@ -101,3 +111,35 @@ class Frame(InputModel):
             ],
         )
         return self
+
+
+#: The two forms of a frame: ``(name, fields given)``.
+_FORMS: Final = (("Triangles", _SIDES), ("Joints", _JOINTS))
+
+
+def _frame_variant(name: str, given: tuple[str, str]) -> type[Frame]:
+    """The :class:`Frame` of one form: its pair of fields required, the other pair left out."""
+    return narrowed_model(
+        Frame,
+        f"Frame{name}",
+        f"The fixator frame given by {' and '.join(given)}.",
+        required=given,
+        absent={
+            other: f"Only in the other form of frame ({given[0]} is given): leave it out."
+            for other in (*_SIDES, *_JOINTS)
+            if other not in given
+        },
+    )
+
+
+def _frame_form(value: object) -> str:
+    """The form of a frame (a JSON object or a :class:`Frame`): its union tag."""
+    joints = value.get(_JOINTS[0]) if isinstance(value, Mapping) else getattr(value, _JOINTS[0])
+    return "Joints" if joints is not None else "Triangles"
+
+
+@cache
+def frame_union() -> Any:
+    """A frame as the union of its two forms (ring triangles, explicit joints), each a
+    :class:`Frame` whose JSON schema requires its pair of fields and leaves the other out."""
+    return tagged_union({name: _frame_variant(name, given) for name, given in _FORMS}, _frame_form)

@@ -8,12 +8,10 @@ radiograph along y (the xz plane), the axial view along z.
 
 from __future__ import annotations
 
-import types
-import typing
 from functools import cache
-from typing import Annotated, Any, Final, Literal, cast
+from typing import Annotated, Final, Literal
 
-from pydantic import Field, ValidationInfo, create_model
+from pydantic import Field, ValidationInfo
 
 from service.schemas.base import (
     Coordinate,
@@ -22,6 +20,7 @@ from service.schemas.base import (
     PositiveLength,
     TiltAngle,
     TurnAngle,
+    narrowed_model,
     raise_field_errors,
 )
 
@@ -313,26 +312,6 @@ def required_fields(case: int, *, clinical: bool, b_field: str | None = None) ->
     return frozenset(names - set(DEFORMITY_FIELDS) if clinical else names)
 
 
-def _non_null(annotation: Any) -> Any:
-    """``X`` of a field annotated ``X | None`` (its constraints kept)."""
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        (value,) = (arg for arg in typing.get_args(annotation) if arg is not type(None))
-        return value
-    return annotation
-
-
-def _variant_field(name: str, needed: frozenset[str], case: int) -> tuple[Any, Any]:
-    """The field ``name`` of a case's measurements: required (not null) when ``needed`` holds
-    it, optional for :data:`_OPTIONAL`, else absent or null (what the service accepts as
-    "not given")."""
-    info = Measurements.model_fields[name]
-    if name in needed:
-        return _non_null(info.annotation), Field(..., description=info.description)
-    if name in _OPTIONAL:
-        return info.annotation, Field(None, description=info.description)
-    return None, Field(None, description=f"{_why_absent(name, needed, case)}: leave it out.")
-
-
 def _why_absent(name: str, needed: frozenset[str], case: int) -> str:
     """Why a measurement has no place in a variant (its JSON schema's description)."""
     if name in B_ALTERNATIVES and case == 3:
@@ -359,14 +338,15 @@ def case_measurements(
     needed = required_fields(case, clinical=clinical, b_field=b_field)
     what = "the deformity in clinical terms" if clinical else "the six deformity measurements"
     b_doc = f", {b_field}" if b_field is not None else ""
-    fields: dict[str, Any] = {
-        name: _variant_field(name, needed, case) for name in Measurements.model_fields
+    absent = {
+        name: f"{_why_absent(name, needed, case)}: leave it out."
+        for name in Measurements.model_fields
+        if name not in needed and name not in _OPTIONAL
     }
-    model = create_model(
+    return narrowed_model(
+        Measurements,
         f"Measurements{_variant_name(case, clinical=clinical, b_field=b_field)}",
-        __base__=Measurements,
-        __doc__=f"The measurements of mounting case {case} with {what}{b_doc}.",
-        __module__=__name__,
-        **fields,
+        f"The measurements of mounting case {case} with {what}{b_doc}.",
+        required=sorted(needed, key=list(Measurements.model_fields).index),
+        absent=absent,
     )
-    return cast(type[Measurements], model)

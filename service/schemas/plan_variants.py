@@ -19,11 +19,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from functools import cache
-from typing import Annotated, Any, Final, Literal, Union, cast
+from typing import Annotated, Any, Final, Literal, cast
 
-from pydantic import Discriminator, Field, PlainValidator, Tag, TypeAdapter, create_model
+from pydantic import PlainValidator, TypeAdapter
 
-from service.schemas.deformity import Deformity
+from service.schemas.base import narrowed_model, tagged_union
+from service.schemas.deformity import deformity_union
+from service.schemas.frame import frame_union
 from service.schemas.measurements import B_ALTERNATIVES, REQUIRED, case_measurements
 from service.schemas.plan import PlanRequest
 
@@ -41,17 +43,9 @@ Form = Literal["measured", "clinical"]
 VariantKey = tuple[int, Form, str | None]
 
 _FORMS: Final[tuple[Form, ...]] = ("measured", "clinical")
-_DEFORMITY_DOC: Final = {
-    "measured": (
-        "Not given in this form: the six deformity measurements are in measurements. Leave it "
-        "out (or null)."
-    ),
-    "clinical": (
-        "The deformity in clinical terms (side, bone, where A1 points, angulations, rotation, "
-        "translations), in place of the six deformity measurements beta_AP_deg, beta_L_deg, "
-        "delta_Ax_deg, e_x_mm, e_y_mm, e_z_mm (docs/conventions.md)."
-    ),
-}
+_MEASURED_DEFORMITY_DOC: Final = (
+    "Not in this form (the six deformity measurements are in measurements): leave it out."
+)
 
 
 def variant_keys(case: int) -> tuple[VariantKey, ...]:
@@ -75,33 +69,30 @@ def _literal(value: int) -> Any:
 @cache
 def plan_request_variant(key: VariantKey) -> type[PlanRequest]:
     """The :class:`PlanRequest` of one variant: its ``mounting_case``, its ``deformity`` (required
-    in the clinical form, absent or null in the measured one) and its measurements
-    (:func:`~service.schemas.measurements.case_measurements`)."""
+    in the clinical form, absent or null in the measured one), its measurements
+    (:func:`~service.schemas.measurements.case_measurements`), and a frame and a deformity that
+    are themselves the unions of their forms."""
     case, form, b_field = key
     clinical = form == "clinical"
-    base = PlanRequest.model_fields
-    deformity: tuple[Any, Any] = (
-        (Deformity, Field(..., description=_DEFORMITY_DOC[form]))
-        if clinical
-        else (None, Field(None, description=_DEFORMITY_DOC[form]))
-    )
-    measurements = case_measurements(case, clinical=clinical, b_field=b_field)
     length = {None: "", "b_mm": "B", "b_L_mm": "BL"}[b_field]
-    model = create_model(
+    return narrowed_model(
+        PlanRequest,
         f"PlanRequestCase{case}{form.capitalize()}{length}",
-        __base__=PlanRequest,
-        __doc__=(
+        (
             f"A plan request of mounting case {case}, the deformity "
             + ("in clinical terms" if clinical else "measured on the radiographs")
             + (f", the proximal fragment given by {b_field}" if b_field else "")
             + "."
         ),
-        __module__=__name__,
-        mounting_case=(_literal(case), Field(..., description=base["mounting_case"].description)),
-        deformity=deformity,
-        measurements=(measurements, Field(..., description=base["measurements"].description)),
+        required=("deformity",) if clinical else (),
+        absent={} if clinical else {"deformity": _MEASURED_DEFORMITY_DOC},
+        types_={
+            "mounting_case": _literal(case),
+            "frame": frame_union(),
+            "measurements": case_measurements(case, clinical=clinical, b_field=b_field),
+            **({"deformity": deformity_union()} if clinical else {}),
+        },
     )
-    return cast(type[PlanRequest], model)
 
 
 def _get(value: object, name: str) -> object:
@@ -117,30 +108,28 @@ def _case_tag(value: object) -> str | None:
     return str(case) if type(case) is int and case in REQUIRED else None
 
 
-def _form_tag(value: object) -> str:
-    return "clinical" if _get(value, "deformity") is not None else "measured"
-
-
-def _case3_tag(value: object) -> str | None:
+def _variant_tag(value: object) -> str | None:
+    """The tag of a request within its case: its form, and in case 3 its proximal length."""
+    form = "clinical" if _get(value, "deformity") is not None else "measured"
+    case = _get(value, "mounting_case")
+    if case != 3:
+        return f"{case} {form}"
     measurements = _get(value, "measurements")
     given = [name for name in B_ALTERNATIVES if _get(measurements, name) is not None]
-    return f"3 {_form_tag(value)} {given[0]}" if len(given) == 1 else None
+    return f"3 {form} {given[0]}" if len(given) == 1 else None
 
 
 def _case_union(case: int) -> Any:
     """The variants of one case, chosen by form (and in case 3 by ``b_mm`` / ``b_L_mm``)."""
-    choices = tuple(
-        Annotated[plan_request_variant(key), Tag(_tag(key))] for key in variant_keys(case)
+    return tagged_union(
+        {_tag(key): plan_request_variant(key) for key in variant_keys(case)}, _variant_tag
     )
-    chooser = _case3_tag if case == 3 else (lambda value: f"{case} {_form_tag(value)}")
-    return Annotated[Union[choices], Discriminator(chooser)]  # noqa: UP007 (built at run time)
 
 
 #: The union of every variant, chosen by ``mounting_case`` first.
-PLAN_REQUEST_VARIANTS: Final[Any] = Annotated[
-    Union[tuple(Annotated[_case_union(case), Tag(str(case))] for case in REQUIRED)],  # noqa: UP007
-    Discriminator(_case_tag),
-]
+PLAN_REQUEST_VARIANTS: Final[Any] = tagged_union(
+    {str(case): _case_union(case) for case in REQUIRED}, _case_tag
+)
 _VARIANTS: Final[TypeAdapter[PlanRequest]] = TypeAdapter(PLAN_REQUEST_VARIANTS)
 
 

@@ -17,6 +17,7 @@ from typing import Any
 
 import pytest
 
+from service.schemas import plan_request
 from tests.service import procs
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -80,6 +81,17 @@ def body(name: str, patient_ref: str) -> dict[str, Any]:
     return document
 
 
+def request_body(package: ModuleType, document: dict[str, Any]) -> Any:
+    """``document`` as the generated model of its variant of the plan request (the schema's
+    union: one model per mounting case and form, named as the service's variant)."""
+    variant = type(plan_request(document)).__name__
+    model = getattr(package.models, variant)
+    assert isinstance(model, type)
+    parsed = model.from_dict(document)
+    assert parsed.to_dict() == document  # the generated model keeps every field it was given
+    return parsed
+
+
 def test_a_generated_client_plans_reads_lists_revises_and_downloads_the_pdf(
     server: procs.ServiceProcess, client_package: ModuleType, tmp_path: Path
 ) -> None:
@@ -94,7 +106,6 @@ def test_a_generated_client_plans_reads_lists_revises_and_downloads_the_pdf(
         GetScheduleFormatType0,
         Plan,
         PlanPage,
-        PlanRequest,
     )
 
     key = procs.create_key(server.database_url, "integration", cwd=tmp_path, name="generated")
@@ -104,7 +115,7 @@ def test_a_generated_client_plans_reads_lists_revises_and_downloads_the_pdf(
     patient_ref = f"MRN-{uuid.uuid4().hex[:10]}"
     with client as api:
         created = create_plan.sync_detailed(
-            client=api, body=PlanRequest.from_dict(body("plan-right-tibia.json", patient_ref))
+            client=api, body=request_body(client_package, body("plan-right-tibia.json", patient_ref))
         )
         assert created.status_code == 201, created.content
         plan = created.parsed
@@ -120,7 +131,7 @@ def test_a_generated_client_plans_reads_lists_revises_and_downloads_the_pdf(
         revised = create_revision.sync_detailed(
             plan.id,
             client=api,
-            body=PlanRequest.from_dict(body("revision-after-checkup.json", patient_ref)),
+            body=request_body(client_package, body("revision-after-checkup.json", patient_ref)),
         )
         assert revised.status_code == 201, revised.content
         revision = revised.parsed

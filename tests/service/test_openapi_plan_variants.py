@@ -1,0 +1,204 @@
+"""The published plan request is the union of its variants, and says what the service does.
+
+Each variant's required and allowed measurements, read from the served ``/openapi.json``, are
+compared with the rule as the measurements module states it (``REQUIRED``, the six fields a
+clinical deformity replaces, case 3's ``b_mm`` / ``b_L_mm``), and requests generated from each
+variant's schema alone are never refused for a missing, unused or doubly given field.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from typing import Any
+
+import pytest
+import schemathesis
+from fastapi.testclient import TestClient
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from pydantic import ValidationError
+
+from service.app import create_app
+from service.schemas import Measurements, plan_request
+from service.schemas.measurements import B_ALTERNATIVES, DEFORMITY_FIELDS, REQUIRED
+from service.settings import Settings
+
+#: The operations whose body is a plan request.
+PLAN_BODIES = (("/v1/plans", "post"), ("/v1/plans/{plan_id}/revisions", "post"))
+#: The problem codes of a field given or left out against what the mounting case allows.
+PRESENCE_CODES = frozenset(
+    {
+        "missing",
+        "extra_forbidden",
+        "missing_for_case",
+        "unused_by_case",
+        "given_twice",
+        "ambiguous_for_case",
+    }
+)
+REF = "#/components/schemas/"
+
+
+def _document() -> dict[str, Any]:
+    """The served OpenAPI document of an app that connects to nothing."""
+    app = create_app(Settings(database_url="sqlite:///unused.sqlite3", auth="off"))
+    with TestClient(app) as client:
+        document: dict[str, Any] = client.get("/openapi.json").json()
+    return document
+
+
+DOCUMENT = _document()
+
+
+def _resolve(schema: dict[str, Any]) -> dict[str, Any]:
+    if "$ref" in schema:
+        return _resolve(DOCUMENT["components"]["schemas"][schema["$ref"].removeprefix(REF)])
+    return schema
+
+
+def _variant_refs(schema: dict[str, Any]) -> list[str]:
+    """The component names of the models a (nested) ``oneOf`` chooses among."""
+    if "$ref" in schema:
+        return [schema["$ref"].removeprefix(REF)]
+    assert set(schema) <= {"oneOf", "title", "description"}, schema
+    return [name for choice in schema["oneOf"] for name in _variant_refs(choice)]
+
+
+def _body_schema(path: str, method: str) -> dict[str, Any]:
+    body = DOCUMENT["paths"][path][method]["requestBody"]
+    schema: dict[str, Any] = body["content"]["application/json"]["schema"]
+    return schema
+
+
+def _not_null(schema: dict[str, Any]) -> bool:
+    return schema.get("type") != "null"
+
+
+def _variant_sets(name: str) -> tuple[int, bool, frozenset[str], frozenset[str]]:
+    """``(mounting_case, clinical, required, allowed)`` of a variant, read from its schema:
+    the measurements it requires, and those it allows with a value (not only null)."""
+    variant = DOCUMENT["components"]["schemas"][name]
+    case = variant["properties"]["mounting_case"]["const"]
+    deformity = variant["properties"]["deformity"]
+    clinical = "deformity" in variant["required"]
+    assert clinical == _not_null(deformity), name  # required, or else only absent or null
+    measurements = _resolve(variant["properties"]["measurements"])
+    assert measurements["additionalProperties"] is False, name
+    # Every measurement the service reads is named, so a null one is never refused as unknown.
+    assert set(measurements["properties"]) == set(Measurements.model_fields), name
+    allowed = {n for n, p in measurements["properties"].items() if _not_null(p)}
+    return case, clinical, frozenset(measurements.get("required", ())), frozenset(allowed)
+
+
+def _expected_sets() -> set[tuple[int, bool, frozenset[str], frozenset[str]]]:
+    """The same, from the rule: ``REQUIRED`` of the case, less the six deformity fields when the
+    deformity is clinical; in case 3 one of ``b_mm`` / ``b_L_mm``; ``bone_diameter_mm`` always
+    allowed."""
+    expected = set()
+    for case, names in REQUIRED.items():
+        for clinical in (False, True):
+            for b_field in B_ALTERNATIVES if case == 3 else (None,):
+                required = set(names) - (set(DEFORMITY_FIELDS) if clinical else set())
+                required |= {b_field} if b_field else set()
+                allowed = required | {"bone_diameter_mm"}
+                expected.add((case, clinical, frozenset(required), frozenset(allowed)))
+    return expected
+
+
+VARIANTS = _variant_refs(_body_schema(*PLAN_BODIES[0]))
+
+
+def test_every_plan_request_body_is_the_union_of_the_variants() -> None:
+    union = _body_schema(*PLAN_BODIES[0])
+    assert len(VARIANTS) == len(set(VARIANTS)) == 8
+    naming_a_plan_request = {
+        (path, method)
+        for path, item in DOCUMENT["paths"].items()
+        for method, operation in item.items()
+        if "PlanRequest" in json.dumps(operation.get("requestBody", {}))
+    }
+    assert naming_a_plan_request == set(PLAN_BODIES)
+    for path, method in PLAN_BODIES:
+        assert _body_schema(path, method) == union, path
+    # The wide model is no body's schema (only the request a stored plan echoes).
+    assert REF + "PlanRequest\"" not in json.dumps(union)
+
+
+def test_each_variant_requires_and_allows_what_the_mounting_case_table_says() -> None:
+    found = [_variant_sets(name) for name in VARIANTS]
+    assert len(found) == len(set(found))  # no variant twice
+    assert set(found) == _expected_sets()
+
+
+def test_the_variants_exclude_each_other() -> None:
+    # A schema-valid body matches exactly one variant: by its case, then by whether the
+    # deformity is clinical, then (case 3) by which proximal length holds a value.
+    keys = []
+    for name in VARIANTS:
+        case, clinical, required, _ = _variant_sets(name)
+        keys.append((case, clinical, tuple(sorted(required & set(B_ALTERNATIVES)))))
+    assert len(keys) == len(set(keys))
+
+
+def _single_variant_schema(name: str) -> schemathesis.BaseSchema:
+    """The served document with the plan body narrowed to one variant."""
+    document = copy.deepcopy(DOCUMENT)
+    content = document["paths"]["/v1/plans"]["post"]["requestBody"]["content"]
+    content["application/json"]["schema"] = {"$ref": REF + name}
+    return schemathesis.openapi.from_dict(document)
+
+
+def _presence_errors(body: Any) -> list[dict[str, Any]]:
+    """The field-presence errors the service answers to ``body`` (none when it is accepted)."""
+    try:
+        plan_request(body)
+    except ValidationError as exc:
+        return [e for e in exc.errors() if e["type"] in PRESENCE_CODES]
+    return []
+
+
+@pytest.mark.parametrize("name", VARIANTS)
+def test_a_request_generated_from_a_variant_is_never_refused_for_a_field_it_gives(
+    name: str,
+) -> None:
+    operation = _single_variant_schema(name)["/v1/plans"]["POST"]
+    accepted: list[str] = []
+
+    @given(case=operation.as_strategy())
+    @settings(
+        max_examples=40,
+        derandomize=True,
+        database=None,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+    )
+    def check(case: Any) -> None:
+        assert _presence_errors(case.body) == [], case.body
+        try:
+            accepted.append(type(plan_request(case.body)).__name__)
+        except ValidationError:
+            pass  # refused for a value (a frame's geometry, a deformity's), not for a field
+
+    check()
+    # what was accepted is read as this very variant
+    assert accepted and set(accepted) == {name}
+
+
+def test_a_request_generated_from_the_union_is_accepted_as_its_own_variant() -> None:
+    operation = schemathesis.openapi.from_dict(DOCUMENT)["/v1/plans"]["POST"]
+    seen: set[str] = set()
+
+    @given(data=st.data())
+    @settings(max_examples=80, derandomize=True, database=None, deadline=None)
+    def check(data: st.DataObject) -> None:
+        body = data.draw(operation.as_strategy()).body
+        assert _presence_errors(body) == [], body
+        try:
+            seen.add(type(plan_request(body)).__name__)
+        except ValidationError:
+            pass
+
+    check()
+    assert seen  # the union's requests are accepted, as their own variant
+    assert seen <= set(VARIANTS)
