@@ -94,19 +94,26 @@ def triangle_ring(sides_mm: ArrayLike, *, field_name: str) -> TriangleRing:
         )
     # The triangle's angles by the law of cosines (eqs 23, 28), then the half central angles
     # of its sides from the isosceles triangles at the centre (eqs B-1, 22, 27).
-    phi1 = np.arccos(np.clip((s2**2 + s3**2 - s1**2) / (2 * s2 * s3), -1.0, 1.0))
-    phi2 = np.arccos(np.clip((s3**2 + s1**2 - s2**2) / (2 * s3 * s1), -1.0, 1.0))
-    phi3 = np.arccos(np.clip((s1**2 + s2**2 - s3**2) / (2 * s1 * s2), -1.0, 1.0))
-    h1 = (phi1 + phi2 - phi3) / 2.0
-    h3 = (phi3 + phi1 - phi2) / 2.0
-    radius = s2 / (2.0 * np.cos(h3))
-    joints = np.array(
-        [
-            [radius, 0.0, 0.0],  # eq 19/24
-            [-radius * np.cos(2 * h1), radius * np.sin(2 * h1), 0.0],  # eq 20/25
-            [-radius * np.cos(2 * h3), -radius * np.sin(2 * h3), 0.0],  # eq 21/26
-        ]
-    )
+    with np.errstate(divide="ignore", invalid="ignore"):  # 0/0 refused below
+        phi1 = np.arccos(np.clip((s2**2 + s3**2 - s1**2) / (2 * s2 * s3), -1.0, 1.0))
+        phi2 = np.arccos(np.clip((s3**2 + s1**2 - s2**2) / (2 * s3 * s1), -1.0, 1.0))
+        phi3 = np.arccos(np.clip((s1**2 + s2**2 - s3**2) / (2 * s1 * s2), -1.0, 1.0))
+        h1 = (phi1 + phi2 - phi3) / 2.0
+        h3 = (phi3 + phi1 - phi2) / 2.0
+        radius = s2 / (2.0 * np.cos(h3))
+        joints = np.array(
+            [
+                [radius, 0.0, 0.0],  # eq 19/24
+                [-radius * np.cos(2 * h1), radius * np.sin(2 * h1), 0.0],  # eq 20/25
+                [-radius * np.cos(2 * h3), -radius * np.sin(2 * h3), 0.0],  # eq 21/26
+            ]
+        )
+    if not (np.isfinite(radius) and np.all(np.isfinite(joints))):
+        # Sides of a few 1e-160 mm and less square to zero: the angles are 0/0. No ring is that
+        # small; refused like any other input no fixator can have, not left to fail later.
+        raise InvalidInputError(
+            f"sides {s1:g}, {s2:g}, {s3:g} mm are too small for a ring", field=field_name
+        )
     return TriangleRing(float(radius), float(h1), float(h3), joints)
 
 

@@ -6,8 +6,10 @@ case_field_errors`). Its variants here say the same thing in their JSON schema: 
 exactly the measurements of its case and form and allows no other (an unused one only absent or
 null, which the service reads as not given). They are built from
 :data:`~service.schemas.measurements.REQUIRED`, so the rule is written once, and combined into
-one union chosen by ``mounting_case``, then by the form of the deformity (measured or clinical),
-then in case 3 by which of ``b_mm`` / ``b_L_mm`` is given.
+one union chosen by ``mounting_case``, then by the form of the deformity (measured or clinical)
+and in case 3 by which of ``b_mm`` / ``b_L_mm`` is given. Inside each, the frame and the
+clinical deformity are the unions of their own forms (ring triangles or joints; A1 by direction
+or by angle), for the same reason.
 
 The union decides the schema; :func:`plan_request` decides what is accepted, and the union must
 agree with it. It validates with :class:`PlanRequest` first, so a refused request gets the very

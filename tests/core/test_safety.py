@@ -223,3 +223,16 @@ def test_a_measured_opening_that_disagrees_warns_from_2_and_refuses_past_5_mm(
     s = plan_correction(paper.frame("example2"), shifted, options)
     codes = {w.code for w in s.warnings}
     assert ("fracture_opening_disagrees" in codes) == (outcome == "warn")
+
+
+@pytest.mark.parametrize("side_mm", [5e-324, 1e-200])
+def test_ring_sides_too_small_to_compute_are_refused_as_input(side_mm: float) -> None:
+    # Their squares underflow to zero: the law of cosines would give 0/0 and a NaN ring,
+    # which failed later as an internal error instead of naming the sides.
+    from gsfixator_core.errors import InvalidInputError
+    from gsfixator_core.frame import triangle_ring
+
+    with pytest.raises(InvalidInputError, match="too small for a ring") as refused:
+        triangle_ring([side_mm] * 3, field_name="proximal_ring_sides_mm")
+    assert refused.value.field == "proximal_ring_sides_mm"
+    assert triangle_ring([1e-100] * 3, field_name="x").radius_mm > 0

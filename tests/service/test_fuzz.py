@@ -45,6 +45,7 @@ from schemathesis.specs.openapi.checks import (
     content_type_conformance,
     ignored_auth,
     negative_data_rejection,
+    positive_data_acceptance,
     response_headers_conformance,
     response_schema_conformance,
     status_code_conformance,
@@ -62,6 +63,65 @@ from tests.service.fakes import example_request
 MAX_EXAMPLES = 200
 #: The role used when an operation admits several.
 ROLE_PREFERENCE = ("clinician", "integration", "auditor", "admin")
+#: The operations whose body is a plan request: a schema-valid one is planned, or refused for
+#: one of :data:`UNEXPRESSED_REFUSALS` only.
+PLAN_REQUESTS = {"POST /v1/plans", "POST /v1/plans/{plan_id}/revisions"}
+#: Refusals of a schema-valid plan request that no JSON schema can say, by problem code: what
+#: depends on stored data, on the deployment's settings, or on the geometry of values together.
+UNEXPRESSED_REFUSALS = {
+    "patient_mismatch": "a revision is for the patient of the stored plan it revises",
+    "idempotency_key_reused": "an Idempotency-Key the service stored with another body",
+    "int_type": "JSON Schema counts 2.0 as an integer; the strict models take 2 only",
+    "invalid_input": "a strut size the deployment's catalogue lacks; a ring too small to compute",
+    "too_many_steps": "GSFIXATOR_MAX_STEPS is the deployment's (60 here), not the schema's",
+    "date_out_of_range": "a start date whose schedule would run past 9999-12-31",
+    "impossible_triangle": "ring sides breaking the triangle inequality: a relation of values",
+    "axis_tilt": "a fragment axis at 90 deg from its ring, from several angles together",
+    "unreachable_lengths": "strut readings (frame_state) that no pose of the frame satisfies",
+    "singular_configuration": "a pose at a singularity of the frame's geometry",
+    "unreachable_configuration": "a pose in which the rings would pass each other",
+    "correction_crosses_singularity": "mounting and target on both sides of a singularity",
+    "strut_out_of_range": "a strut length beyond every size of the catalogue",
+    "rate_limit_exceeded": "n steps too few for the speed limits of the points of interest",
+    "bone_contact": "bone ends that meet on the way: the geometry of the whole path",
+    "strut_collision": "struts that meet on the way: the geometry of the whole path",
+    "joint_angle_exceeded": "a joint bent past its range on the way",
+    "measurement_mismatch": "measurements contradicting each other beyond measuring error",
+    "mounting_mismatch": "strut readings and radiographs describing different mountings",
+    "revision_mismatch": "a revision that does not describe the frame its parent left",
+    "graduation_too_coarse": "strut scales too coarse for the schedule's steps",
+}
+#: How often each of them refused a positive plan request (printed at the end).
+REFUSED: Counter[str] = Counter()
+
+
+def _refusal_codes(response: Any) -> set[str]:
+    """The problem codes of a refusal: its own, or each field's of a validation problem."""
+    try:
+        body = response.json()
+    except ValueError:
+        return set()
+    if not isinstance(body, dict):
+        return set()
+    if body.get("code") == "validation":
+        return {str(error.get("code")) for error in body.get("errors") or [{}]}
+    return {str(body.get("code"))}
+
+
+@schemathesis.check
+def plan_request_accepted(ctx: Any, response: Any, case: Case[Any]) -> bool | None:
+    """schemathesis's ``positive_data_acceptance`` on the plan requests: a schema-valid plan
+    request is planned, unless refused for what only the planning can tell
+    (:data:`UNEXPRESSED_REFUSALS`)."""
+    if case.operation.label not in PLAN_REQUESTS:
+        return None
+    codes = _refusal_codes(response)
+    if response.status_code == 422 and codes and codes <= set(UNEXPRESSED_REFUSALS):
+        REFUSED.update(codes)
+        return None
+    return positive_data_acceptance(ctx, response, case)
+
+
 CHECKS = [
     not_a_server_error,
     status_code_conformance,
@@ -69,6 +129,7 @@ CHECKS = [
     response_schema_conformance,
     response_headers_conformance,
     negative_data_rejection,
+    plan_request_accepted,
     ignored_auth,
 ]
 #: Operations that cannot answer 2xx to any request: none.
@@ -141,6 +202,7 @@ def fuzzed(database_url: str) -> Iterator[Fuzzed]:
         database.dispose()
     FORWARD.target = create_app(Settings(database_url=database_url, auth="on", max_steps=60))
     STATUSES.clear()
+    REFUSED.clear()
     try:
         with asgi.get_client(FORWARD) as client:  # starts the app's lifespan (kept for the module)
             created = client.post(
@@ -158,6 +220,7 @@ def fuzzed(database_url: str) -> Iterator[Fuzzed]:
         FORWARD.target = None
     summary = {label: dict(sorted(counts.items())) for label, counts in sorted(STATUSES.items())}
     print("\nfuzz statuses:", json.dumps(summary, indent=1))
+    print("plan requests refused for what the schema cannot say:", dict(REFUSED))
     if len(STATUSES) == len(list(schema.get_all_operations())):  # all ran here (not split by -n)
         unreached = [
             label

@@ -115,7 +115,8 @@ def test_a_generated_client_plans_reads_lists_revises_and_downloads_the_pdf(
     patient_ref = f"MRN-{uuid.uuid4().hex[:10]}"
     with client as api:
         created = create_plan.sync_detailed(
-            client=api, body=request_body(client_package, body("plan-right-tibia.json", patient_ref))
+            client=api,
+            body=request_body(client_package, body("plan-right-tibia.json", patient_ref)),
         )
         assert created.status_code == 201, created.content
         plan = created.parsed

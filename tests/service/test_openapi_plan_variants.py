@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import copy
 import json
+import re
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -20,6 +22,7 @@ from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from service.app import create_app
+from service.examples import paper_example_request, safe_request
 from service.schemas import Measurements, plan_request
 from service.schemas.measurements import B_ALTERNATIVES, DEFORMITY_FIELDS, REQUIRED
 from service.settings import Settings
@@ -122,7 +125,7 @@ def test_every_plan_request_body_is_the_union_of_the_variants() -> None:
     for path, method in PLAN_BODIES:
         assert _body_schema(path, method) == union, path
     # The wide model is no body's schema (only the request a stored plan echoes).
-    assert REF + "PlanRequest\"" not in json.dumps(union)
+    assert REF + 'PlanRequest"' not in json.dumps(union)
 
 
 def test_each_variant_requires_and_allows_what_the_mounting_case_table_says() -> None:
@@ -202,3 +205,71 @@ def test_a_request_generated_from_the_union_is_accepted_as_its_own_variant() -> 
     check()
     assert seen  # the union's requests are accepted, as their own variant
     assert seen <= set(VARIANTS)
+
+
+def _case_rows(section: str) -> dict[int, tuple[str, str]]:
+    """The rows of the mounting case table: case -> (what it also requires, its variants)."""
+    rows = {}
+    for line in section.splitlines():
+        cells = [cell.strip() for cell in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and cells[0].isdigit():
+            rows[int(cells[0])] = (cells[1], cells[2])
+    return rows
+
+
+def test_the_api_page_tells_what_each_mounting_case_requires() -> None:
+    page = (Path(__file__).resolve().parents[2] / "docs" / "api.md").read_text()
+    section = page.split("## The plan request", 1)[1].split("\n## ", 1)[0]
+    every_case = set.intersection(*(set(names) for names in REQUIRED.values()))
+    assert every_case <= set(re.findall(r"`(\w+)`", section.split("| `mounting_case`")[0]))
+    rows = _case_rows(section)
+    told = {case: set(re.findall(r"`(\w+)`", needs)) for case, (needs, _) in rows.items()}
+    expected = {
+        case: set(names) - every_case | (set(B_ALTERNATIVES) if case == 3 else set())
+        for case, names in REQUIRED.items()
+    }
+    assert told == expected
+    named = set()
+    for case, (_, variants) in rows.items():
+        for name in re.findall(r"`([.\w]+)`", variants):
+            named.add(name.replace("...", f"PlanRequestCase{case}"))
+    assert named == set(VARIANTS)
+
+
+def _refusal(client: TestClient, body: dict[str, Any]) -> list[tuple[str, str, str]]:
+    response = client.post("/v1/plans", json=body)
+    assert response.status_code == 422, response.text
+    return [(e["pointer"], e["code"], e["detail"]) for e in response.json()["errors"]]
+
+
+def test_refusals_name_the_field_and_never_a_variant(client: TestClient) -> None:
+    case1 = paper_example_request(1, patient_ref="MRN-variants")
+    empty = _refusal(client, {**case1, "measurements": {}})
+    assert [p for p, _, _ in empty] == [f"/measurements/{n}" for n in REQUIRED[1]]
+    assert {code for _, code, _ in empty} == {"missing_for_case"}
+    assert empty[0][2] == "e_x_mm is required for mounting case 1"
+
+    unused = _refusal(client, {**case1, "measurements": {**case1["measurements"], "h_0_mm": 5.0}})
+    assert unused == [
+        (
+            "/measurements/h_0_mm",
+            "unused_by_case",
+            "h_0_mm is not used by mounting case 1; remove it",
+        )
+    ]
+    (bad_case,) = _refusal(client, {**case1, "mounting_case": 4})
+    assert bad_case[:2] == ("/mounting_case", "literal_error")
+
+    case3 = paper_example_request(3, patient_ref="MRN-variants")
+    both = {**case3["measurements"], "b_mm": 50.0, "b_L_mm": 50.0}
+    assert [c for _, c, _ in _refusal(client, {**case3, "measurements": both})] == [
+        "ambiguous_for_case"
+    ]
+    clinical = safe_request(patient_ref="MRN-variants")
+    twice = {**clinical["measurements"], "e_x_mm": 0.0}
+    assert _refusal(client, {**clinical, "measurements": twice})[0][:2] == (
+        "/measurements/e_x_mm",
+        "given_twice",
+    )
+    for pointer, _, _ in empty + unused + [bad_case]:
+        assert not any(name in pointer for name in VARIANTS), pointer
