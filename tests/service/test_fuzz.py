@@ -23,8 +23,10 @@ positive cases are aimed (deterministically, from the generated values):
 
 Generation is derandomised (fixed seed): the same examples run every time. Checks: no 5xx, every
 status documented, bodies and headers matching the schema, documented content types, schema-
-invalid input refused with a 4xx, and the key enforced. ``GSFIXATOR_MAX_STEPS`` is 60 here, so a
-schema-valid request for thousands of steps is a quick 422 instead of seconds of planning.
+invalid input refused with a 4xx, a schema-valid plan request planned (unless refused for one
+of :data:`UNEXPRESSED_REFUSALS`, what only the planning or the stored data can tell), and the
+key enforced. ``GSFIXATOR_MAX_STEPS`` is 60 here, so a schema-valid request for thousands of
+steps is a quick 422 instead of seconds of planning.
 """
 
 from __future__ import annotations
