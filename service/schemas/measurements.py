@@ -34,6 +34,7 @@ __all__ = [
     "case_measurements",
     "check_case_fields",
     "required_fields",
+    "variant_name",
 ]
 
 MountingCase = Literal[1, 2, 3]
@@ -217,7 +218,6 @@ REQUIRED: Final[dict[int, tuple[str, ...]]] = {
 }
 #: Case 3's alternative proximal fragment lengths: exactly one of them is given.
 B_ALTERNATIVES: Final = ("b_mm", "b_L_mm")
-_CASE3_EITHER: Final = B_ALTERNATIVES
 #: Measurements every case allows and none requires.
 _OPTIONAL: Final = ("bone_diameter_mm",)
 
@@ -247,7 +247,7 @@ def case_field_errors(
             return both
         given |= set(DEFORMITY_FIELDS)
     allowed = (
-        set(REQUIRED[case]) | (set(_CASE3_EITHER) if case == 3 else set()) | {"bone_diameter_mm"}
+        set(REQUIRED[case]) | (set(B_ALTERNATIVES) if case == 3 else set()) | {"bone_diameter_mm"}
     )
     errors: list[FieldError] = [
         (
@@ -260,7 +260,7 @@ def case_field_errors(
         if name not in given
     ]
     if case == 3:
-        either = [name for name in _CASE3_EITHER if name in given]
+        either = [name for name in B_ALTERNATIVES if name in given]
         if not either:
             errors.append(
                 (
@@ -322,7 +322,8 @@ def _why_absent(name: str, needed: frozenset[str], case: int) -> str:
     return f"Not used by mounting case {case}"
 
 
-def _variant_name(case: int, *, clinical: bool, b_field: str | None) -> str:
+def variant_name(case: int, *, clinical: bool, b_field: str | None) -> str:
+    """The name of a variant (``Case3ClinicalBL``), after which its models are named."""
     form = "Clinical" if clinical else "Measured"
     length = {None: "", "b_mm": "B", "b_L_mm": "BL"}[b_field]
     return f"Case{case}{form}{length}"
@@ -345,7 +346,7 @@ def case_measurements(
     }
     return narrowed_model(
         Measurements,
-        f"Measurements{_variant_name(case, clinical=clinical, b_field=b_field)}",
+        f"Measurements{variant_name(case, clinical=clinical, b_field=b_field)}",
         f"The measurements of mounting case {case} with {what}{b_doc}.",
         required=sorted(needed, key=list(Measurements.model_fields).index),
         absent=absent,

@@ -28,7 +28,12 @@ from pydantic import PlainValidator, TypeAdapter
 from service.schemas.base import narrowed_model, tagged_union
 from service.schemas.deformity import deformity_union
 from service.schemas.frame import frame_union
-from service.schemas.measurements import B_ALTERNATIVES, REQUIRED, case_measurements
+from service.schemas.measurements import (
+    B_ALTERNATIVES,
+    REQUIRED,
+    case_measurements,
+    variant_name,
+)
 from service.schemas.plan import PlanRequest
 
 __all__ = [
@@ -76,10 +81,9 @@ def plan_request_variant(key: VariantKey) -> type[PlanRequest]:
     are themselves the unions of their forms."""
     case, form, b_field = key
     clinical = form == "clinical"
-    length = {None: "", "b_mm": "B", "b_L_mm": "BL"}[b_field]
     return narrowed_model(
         PlanRequest,
-        f"PlanRequestCase{case}{form.capitalize()}{length}",
+        f"PlanRequest{variant_name(case, clinical=clinical, b_field=b_field)}",
         (
             f"A plan request of mounting case {case}, the deformity "
             + ("in clinical terms" if clinical else "measured on the radiographs")
