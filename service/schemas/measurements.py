@@ -8,6 +8,7 @@ radiograph along y (the xz plane), the axial view along z.
 
 from __future__ import annotations
 
+from functools import cache
 from typing import Annotated, Final, Literal
 
 from pydantic import Field, ValidationInfo
@@ -19,15 +20,21 @@ from service.schemas.base import (
     PositiveLength,
     TiltAngle,
     TurnAngle,
+    narrowed_model,
     raise_field_errors,
 )
 
 __all__ = [
+    "B_ALTERNATIVES",
+    "DEFORMITY_FIELDS",
     "REQUIRED",
     "Measurements",
     "MountingCase",
     "case_field_errors",
+    "case_measurements",
     "check_case_fields",
+    "required_fields",
+    "variant_name",
 ]
 
 MountingCase = Literal[1, 2, 3]
@@ -209,7 +216,10 @@ REQUIRED: Final[dict[int, tuple[str, ...]]] = {
     2: (*_COMMON, "b_mm", "h_0_mm"),
     3: (*_COMMON, "beta_L_prox_deg", "beta_AP_prox_deg", "h_0_mm"),
 }
-_CASE3_EITHER: Final = ("b_mm", "b_L_mm")
+#: Case 3's alternative proximal fragment lengths: exactly one of them is given.
+B_ALTERNATIVES: Final = ("b_mm", "b_L_mm")
+#: Measurements every case allows and none requires.
+_OPTIONAL: Final = ("bone_diameter_mm",)
 
 
 def case_field_errors(
@@ -237,7 +247,7 @@ def case_field_errors(
             return both
         given |= set(DEFORMITY_FIELDS)
     allowed = (
-        set(REQUIRED[case]) | (set(_CASE3_EITHER) if case == 3 else set()) | {"bone_diameter_mm"}
+        set(REQUIRED[case]) | (set(B_ALTERNATIVES) if case == 3 else set()) | {"bone_diameter_mm"}
     )
     errors: list[FieldError] = [
         (
@@ -250,7 +260,7 @@ def case_field_errors(
         if name not in given
     ]
     if case == 3:
-        either = [name for name in _CASE3_EITHER if name in given]
+        either = [name for name in B_ALTERNATIVES if name in given]
         if not either:
             errors.append(
                 (
@@ -292,3 +302,52 @@ def check_case_fields(measurements: Measurements, info: ValidationInfo) -> Measu
             "Measurements", case_field_errors(case, measurements, clinical_deformity=clinical)
         )
     return measurements
+
+
+def required_fields(case: int, *, clinical: bool, b_field: str | None = None) -> frozenset[str]:
+    """The measurements a request of mounting ``case`` must give: :data:`REQUIRED`, less the six
+    a clinical ``deformity`` gives (``clinical``), plus case 3's chosen ``b_field`` (one of
+    :data:`B_ALTERNATIVES`; ``None`` in cases 1 and 2)."""
+    names = set(REQUIRED[case]) | ({b_field} if b_field is not None else set())
+    return frozenset(names - set(DEFORMITY_FIELDS) if clinical else names)
+
+
+def _why_absent(name: str, needed: frozenset[str], case: int) -> str:
+    """Why a measurement has no place in a variant (its JSON schema's description)."""
+    if name in B_ALTERNATIVES and case == 3:
+        (given,) = needed & set(B_ALTERNATIVES)
+        return f"{given} is given instead"
+    if name in DEFORMITY_FIELDS and name in REQUIRED[case]:
+        return "Given by the deformity in clinical terms"
+    return f"Not used by mounting case {case}"
+
+
+def variant_name(case: int, *, clinical: bool, b_field: str | None) -> str:
+    """The name of a variant (``Case3ClinicalBL``), after which its models are named."""
+    form = "Clinical" if clinical else "Measured"
+    length = {None: "", "b_mm": "B", "b_L_mm": "BL"}[b_field]
+    return f"Case{case}{form}{length}"
+
+
+@cache
+def case_measurements(
+    case: int, *, clinical: bool, b_field: str | None = None
+) -> type[Measurements]:
+    """The measurements of one variant of a plan request, a :class:`Measurements` whose JSON
+    schema requires exactly :func:`required_fields` and allows nothing else but
+    ``bone_diameter_mm`` (other fields only absent or null, as the service reads them)."""
+    needed = required_fields(case, clinical=clinical, b_field=b_field)
+    what = "the deformity in clinical terms" if clinical else "the six deformity measurements"
+    b_doc = f", {b_field}" if b_field is not None else ""
+    absent = {
+        name: f"{_why_absent(name, needed, case)}: leave it out."
+        for name in Measurements.model_fields
+        if name not in needed and name not in _OPTIONAL
+    }
+    return narrowed_model(
+        Measurements,
+        f"Measurements{variant_name(case, clinical=clinical, b_field=b_field)}",
+        f"The measurements of mounting case {case} with {what}{b_doc}.",
+        required=sorted(needed, key=list(Measurements.model_fields).index),
+        absent=absent,
+    )

@@ -266,3 +266,16 @@ def test_too_many_given_steps_for_the_graduation_are_refused_with_fewer_steps_ad
             ),
         )
     assert "give fewer steps" in info.value.reason
+
+
+@pytest.mark.parametrize("side_mm", [5e-324, 1e-200])
+def test_ring_sides_too_small_to_compute_are_refused_as_input(side_mm: float) -> None:
+    # Their squares underflow to zero: the law of cosines would give 0/0 and a NaN ring,
+    # which failed later as an internal error instead of naming the sides.
+    from gsfixator_core.errors import InvalidInputError
+    from gsfixator_core.frame import triangle_ring
+
+    with pytest.raises(InvalidInputError, match="too small for a ring") as refused:
+        triangle_ring([side_mm] * 3, field_name="proximal_ring_sides_mm")
+    assert refused.value.field == "proximal_ring_sides_mm"
+    assert triangle_ring([1e-100] * 3, field_name="x").radius_mm > 0
