@@ -10,6 +10,8 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 TEST_POSTGRES_URL ?= postgresql+psycopg://postgres@127.0.0.1:5432/test
 PYTEST_ARGS ?=
+# test processes of each pass (pytest-xdist; 0 runs the suite in make's own pytest process)
+PYTEST_WORKERS ?= 2
 # make run is for local development: GSFIXATOR_AUTH=off (production refuses it) unless RUN_AUTH=on
 RUN_AUTH ?= off
 PORT ?= 8000
@@ -31,10 +33,10 @@ run: $(STAMP)
 test: test-sqlite test-postgres
 
 test-sqlite: $(STAMP)
-	env -u GSFIXATOR_TEST_DATABASE_URL $(BIN)/pytest $(PYTEST_ARGS)
+	env -u GSFIXATOR_TEST_DATABASE_URL $(BIN)/pytest -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 test-postgres: $(STAMP)
-	GSFIXATOR_TEST_DATABASE_URL='$(TEST_POSTGRES_URL)' $(BIN)/pytest $(PYTEST_ARGS)
+	GSFIXATOR_TEST_DATABASE_URL='$(TEST_POSTGRES_URL)' $(BIN)/pytest -n $(PYTEST_WORKERS) $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
