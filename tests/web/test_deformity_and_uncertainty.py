@@ -250,7 +250,11 @@ def test_the_plan_page_shows_the_uncertainty_and_the_readings_at_mounting(
     }
     # the three largest sources, in the words the clinician's report prints
     sources = error_sources(u)
-    assert 1 <= len(sources) <= 3
+    named = [name for name in u.largest_mm[:3] if u.share_mm.get(name, 0.0) > 0.0]
+    assert len(named) == 3  # every default SD is positive, so three sources carry a share
+    assert len(sources) == len(named)
+    for name, sentence in zip(named, sources, strict=True):
+        assert f"({name.rsplit('_', 1)[0]})" in sentence  # the report names its symbol
     report = unescape(pages.get(f"/app/plans/{plan.id}/prescription.html").text)
     for sentence in sources:
         assert sentence in report
