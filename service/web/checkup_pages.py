@@ -55,7 +55,7 @@ from service.web import csrf, forms
 from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render
 from service.web.roles import CHECKUP_IN_PAGES, PLAN_PAGES
-from service.web.routes import plan_checkup, visible_plan
+from service.web.routes import plan_checkup, record_read, visible_plan
 from service.web.views import STRUT_COLOURS
 
 __all__ = [
@@ -306,13 +306,7 @@ def new_checkup(
     """The form of a check-up of the plan."""
     plan, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     settings: Settings = request.app.state.settings
-    audit.record(
-        session,
-        request_origin(request, caller.principal),
-        action="plan.read",
-        plan_id=plan_id,
-        document_sha256=sha256_hex(text),
-    )
+    record_read(request, caller, session, plan_id, text)
     return _form_page(request, caller, plan, checkup_form(plan, settings), {})
 
 
@@ -493,13 +487,7 @@ def checkup_page(
     plan, _ = visible_plan(request, caller, session, plan_id, action="checkup.read")
     checkup = plan_checkup(session, plan_id, checkup_id)
     text = CheckupRepository(session).get_json(checkup.id) or ""
-    audit.record(
-        session,
-        request_origin(request, caller.principal),
-        action="checkup.read",
-        plan_id=plan_id,
-        document_sha256=sha256_hex(text),
-    )
+    record_read(request, caller, session, plan_id, text, action="checkup.read")
     context = {
         "plan": plan,
         "checkup": checkup,

@@ -242,13 +242,20 @@ def visible_plan(
     return Plan.model_validate_json(record.plan_json), record.plan_json
 
 
-def _record_read(
-    request: Request, caller: Caller, session: Session, plan_id: str, text: str
+def record_read(
+    request: Request,
+    caller: Caller,
+    session: Session,
+    plan_id: str,
+    text: str,
+    *,
+    action: str = "plan.read",
 ) -> None:
+    """Audit a page's read of ``text`` (the stored document it shows) of plan ``plan_id``."""
     audit.record(
         session,
         request_origin(request, caller.principal),
-        action="plan.read",
+        action=action,
         plan_id=plan_id,
         document_sha256=sha256_hex(text),
     )
@@ -293,7 +300,7 @@ def plan_page(request: Request, caller: PlanReader, plan_id: str, session: Sessi
     """A plan: summary, views with the day slider, plots, the schedule."""
     plan, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkups = _listed_checkups(request, caller, session, plan_id)
-    _record_read(request, caller, session, plan_id, text)
+    record_read(request, caller, session, plan_id, text)
     return render(request, "plan.html.j2", caller, {**_plan_context(plan), "checkups": checkups})
 
 
@@ -339,7 +346,7 @@ def revise_form(
     revision that starts from that check-up's readings, on its day)."""
     parent, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkup = None if checkup_id is None else plan_checkup(session, plan_id, checkup_id)
-    _record_read(request, caller, session, plan_id, text)
+    record_read(request, caller, session, plan_id, text)
     request_value = parent.request.model_dump(mode="json", exclude_unset=True)
     request_value.get("correction", {}).pop("start_date", None)
     # the parent's readings at its mounting are not the frame the revision starts from
@@ -496,8 +503,8 @@ def compare(
             "Only plans of the same patient can be compared.",
             record=False,
         )
-    _record_read(request, caller, session, plan_id, first_text)
-    _record_read(request, caller, session, other_id, second_text)
+    record_read(request, caller, session, plan_id, first_text)
+    record_read(request, caller, session, other_id, second_text)
     first_scene, second_scene = views.scene(first), views.scene(second)
     context = {
         "first": first,
