@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 import sqlalchemy as sa
@@ -34,17 +35,16 @@ def verify(database: Database) -> verification.Verification:
         return verification.verify(session)
 
 
-def test_a_checkup_and_its_listing_verify(
-    fresh: Database,
-    empty_database_url: str,
-    make_client: Callable[..., TestClient],
-    tmp_path: Path,
-) -> None:
+def _checked_plan(
+    make_client: Callable[..., TestClient], database_url: str, tmp_path: Path, patient_ref: str
+) -> tuple[TestClient, dict[str, Any], Any]:
+    """A client of the real planner, a plan of ``patient_ref`` and its check-up on day 12 at
+    the readings prescribed (the answer of its POST)."""
     client = make_client(
-        Settings(database_url=empty_database_url, data_dir=tmp_path, auth="off"), real=True
+        Settings(database_url=database_url, data_dir=tmp_path, auth="off"), real=True
     )
     plan = client.post(
-        "/v1/plans", json=safe_request(patient_ref="MRN-audit-checkup", uncertainty_trials=0)
+        "/v1/plans", json=safe_request(patient_ref=patient_ref, uncertainty_trials=0)
     ).json()
     step = [s for s in plan["steps"] if s["day"] == 12][-1]
     recorded = client.post(
@@ -52,6 +52,18 @@ def test_a_checkup_and_its_listing_verify(
         json={"day": 12, "strut_readings_mm": step["strut_readings_mm"]},
     )
     assert recorded.status_code == 201
+    return client, plan, recorded
+
+
+def test_a_checkup_and_its_listing_verify(
+    fresh: Database,
+    empty_database_url: str,
+    make_client: Callable[..., TestClient],
+    tmp_path: Path,
+) -> None:
+    client, plan, recorded = _checked_plan(
+        make_client, empty_database_url, tmp_path, "MRN-audit-checkup"
+    )
     assert client.get(f"/v1/plans/{plan['id']}").status_code == 200
     assert verify(fresh) == verification.Verification(entries=3, plans=1)
     # a plan read that hashed another document than the plan's is still found out
@@ -75,18 +87,9 @@ def test_an_altered_or_removed_checkup_is_found(
     make_client: Callable[..., TestClient],
     tmp_path: Path,
 ) -> None:
-    client = make_client(
-        Settings(database_url=empty_database_url, data_dir=tmp_path, auth="off"), real=True
+    client, plan, recorded = _checked_plan(
+        make_client, empty_database_url, tmp_path, "MRN-audit-checkup2"
     )
-    plan = client.post(
-        "/v1/plans", json=safe_request(patient_ref="MRN-audit-checkup2", uncertainty_trials=0)
-    ).json()
-    step = [s for s in plan["steps"] if s["day"] == 12][-1]
-    recorded = client.post(
-        f"/v1/plans/{plan['id']}/checkups",
-        json={"day": 12, "strut_readings_mm": step["strut_readings_mm"]},
-    )
-    assert recorded.status_code == 201
     checkup_id = recorded.json()["id"]
     assert verify(fresh).problem is None
     with fresh.engine.begin() as connection:
