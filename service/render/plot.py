@@ -2,7 +2,9 @@
 
 Two figures against the treatment day: the fracture opening's magnitude ``|KG1'|`` (from each
 step's stored ``fracture_opening_mm``), and the distal fragment end G1' (each step's stored
-``distal_fragment_end_mm``) as three panels x, y, z in the proximal ring frame Gxyz. A figure
+``distal_fragment_end_mm``) as three panels: lateral, anterior and distal of the proximal ring
+centre when the plan names the side and where A1 points (:mod:`service.render.directions`),
+else x, y, z of the proximal ring frame Gxyz. A figure
 is a list of drawing primitives (lines, polylines, text) in millimetres with y pointing down:
 the HTML draws them as inline SVG with a ``viewBox`` in millimetres, the PDF as vector paths,
 so both show the same coordinates and ticks.
@@ -19,6 +21,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from service.render.directions import limb_directions
 from service.schemas import Plan
 
 __all__ = [
@@ -230,7 +233,21 @@ def figures(plan: Plan) -> tuple[Figure, ...]:
         if c.step - 1 in by_step
     ]
     opening = [math.hypot(*s.fracture_opening_mm) for s in steps]
-    end = [[s.distal_fragment_end_mm[axis] for s in steps] for axis in range(3)]
+    directions = limb_directions(plan)
+    if directions is None:
+        title = "Distal fragment end G1' in the proximal ring frame Gxyz, mm"
+        axes = [("x", (1.0, 0.0, 0.0)), ("y", (0.0, 1.0, 0.0)), ("z", (0.0, 0.0, 1.0))]
+    else:
+        title = "Distal fragment end G1' from the proximal ring centre, mm"
+        axes = [
+            ("lateral", tuple(directions.lateral)),
+            ("anterior", tuple(directions.anterior)),
+            ("distal", tuple(directions.distal)),
+        ]
+    end = [
+        [sum(p * a for p, a in zip(s.distal_fragment_end_mm, axis, strict=True)) for s in steps]
+        for _, axis in axes
+    ]
     return (
         _figure(
             "Fracture opening |KG1'| (distance between the fragment ends), mm",
@@ -240,12 +257,9 @@ def figures(plan: Plan) -> tuple[Figure, ...]:
             changes,
         ),
         _figure(
-            "Distal fragment end G1' in the proximal ring frame Gxyz, mm",
+            title,
             days,
-            [
-                _Panel(f"{axis} (mm)", end[i], SERIES[i + 1])
-                for i, axis in enumerate(("x", "y", "z"))
-            ],
+            [_Panel(f"{name} (mm)", end[i], SERIES[i + 1]) for i, (name, _) in enumerate(axes)],
             24.0,
             changes,
         ),

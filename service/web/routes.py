@@ -270,7 +270,7 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
         "uncertainty": summaries.uncertainty(plan),
         "mounting": summaries.mounting(plan),
         "scene": data,
-        "drawings": [views.drawing(data, 0, view) for view in views.VIEWS],
+        "drawings": [views.drawing(data, 0, view) for view in views.plan_views(plan)],
         "figures": (*plot.figures(plan), plot.speed_figure(plan)),
         "strut_colours": views.STRUT_COLOURS,
     }
@@ -510,7 +510,9 @@ def compare(
         "first": first,
         "second": second,
         "comparison": summaries.compare(first, second, _today()),
-        "overlays": [views.overlay(first_scene, second_scene, view) for view in views.VIEWS],
+        "overlays": [
+            views.overlay(first_scene, second_scene, view) for view in views.plan_views(first)
+        ],
         "strut_colours": views.STRUT_COLOURS,
     }
     return render(request, "compare.html.j2", caller, context)

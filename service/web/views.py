@@ -10,11 +10,15 @@ the distal ring: at the last step, the corrected pose, it lies on the proximal f
 axis, and at every other step it is that axis carried by the ring's rotation, from G1' over
 its length c (``distal_fragment_length_mm``) to the distal ring plane and beyond.
 
-The views are projections in the proximal ring frame Gxyz (docs/conventions.md): the AP view
-along y (x to the right, z down), the lateral view along x (y to the right, z down), in
-millimetres (the SVG's user units), so an SVG coordinate is the plan's coordinate itself.
-The page embeds :func:`scene` as JSON; its script moves the distal ring and fragment along
-the steps with the same projection.
+The views are the radiographs' (docs/conventions.md, "The views"): when the plan names the
+side and where A1 points (:mod:`service.render.directions`), the AP view is the patient's
+coronal plane seen from the front and the lateral view the sagittal plane seen from the
+limb's lateral side, proximal up, whatever the mounting. A point's SVG coordinates are its
+Gxyz coordinates (mm, the SVG's user units) along the view's ``across`` and ``down`` unit
+vectors. A plan given in the paper's measurements alone is drawn in the proximal ring frame:
+along y (x to the right) and along x (y to the right), z down. The page embeds :func:`scene`
+as JSON; its script moves the distal ring and fragment along the steps with the same
+projection.
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ import numpy as np
 from gsfixator_core import rot_matrix
 from gsfixator_core.rotation import FloatArray
 from service.kinematics.inputs import core_frame
+from service.render.directions import LimbDirections, limb_directions
 from service.schemas import Plan
 
 __all__ = [
@@ -42,6 +47,7 @@ __all__ = [
     "View",
     "drawing",
     "overlay",
+    "plan_views",
     "project",
     "ring_points",
     "scene",
@@ -61,21 +67,102 @@ RING_POINTS: Final = 48
 _MARGIN_MM: Final = 12.0
 
 
+Vector = tuple[float, float, float]
+
+
 @dataclass(frozen=True)
 class View:
-    """A projection: which Gxyz axes are drawn to the right and down."""
+    """A projection: the Gxyz unit vectors drawn to the right (``across``) and down
+    (``down``), and the words at the drawing's edges.
+
+    Attributes
+    ----------
+    name : str
+        ``ap`` or ``lateral`` (the element ids of the page).
+    title : str
+        What the view is, as its caption and SVG title say it.
+    across, down : tuple of 3 floats
+        Unit vectors in Gxyz: a point's SVG x is ``point . across``, its y ``point . down``.
+    left, right, top, bottom : str
+        The direction each edge of the drawing faces (e.g. "medial", "proximal").
+    side : str or None
+        The film's side marker, "R" or "L"; None when the plan does not name the side.
+    """
 
     name: str
     title: str
-    across: int
-    across_label: str
-    down: int = 2
+    across: Vector
+    down: Vector
+    left: str
+    right: str
+    top: str = "proximal"
+    bottom: str = "distal"
+    side: str | None = None
 
 
+#: The ring-frame views of a plan that does not name the side and where A1 points.
 VIEWS: Final = (
-    View("ap", "AP view (projected along y)", 0, "x"),
-    View("lateral", "Lateral view (projected along x)", 1, "y"),
+    View(
+        "ap",
+        "View along y of the proximal ring frame (x to the right)",
+        (1.0, 0.0, 0.0),
+        (0.0, 0.0, 1.0),
+        "-x",
+        "+x",
+    ),
+    View(
+        "lateral",
+        "View along x of the proximal ring frame (y to the right)",
+        (0.0, 1.0, 0.0),
+        (0.0, 0.0, 1.0),
+        "-y",
+        "+y",
+    ),
 )
+
+
+def _vector(values: FloatArray) -> Vector:
+    x, y, z = (round(float(v), 12) + 0.0 for v in values)
+    return (x, y, z)
+
+
+def _word(across: FloatArray, positive: FloatArray, word: str, opposite: str) -> str:
+    return word if float(across @ positive) > 0 else opposite
+
+
+def anatomical_views(directions: LimbDirections) -> tuple[View, View]:
+    """The AP view (coronal plane, from the front) and the lateral view (sagittal plane, from
+    the lateral side) of a limb, proximal up."""
+    ap, lateral = directions.ap_across, directions.lateral_across
+    marker = "R" if directions.side == "right" else "L"
+    limb = f"{directions.side} limb"
+    return (
+        View(
+            "ap",
+            f"AP view, coronal plane seen from the front ({limb})",
+            _vector(ap),
+            _vector(directions.distal),
+            _word(-ap, directions.lateral, "lateral", "medial"),
+            _word(ap, directions.lateral, "lateral", "medial"),
+            side=marker,
+        ),
+        View(
+            "lateral",
+            f"Lateral view, sagittal plane seen from the lateral side ({limb})",
+            _vector(lateral),
+            _vector(directions.distal),
+            _word(-lateral, directions.anterior, "anterior", "posterior"),
+            _word(lateral, directions.anterior, "anterior", "posterior"),
+            side=marker,
+        ),
+    )
+
+
+def plan_views(plan: Plan) -> tuple[View, View]:
+    """The AP and lateral views of ``plan``: as the radiographs show the limb when the plan
+    names the side and where A1 points, else :data:`VIEWS` (the ring frame)."""
+    directions = limb_directions(plan)
+    return VIEWS if directions is None else anatomical_views(directions)
 
 
 def _unit(vector: FloatArray, fallback: Sequence[float]) -> FloatArray:
@@ -95,10 +182,11 @@ def scene(plan: Plan) -> dict[str, Any]:
 
     Returns a JSON-able mapping: ``proximal`` (``joints``, ring ``centre``/``u``/``v``,
     ``fragment`` [K, far end], ``K``), ``struts`` (each strut's proximal and distal joint
-    index), ``views`` (name and axes) and ``poses``, one per step: ``step``, ``day``,
-    ``slot``, ``date``, ``centre`` (G1, as stored), ``rotation_deg`` (as stored), ``joints``
-    (as stored), ``end`` (G1', as stored), ``far`` (the distal fragment's other end), ``u``
-    and ``v`` (the distal ring's in-plane axes scaled to its radius).
+    index), ``views`` (name, ``across`` and ``down`` of each of :func:`plan_views`) and
+    ``poses``, one per step: ``step``, ``day``, ``slot``, ``date``, ``centre`` (G1, as
+    stored), ``rotation_deg`` (as stored), ``joints`` (as stored), ``end`` (G1', as stored),
+    ``far`` (the distal fragment's other end), ``u`` and ``v`` (the distal ring's in-plane
+    axes scaled to its radius).
     """
     frame = core_frame(plan.request.frame)
     proximal = np.asarray(frame.proximal_joints_mm, dtype=np.float64)
@@ -149,14 +237,19 @@ def scene(plan: Plan) -> dict[str, Any]:
             [int(p), int(d)]
             for p, d in zip(frame.strut_proximal_index, frame.strut_distal_index, strict=True)
         ],
-        "views": [{"name": v.name, "across": v.across, "down": v.down} for v in VIEWS],
+        "views": [
+            {"name": v.name, "across": list(v.across), "down": list(v.down)}
+            for v in plan_views(plan)
+        ],
         "poses": poses,
     }
 
 
 def project(point: Sequence[float], view: View) -> tuple[float, float]:
-    """A Gxyz point (mm) in a view's SVG coordinates (mm)."""
-    return float(point[view.across]), float(point[view.down])
+    """A Gxyz point (mm) in a view's SVG coordinates (mm): along ``across`` and ``down``."""
+    x = sum(float(p) * a for p, a in zip(point, view.across, strict=True))
+    y = sum(float(p) * d for p, d in zip(point, view.down, strict=True))
+    return x, y
 
 
 def ring_points(

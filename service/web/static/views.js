@@ -1,14 +1,18 @@
 // The AP and lateral views: the day slider and step buttons move the distal ring, its joints,
 // the struts and the distal fragment along the plan's steps. The poses are the page's own JSON
-// (service.web.views.scene); the projection is the server's: AP draws (x, z), lateral (y, z),
-// in millimetres of the proximal ring frame.
+// (service.web.views.scene); the projection is the server's: a point's drawn coordinates are
+// its coordinates along each view's "across" and "down" unit vectors (mm, proximal ring frame).
 (function () {
   "use strict";
 
   var RING_POINTS = 48;
 
+  function dot(point, axis) {
+    return point[0] * axis[0] + point[1] * axis[1] + point[2] * axis[2];
+  }
+
   function project(point, view) {
-    return [point[view.across], point[view.down]];
+    return [dot(point, view.across), dot(point, view.down)];
   }
 
   function fmt(value) {
