@@ -165,8 +165,10 @@ def fmt_number(value: float) -> str:
 
 
 def fmt_fixed(value: float, decimals: int = 2) -> str:
-    """A diagnostic figure to ``decimals`` decimals (rounding errors, speeds)."""
-    return f"{value:.{decimals}f}"
+    """A diagnostic figure to ``decimals`` decimals (rounding errors, speeds); a value that
+    rounds to zero is unsigned (never ``-0.0``)."""
+    text = f"{value:.{decimals}f}"
+    return text.lstrip("-") if float(text) == 0 else text
 
 
 def ordinal(number: int) -> str:

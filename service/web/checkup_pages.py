@@ -44,7 +44,7 @@ from service.plans.checkups import checkup_document, checkup_step, store_checkup
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import strut_catalogue
 from service.problems import validation_problem
-from service.render.view import css_colour, strut_colours
+from service.render.view import css_colour, fmt_fixed, strut_colours
 from service.schemas import Plan
 from service.schemas.checkup import CheckupMeasurements, CheckupOut, CheckupRequest
 from service.settings import Settings
@@ -56,13 +56,16 @@ from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render
 from service.web.roles import CHECKUP_IN_PAGES, PLAN_PAGES
 from service.web.routes import plan_checkup, record_read, visible_plan
+from service.web.summaries import CLINICAL_COMPONENTS, signed_words
 from service.web.views import STRUT_COLOURS
 
 __all__ = [
     "CAUSE_WORDS",
+    "DEFORMITY_LEFT_KINDS",
     "checkup_data",
     "checkup_form",
     "checkup_id_for",
+    "checkup_values",
     "router",
     "strut_rows",
 ]
@@ -156,26 +159,66 @@ def checkup_form(plan: Plan, settings: Settings) -> forms.PlanForm:
             ),
         ),
     )
-    measured = forms.Section(
-        "New radiographic measurements",
+    return forms.PlanForm((when, readings, changed, _deformity_left(plan)))
+
+
+#: How the deformity left is given, as the check-up form's ``deformity_kind`` names the ways.
+DEFORMITY_LEFT_KINDS: Final = {
+    "clinical": "In clinical terms: angulations, rotation and translations",
+    "paper": "As the paper's symbols (beta_AP, beta_L, delta_Ax, e_x, e_y, e_z)",
+}
+
+
+def _deformity_left(plan: Plan) -> forms.Section:
+    """The deformity the new radiographs show, in the plan form's clinical block, or in the
+    paper's symbols behind the section's choice (the clinical block unless the plan itself
+    was given in the paper's symbols)."""
+    paper = forms.Group(
+        "The paper's radiographic angles and offsets",
+        tuple(
+            forms.Field(
+                f"{_MEASUREMENTS}/{name}",
+                name.removesuffix("_mm").removesuffix("_deg"),
+                unit="mm" if name.endswith("_mm") else "deg",
+                help=info.description or "",
+            )
+            for name, info in CheckupMeasurements.model_fields.items()
+        ),
+        pointer=_MEASUREMENTS,
+        kind="deformity-paper",
+        note="In the proximal ring frame Gxyz (docs/conventions.md); a value left blank is 0.",
+        when="paper",
+    )
+    default = "clinical" if plan.request.deformity is not None else "paper"
+    return forms.Section(
+        "New radiographs: deformity left (optional)",
         (
-            forms.Group(
-                "Deformity left (optional)",
-                tuple(
-                    forms.Field(
-                        f"{_MEASUREMENTS}/{name}",
-                        name.removesuffix("_mm").removesuffix("_deg"),
-                        unit="mm" if name.endswith("_mm") else "deg",
-                        help=info.description or "",
-                    )
-                    for name, info in CheckupMeasurements.model_fields.items()
-                ),
-                pointer=_MEASUREMENTS,
-                note="Only if new radiographs were taken; a value left blank is 0.",
-            ),
+            forms.limb_group(),
+            *(forms.part_group(name) for name in forms.DEFORMITY_PARTS),
+            paper,
+        ),
+        note="Only if new radiographs were taken: the distal fragment relative to the "
+        "proximal one; a part left blank is zero.",
+        choice=forms.Choice(
+            "deformity_kind", "How the deformity left is given", DEFORMITY_LEFT_KINDS, default
         ),
     )
-    return forms.PlanForm((when, readings, changed, measured))
+
+
+def checkup_values(plan: Plan) -> dict[str, str]:
+    """The field texts of a new check-up's form: the choice of how the deformity left is
+    given, and the limb and ring as the plan names them."""
+    values = {"deformity_kind": "clinical" if plan.request.deformity is not None else "paper"}
+    d = plan.request.deformity
+    if d is not None:
+        limb: dict[str, str | None] = {
+            "side": d.side,
+            "bone": d.bone,
+            "a1_direction": d.a1_direction,
+            "a1_angle_deg": None if d.a1_angle_deg is None else f"{d.a1_angle_deg:g}",
+        }
+        values.update({f"/deformity/{k}": v for k, v in limb.items() if v is not None})
+    return values
 
 
 def checkup_data(
@@ -188,8 +231,8 @@ def checkup_data(
     errors: list[forms.FieldError] = []
     readings: list[Any] = []
     sizes: list[str] = []
-    measurements: dict[str, Any] = {}
-    for f in form.fields():
+    left = form.sections[-1]
+    for f in forms.PlanForm(form.sections[:-1]).fields():
         text = posted.get(f.pointer, "").strip()
         if f.pointer.startswith(_SIZES + "/"):
             sizes.append(text)
@@ -208,13 +251,17 @@ def checkup_data(
             value = text
         if f.pointer.startswith(_READINGS + "/"):
             readings.append(value)
-        elif f.pointer.startswith(_MEASUREMENTS + "/"):
-            measurements[f.pointer.rsplit("/", 1)[1]] = value
         else:
             data[f.pointer.lstrip("/")] = value
     data["strut_readings_mm"] = readings
-    if measurements:
-        data["measurements"] = measurements
+    measured, own, _ = forms.request_data(forms.PlanForm((left,)), posted)
+    errors.extend(own)
+    deformity = measured.get("deformity")
+    # the limb and ring are filled in from the plan: a deformity is given by its parts
+    if isinstance(deformity, dict) and any(part in deformity for part in forms.DEFORMITY_PARTS):
+        data["deformity"] = deformity
+    if measured.get("measurements"):
+        data["measurements"] = measured["measurements"]
     return data, sizes, errors
 
 
@@ -307,7 +354,7 @@ def new_checkup(
     plan, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     settings: Settings = request.app.state.settings
     record_read(request, caller, session, plan_id, text)
-    return _form_page(request, caller, plan, checkup_form(plan, settings), {})
+    return _form_page(request, caller, plan, checkup_form(plan, settings), checkup_values(plan))
 
 
 @dataclass(frozen=True, slots=True)
@@ -460,22 +507,26 @@ def strut_rows(plan: Plan, checkup: CheckupOut) -> list[StrutRow]:
     ]
 
 
-def _quantity(name: str, value: float) -> tuple[str, str]:
-    """A deformity's quantity as the page names it: ``("varus", "2.0 deg")``."""
-    for suffix, unit in (("_deg", "deg"), ("_mm", "mm")):
-        if name.endswith(suffix):
-            return name.removesuffix(suffix).replace("_", " "), f"{value:.1f} {unit}"
-    return name.replace("_", " "), f"{value:g}"
+def _paper_quantity(name: str, value: float) -> tuple[str, str]:
+    """A paper measurement as the page names it: ``("beta_AP", "2.0 deg")``."""
+    unit = "deg" if name.endswith("_deg") else "mm"
+    return name.removesuffix("_deg").removesuffix("_mm"), f"{fmt_fixed(value, 1)} {unit}"
 
 
 def residual_rows(checkup: CheckupOut) -> dict[str, list[tuple[str, str]]]:
-    """The deformity left, in the paper's symbols and (if known) in clinical terms."""
+    """The deformity left: in clinical terms (when known; each component in its own word,
+    "2.0° valgus", never a negative word) and in the paper's symbols."""
     residual = checkup.residual_deformity
     if residual is None:
         return {}
-    rows = {"In the paper's symbols": [_quantity(k, v) for k, v in residual.paper.items()]}
+    rows: dict[str, list[tuple[str, str]]] = {}
     if residual.clinical is not None:
-        rows["In clinical terms"] = [_quantity(k, v) for k, v in residual.clinical.items()]
+        rows["In clinical terms"] = [
+            (label, signed_words(key, residual.clinical[key]))
+            for key, (label, *_) in CLINICAL_COMPONENTS.items()
+            if key in residual.clinical
+        ]
+    rows["In the paper's symbols"] = [_paper_quantity(k, v) for k, v in residual.paper.items()]
     return rows
 
 

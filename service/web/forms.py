@@ -44,6 +44,7 @@ from service.schemas.plan import MAX_STRUCTURES, FrameStateIn
 
 __all__ = [
     "DEFORMITY_KINDS",
+    "DEFORMITY_PARTS",
     "FRAME_KINDS",
     "STRUCTURE_ROWS",
     "Choice",
@@ -56,8 +57,10 @@ __all__ = [
     "fixator_errors",
     "form_values",
     "in_form_rows",
+    "limb_group",
     "new_plan_values",
     "parse_field",
+    "part_group",
     "place_errors",
     "plan_form",
     "request_data",
@@ -77,7 +80,7 @@ DEFORMITY_KINDS: Final = {
 }
 _DEFORMITY: Final = "/deformity"
 #: The parts of a clinical deformity, each a fieldset of its size and its direction.
-_DEFORMITY_PARTS: Final = (
+DEFORMITY_PARTS: Final = (
     "coronal_angulation",
     "sagittal_angulation",
     "axial_rotation",
@@ -288,7 +291,7 @@ def _word_choices(annotation: Any, blank: str) -> tuple[tuple[str, str], ...]:
     return (("", blank), *((word, word) for word in _words(annotation)))
 
 
-def _limb_group() -> Group:
+def limb_group() -> Group:
     """Side, bone and where A1 points; its errors of the whole deformity (one of A1's two
     forms) are shown at its fieldset."""
     model = Deformity.model_fields
@@ -328,7 +331,7 @@ def _limb_group() -> Group:
     )
 
 
-def _part_group(name: str) -> Group:
+def part_group(name: str) -> Group:
     """One part of a clinical deformity: its size and its direction (blank: not given)."""
     part = _model_of(Deformity.model_fields[name].annotation)
     size_name = "deg" if "deg" in part.model_fields else "mm"
@@ -364,8 +367,8 @@ def _deformity_section() -> Section:
     return Section(
         "Deformity",
         (
-            _limb_group(),
-            *(_part_group(name) for name in _DEFORMITY_PARTS),
+            limb_group(),
+            *(part_group(name) for name in DEFORMITY_PARTS),
             Group(
                 "The paper's radiographic angles and offsets",
                 _measurement_fields(deformity=True),

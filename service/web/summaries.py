@@ -28,6 +28,7 @@ from service.schemas import Plan
 from service.web.views import STRUT_COLOURS
 
 __all__ = [
+    "CLINICAL_COMPONENTS",
     "Agreement",
     "Comparison",
     "MountingSummary",
@@ -39,6 +40,7 @@ __all__ = [
     "compare",
     "facts",
     "mounting",
+    "signed_words",
     "status",
     "timeline",
     "uncertainty",
@@ -296,7 +298,7 @@ class MountingSummary:
 
 #: The clinical components as the core signs them: label, the word of a positive value, of a
 #: negative one, the unit.
-_SIGNED: Final = {
+CLINICAL_COMPONENTS: Final = {
     "varus_deg": ("Coronal angulation", "varus", "valgus", "\N{DEGREE SIGN}"),
     "procurvatum_deg": ("Sagittal angulation", "procurvatum", "recurvatum", "\N{DEGREE SIGN}"),
     "internal_rotation_deg": ("Axial rotation", "internal", "external", "\N{DEGREE SIGN}"),
@@ -306,9 +308,9 @@ _SIGNED: Final = {
 }
 
 
-def _signed_words(key: str, value: float) -> str:
+def signed_words(key: str, value: float) -> str:
     """A signed component in words (``-2.04`` of ``varus_deg``: "2.0° valgus"; zero: "0")."""
-    _, positive, negative, unit = _SIGNED[key]
+    _, positive, negative, unit = CLINICAL_COMPONENTS[key]
     text = fmt_fixed(abs(value), 1)
     if float(text) == 0:
         return f"0.0{unit}"
@@ -342,10 +344,10 @@ def _clinical_agreements(plan: Plan) -> tuple[Agreement, ...]:
     return tuple(
         Agreement(
             quantity=label,
-            measured=_signed_words(key, measured[key]),
-            implied=_signed_words(key, m.implied_deformity[key]),
+            measured=signed_words(key, measured[key]),
+            implied=signed_words(key, m.implied_deformity[key]),
         )
-        for key, (label, *_) in _SIGNED.items()
+        for key, (label, *_) in CLINICAL_COMPONENTS.items()
         if key in m.implied_deformity
     )
 

@@ -391,7 +391,11 @@ def test_a_changed_strut_size_and_new_measurements(
     values = form_values(
         12,
         now["strut_readings_mm"],
-        **{"/strut_sizes/0": sizes[0], "/measurements/beta_AP_deg": "2.5"},
+        **{
+            "/strut_sizes/0": sizes[0],
+            "deformity_kind": "paper",
+            "/measurements/beta_AP_deg": "2.5",
+        },
     )
     answer = post_checkup(client, plan["id"], values)
     assert answer.status_code == 303, answer.text
@@ -403,6 +407,51 @@ def test_a_changed_strut_size_and_new_measurements(
     unknown = post_checkup(client, plan["id"], dict(values, **{"/strut_sizes/1": "XXL"}))
     assert unknown.status_code == 422
     assert "no strut size" in unknown.text
+
+
+def test_the_deformity_left_in_clinical_words_is_stored_as_typed(
+    planned: tuple[TestClient, dict[str, Any], str],
+) -> None:
+    client, plan, owner = planned
+    form = client.get(f"/app/plans/{plan['id']}/checkups/new").text
+    # the clinical block is the one offered, with the limb and ring the plan names
+    assert 'name="deformity_kind" value="clinical" checked' in form
+    assert '<option value="right" selected>' in form
+    now, _ = day_steps(plan, 12)
+    # 5 deg of varus and 2 mm of lateral displacement left, as the surgeon reads the films
+    values = form_values(
+        12,
+        now["strut_readings_mm"],
+        **{
+            "deformity_kind": "clinical",
+            "/deformity/side": "right",
+            "/deformity/bone": "tibia",
+            "/deformity/a1_direction": "anterior",
+            "/deformity/coronal_angulation/deg": "5",
+            "/deformity/coronal_angulation/type": "varus",
+            "/deformity/coronal_translation/mm": "2",
+            "/deformity/coronal_translation/type": "lateral",
+            # a paper field posted too is not read: the clinical block was chosen
+            "/measurements/beta_AP_deg": "7",
+        },
+    )
+    answer = post_checkup(client, plan["id"], values)
+    assert answer.status_code == 303, answer.text
+    (c,) = client.get(f"/v1/plans/{plan['id']}/checkups", headers=bearer(owner)).json()["items"]
+    clinical = c["residual_deformity"]["clinical"]
+    assert clinical["varus_deg"] == 5 and clinical["medial_translation_mm"] == -2
+    assert [v for k, v in clinical.items() if k not in ("varus_deg", "medial_translation_mm")] == [
+        0
+    ] * 4
+    # a right tibia with A1 anterior (docs/conventions.md): varus is beta_L negative (the
+    # axis leans medially, -y), lateral displacement e_y positive; nothing on the AP view
+    paper = c["residual_deformity"]["paper"]
+    assert paper["beta_L_deg"] == pytest.approx(-5.0, abs=1e-9)
+    assert paper["e_y_mm"] == pytest.approx(2.0, abs=1e-9)
+    assert paper["beta_AP_deg"] == pytest.approx(0.0, abs=1e-9)
+    page = client.get(answer.headers["location"]).text
+    assert "5.0\N{DEGREE SIGN} varus" in page and "2.0 mm lateral" in page
+    assert "-0.0" not in page and "procurvatum -" not in page and "varus -" not in page
 
 
 def test_a_revision_from_a_checkup_starts_at_its_readings_on_its_day(

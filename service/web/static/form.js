@@ -1,12 +1,13 @@
 // The planning form: shows the fields of the option chosen in each section's choice (the
 // frame as ring triangles or six joints, the deformity in clinical terms or as the paper's
 // measurements) and of the mounting case chosen; the others are hidden and not sent. It also
-// brings the error summary into focus. Without script every field is shown, and the service
-// reads only the options chosen.
+// brings the error summary into focus (unless the form focuses its first error itself, as the
+// check-up form does). Without script every field is shown, and the service reads only the
+// options chosen.
 (function () {
   "use strict";
 
-  var form = document.getElementById("plan-form");
+  var form = document.querySelector("form.plan-form");
   if (!form) {
     return;
   }
@@ -54,7 +55,7 @@
   update();
 
   var summary = document.getElementById("error-summary");
-  if (summary) {
+  if (summary && form.getAttribute("data-focus") !== "first-error") {
     summary.focus();
   }
 })();
