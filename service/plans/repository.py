@@ -173,6 +173,20 @@ class PlanRepository:
         *summary, created_by, plan_json = row
         return PlanRecord(PlanSummaryRow._make(summary), created_by, plan_json)
 
+    def newest_revision_of(self, plan_id: str) -> PlanSummaryRow | None:
+        """The newest plan that revises ``plan_id`` (its highest revision; of two, the later
+        created), or ``None`` while no plan revises it. Plans are never updated, so whether a
+        plan is superseded is read here, when it is read, never stored in it."""
+        query = (
+            summary_query()
+            .where(PlanRow.parent_id == plan_id)
+            .order_by(PlanRow.revision.desc(), PlanRow.created_at.desc(), PlanRow.id.desc())
+            .limit(1)
+        )
+        with self._session.begin():
+            row = self._session.execute(query).first()
+        return None if row is None else PlanSummaryRow._make(row)
+
     def get(self, plan_id: str) -> dict[str, Any] | None:
         """The stored plan document parsed as plain JSON, or ``None`` if there is none with
         that id (the service reads a plan as a :class:`service.schemas.Plan` instead)."""

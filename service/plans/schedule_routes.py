@@ -18,6 +18,7 @@ from sqlalchemy.orm import Session
 from service.deps import SessionDep
 from service.plans.checkup_repository import CheckupRepository
 from service.plans.negotiation import negotiate
+from service.plans.repository import PlanRepository
 from service.plans.routes import PlanId, visible_record
 from service.problems import HTTPProblem, Problem, problem_responses
 from service.render import csv as csv_render
@@ -89,11 +90,11 @@ def _filename(plan_id: str, suffix: str) -> str:
     return f"plan-{safe}-{suffix}"
 
 
-def _json(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
+def _json(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
     return Response(PlanSchedule.from_plan(plan).model_dump_json(), media_type=JSON)
 
 
-def _csv(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
+def _csv(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
     name = _filename(plan.id, "schedule.csv")
     return Response(
         csv_render.render_csv(plan),
@@ -102,24 +103,26 @@ def _csv(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
     )
 
 
-def _html(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
+def _html(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
     return Response(
-        html_render.render_html(plan, checkups),
+        html_render.render_html(plan, checkups, superseded_by=superseded_by),
         media_type=html_render.MEDIA_TYPE,
         headers={"Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY},
     )
 
 
-def _pdf(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
+def _pdf(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
     name = _filename(plan.id, "prescription.pdf")
     return Response(
-        pdf_render.render_pdf(plan, checkups),
+        pdf_render.render_pdf(plan, checkups, superseded_by=superseded_by),
         media_type=pdf_render.MEDIA_TYPE,
         headers={"Content-Disposition": f'inline; filename="{name}"'},
     )
 
 
-_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut]], Response]]] = {
+#: Each format's renderer: the plan, its check-ups, and the revision that supersedes it (read
+#: at read time: plans are never updated).
+_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut], int | None], Response]]] = {
     JSON: _json,
     CSV: _csv,
     HTML: _html,
@@ -175,8 +178,14 @@ def _schedule_response(
     record = visible_record(principal, origin, session, plan_id, action="schedule.read")
     # Recorded before anything is served, so no schedule leaves unrecorded.
     audit.record(session, origin, action="schedule.read", plan_id=plan_id)
-    checkups = CheckupRepository(session).of_plan(plan_id) if media_type in (HTML, PDF) else []
-    response = _RENDERERS[media_type](Plan.model_validate_json(record.plan_json), checkups)
+    printed = media_type in (HTML, PDF)
+    checkups = CheckupRepository(session).of_plan(plan_id) if printed else []
+    newer = PlanRepository(session).newest_revision_of(plan_id) if printed else None
+    response = _RENDERERS[media_type](
+        Plan.model_validate_json(record.plan_json),
+        checkups,
+        None if newer is None else newer.revision,
+    )
     response.headers["Vary"] = "Accept"
     response.headers["X-Content-Type-Options"] = "nosniff"
     # Patient data: no shared cache may keep it.

@@ -6,6 +6,7 @@ Content-Security-Policy meta tag (and the route's header) forbids loading anythi
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from functools import lru_cache
 
@@ -69,7 +70,12 @@ def _environment() -> Environment:
     return environment
 
 
-def render_html(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> str:
-    """The printable page of a stored plan (with the check-ups recorded on it)."""
+def render_html(
+    plan: Plan, checkups: Sequence[CheckupOut] = (), *, superseded_by: int | None = None
+) -> str:
+    """The printable page of a stored plan (with the check-ups recorded on it);
+    ``superseded_by``: the revision that replaces it, as the reader found it (the page and
+    every printed page's header then say so)."""
     template = _environment().get_template("schedule.html.j2")
-    return template.render(p=prescription(plan, checkups), csp=CONTENT_SECURITY_POLICY)
+    p = dataclasses.replace(prescription(plan, checkups), superseded_by=superseded_by)
+    return template.render(p=p, csp=CONTENT_SECURITY_POLICY)

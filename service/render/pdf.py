@@ -6,12 +6,14 @@ and polylines, never as images. Core fonts hold Windows-1252 only: any other cha
 patient reference may hold any) is printed as ``[U+XXXX]`` rather than lost.
 
 The patient's sheet comes first, the clinician's report starts on a new page; the page header
-draws the running line and, when the plan records overrides, the red box naming them, so that
-every page carries it.
+draws the running line, the red band of a superseded plan ("superseded by revision N - do not
+use") and, when the plan records overrides, the red box naming them, so that every page
+carries them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from datetime import datetime
 from typing import cast
@@ -37,6 +39,7 @@ _ROW = 6.0
 _ROW_TAGGED = 8.6
 _HEAD = 11.0
 _RED = (192, 0, 0)
+_BAND = 10.0  # the superseded band's height with the gap below it, mm
 _RED_FILL = (255, 240, 240)
 _BLUE = (28, 93, 153)
 _BLUE_FILL = (231, 240, 250)
@@ -80,7 +83,8 @@ class _Document(FPDF):
         super().__init__(orientation="portrait", unit="mm", format="A4")
         self.p = p
         self.core_fonts_encoding = "windows-1252"
-        self.top = 16.0 + (5.0 + 4.0 * len(p.overrides) if p.overrides else 0.0)
+        self.band = _BAND if p.superseded_banner else 0.0
+        self.top = 16.0 + self.band + (5.0 + 4.0 * len(p.overrides) if p.overrides else 0.0)
         self.set_margins(_MARGIN, self.top, _MARGIN)
         self.set_auto_page_break(True, margin=_BOTTOM)
         self.c_margin = 0.9
@@ -97,13 +101,19 @@ class _Document(FPDF):
         self.set_draw_color(*_RULE)
         self.set_line_width(0.2)
         self.line(_MARGIN, 11.5, _MARGIN + _WIDTH, 11.5)
+        if self.band:
+            self.set_fill_color(*_RED)
+            self.rect(_MARGIN, 13.0, _WIDTH, self.band - 1.5, style="F")
+            self.set_xy(_MARGIN, 13.0)
+            self.font(12.0, "B", (255, 255, 255))
+            self.cell(_WIDTH, self.band - 1.5, latin(self.p.superseded_banner.upper()), align="C")
         if self.p.overrides:
             height = 2.0 + 4.0 * (len(self.p.overrides) + 1)
             self.set_fill_color(*_RED_FILL)
             self.set_draw_color(*_RED)
             self.set_line_width(0.7)
-            self.rect(_MARGIN, 13.0, _WIDTH, height, style="DF")
-            self.set_xy(_MARGIN + 2.5, 14.0)
+            self.rect(_MARGIN, 13.0 + self.band, _WIDTH, height, style="DF")
+            self.set_xy(_MARGIN + 2.5, 14.0 + self.band)
             self.font(8.5, "B", _RED)
             lines = ["OVERRIDDEN BY THE SURGEON", *self.p.overrides]
             for line in lines:
@@ -657,9 +667,12 @@ class _Document(FPDF):
         self.set_y(top + height)
 
 
-def render_pdf(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> bytes:
-    """The PDF of a stored plan (with the check-ups recorded on it)."""
-    p = prescription(plan, checkups)
+def render_pdf(
+    plan: Plan, checkups: Sequence[CheckupOut] = (), *, superseded_by: int | None = None
+) -> bytes:
+    """The PDF of a stored plan (with the check-ups recorded on it); ``superseded_by``: the
+    revision that replaces it, as the reader found it (every page then says so)."""
+    p = dataclasses.replace(prescription(plan, checkups), superseded_by=superseded_by)
     document = _Document(p)
     document.set_title(latin(f"Prescription {p.patient_ref} - plan {p.plan_id} rev {p.revision}"))
     document.set_subject("Strut adjustment prescription")

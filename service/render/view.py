@@ -326,6 +326,16 @@ class Prescription:
     checkups: tuple[str, ...] = ()
     schedule_facts: tuple[tuple[str, str], ...] = ()
     """The calendar's facts alone (the pages show the uncertainty in a section of its own)."""
+    superseded_by: int | None = None
+    """The revision that replaces this plan, as the reader found it when reading (plans are
+    never updated, so it is not part of the plan); ``None`` while none does."""
+
+    @property
+    def superseded_banner(self) -> str:
+        """The warning every page of a superseded prescription carries (``""`` if current)."""
+        if self.superseded_by is None:
+            return ""
+        return f"Superseded by revision {self.superseded_by} - do not use"
 
     @property
     def running_header(self) -> str:

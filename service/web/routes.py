@@ -261,12 +261,20 @@ def record_read(
     )
 
 
-def _plan_context(plan: Plan) -> dict[str, Any]:
+def superseded_by(session: Session, plan_id: str) -> int | None:
+    """The revision of the newest plan that revises ``plan_id``, or ``None`` while none does
+    (looked up on every read: plans are never updated)."""
+    newer = PlanRepository(session).newest_revision_of(plan_id)
+    return None if newer is None else newer.revision
+
+
+def _plan_context(plan: Plan, newer: int | None = None) -> dict[str, Any]:
     data = views.scene(plan)
     return {
         "plan": plan,
+        "superseded_by": newer,
         "p": prescription(plan),
-        "facts": summaries.facts(plan, _today()),
+        "facts": summaries.facts(plan, _today(), superseded_by=newer),
         "uncertainty": summaries.uncertainty(plan),
         "mounting": summaries.mounting(plan),
         "scene": data,
@@ -301,7 +309,8 @@ def plan_page(request: Request, caller: PlanReader, plan_id: str, session: Sessi
     plan, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkups = _listed_checkups(request, caller, session, plan_id)
     record_read(request, caller, session, plan_id, text)
-    return render(request, "plan.html.j2", caller, {**_plan_context(plan), "checkups": checkups})
+    context = _plan_context(plan, superseded_by(session, plan_id))
+    return render(request, "plan.html.j2", caller, {**context, "checkups": checkups})
 
 
 def _listed_checkups(
@@ -540,7 +549,7 @@ def prescription_pdf(
     """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``)."""
     plan = _prescription_plan(request, caller, session, plan_id)
     return Response(
-        pdf_render.render_pdf(plan),
+        pdf_render.render_pdf(plan, superseded_by=superseded_by(session, plan_id)),
         media_type=pdf_render.MEDIA_TYPE,
         headers={
             "Content-Disposition": f'inline; filename="{_filename(plan.id, "prescription.pdf")}"',
@@ -557,7 +566,7 @@ def prescription_html(
     """The printable prescription as an A4 HTML page."""
     plan = _prescription_plan(request, caller, session, plan_id)
     return Response(
-        html_render.render_html(plan),
+        html_render.render_html(plan, superseded_by=superseded_by(session, plan_id)),
         media_type=html_render.MEDIA_TYPE,
         headers={
             "Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY,

@@ -9,10 +9,11 @@ sentences are the clinician's report's (:mod:`service.render.view`), written onc
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Final
+from typing import Any, Final
 
 from service.render.view import (
     consistency_sentence,
@@ -23,6 +24,7 @@ from service.render.view import (
     fmt_mm,
     fmt_number,
     measurement_words,
+    plain_date,
 )
 from service.schemas import Plan
 from service.web.views import STRUT_COLOURS
@@ -37,8 +39,11 @@ __all__ = [
     "Status",
     "StrutComparison",
     "UncertaintySummary",
+    "InputDifference",
+    "calendar_sentences",
     "compare",
     "facts",
+    "input_differences",
     "mounting",
     "signed_words",
     "status",
@@ -93,11 +98,26 @@ class PlanFacts:
     status: Status
     warnings: tuple[str, ...]
     software_version: str
+    superseded_by: int | None = None
+    """The revision of the newest plan revising it, found when read; ``None``: none does."""
+    current: bool = False
+    """The patient's newest plan that no other revises (a timeline marks it)."""
 
 
-def facts(plan: Plan, today: dt.date, revisions: dict[str, int] | None = None) -> PlanFacts:
-    """The plan's line (``revisions``: revision of each known plan id, for the parent's)."""
+def facts(
+    plan: Plan,
+    today: dt.date,
+    revisions: dict[str, int] | None = None,
+    superseded_by: int | None = None,
+) -> PlanFacts:
+    """The plan's line (``revisions``: revision of each known plan id, for the parent's;
+    ``superseded_by``: the revision of the newest plan revising it)."""
     s = plan.schedule
+    state = (
+        status(plan, today)
+        if superseded_by is None
+        else Status("superseded", f"superseded by revision {superseded_by} - do not use")
+    )
     return PlanFacts(
         id=plan.id,
         revision=plan.revision,
@@ -112,17 +132,28 @@ def facts(plan: Plan, today: dt.date, revisions: dict[str, int] | None = None) -
         last_day=s.last_day,
         start="" if s.start_date is None else s.start_date.isoformat(),
         end="" if s.end_date is None else s.end_date.isoformat(),
-        status=status(plan, today),
+        status=state,
         warnings=tuple(w.message for w in plan.warnings),
         software_version=plan.software_version,
+        superseded_by=superseded_by,
     )
 
 
 def timeline(plans: Sequence[Plan], today: dt.date) -> list[PlanFacts]:
-    """A patient's plans, oldest first (each revision after the plan it revises)."""
+    """A patient's plans, oldest first (each revision after the plan it revises): each one
+    another listed plan revises marked superseded (by the newest such), and the newest of
+    the others marked current."""
     revisions = {plan.id: plan.revision for plan in plans}
     ordered = sorted(plans, key=lambda plan: (plan.created_at, plan.id))
-    return [facts(plan, today, revisions) for plan in ordered]
+    newer: dict[str, int] = {}
+    for plan in ordered:
+        if plan.parent_id is not None:
+            newer[plan.parent_id] = max(plan.revision, newer.get(plan.parent_id, 0))
+    lines = [facts(plan, today, revisions, newer.get(plan.id)) for plan in ordered]
+    current = [i for i, line in enumerate(lines) if line.superseded_by is None]
+    if current:
+        lines[current[-1]] = dataclasses.replace(lines[current[-1]], current=True)
+    return lines
 
 
 @dataclass(frozen=True)
@@ -146,6 +177,16 @@ class StrutComparison:
 
 
 @dataclass(frozen=True)
+class InputDifference:
+    """One value of the two requests that differs: where (a JSON Pointer into the request)
+    and each plan's value as the request gave it (``"not given"`` where it gave none)."""
+
+    pointer: str
+    first: str
+    second: str
+
+
+@dataclass(frozen=True)
 class Comparison:
     """Two plans side by side."""
 
@@ -154,6 +195,78 @@ class Comparison:
     struts: tuple[StrutComparison, ...]
     days_difference: int
     adjustments_difference: int
+    inputs: tuple[InputDifference, ...] = ()
+    """The request values that differ (the patient reference aside), in pointer order."""
+    sentences: tuple[str, ...] = ()
+    """How the second plan's calendar stands against the first's, in words."""
+
+
+def _leaves(value: Any, pointer: str = "") -> dict[str, Any]:
+    """Every leaf of a JSON value by its JSON Pointer (a list of numbers is one leaf)."""
+    if isinstance(value, dict):
+        out: dict[str, Any] = {}
+        for key, item in value.items():
+            out.update(_leaves(item, f"{pointer}/{key}"))
+        return out
+    if isinstance(value, list) and any(isinstance(item, (dict, list)) for item in value):
+        out = {}
+        for index, item in enumerate(value):
+            out.update(_leaves(item, f"{pointer}/{index}"))
+        return out
+    return {pointer: value}
+
+
+def _input_text(value: Any) -> str:
+    if value is None:
+        return "not given"
+    if isinstance(value, list):
+        return ", ".join(_input_text(item) for item in value)
+    if isinstance(value, float):
+        return fmt_number(value)
+    return str(value)
+
+
+def input_differences(first: Plan, second: Plan) -> tuple[InputDifference, ...]:
+    """The values the two plans' requests give differently (each as given, or not given)."""
+    a = _leaves(first.request.model_dump(mode="json", exclude_unset=True))
+    b = _leaves(second.request.model_dump(mode="json", exclude_unset=True))
+    return tuple(
+        InputDifference(pointer, _input_text(a.get(pointer)), _input_text(b.get(pointer)))
+        for pointer in sorted(set(a) | set(b))
+        if pointer != "/patient_ref" and a.get(pointer) != b.get(pointer)
+    )
+
+
+def _count(number: int, word: str) -> str:
+    return f"{number} {word}{'' if number == 1 else 's'}"
+
+
+def calendar_sentences(first: Plan, second: Plan) -> tuple[str, ...]:
+    """The second plan's adjustments and end against the first's, in words (never a
+    negative count)."""
+    a, b = first.schedule, second.schedule
+    names = (f"Revision {second.revision}", f"revision {first.revision}")
+    more = b.adjustments - a.adjustments
+    if more == 0:
+        count = f"{names[0]} has as many adjustments as {names[1]} ({a.adjustments})."
+    else:
+        word = "more" if more > 0 else "fewer"
+        count = (
+            f"{names[0]} has {_count(b.adjustments, 'adjustment')}, {abs(more)} {word} than "
+            f"{names[1]} ({a.adjustments})."
+        )
+    if a.end_date is not None and b.end_date is not None:
+        later = (b.end_date - a.end_date).days
+        where = f"{plain_date(b.end_date, with_weekday=True)}, day {b.last_day}"
+    else:
+        later = b.last_day - a.last_day
+        where = f"day {b.last_day}"
+    if later == 0:
+        ends = f"{names[0]} ends on the same day as {names[1]} ({where})."
+    else:
+        when = "later" if later > 0 else "earlier"
+        ends = f"{names[0]} ends {_count(abs(later), 'day')} {when} than {names[1]} ({where})."
+    return count, ends
 
 
 def _decimals(plan: Plan, size: str) -> int:
@@ -204,6 +317,8 @@ def compare(first: Plan, second: Plan, today: dt.date) -> Comparison:
         struts=tuple(struts),
         days_difference=second.schedule.days - first.schedule.days,
         adjustments_difference=second.schedule.adjustments - first.schedule.adjustments,
+        inputs=input_differences(first, second),
+        sentences=calendar_sentences(first, second),
     )
 
 
