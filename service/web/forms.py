@@ -44,6 +44,8 @@ from service.schemas.plan import MAX_STRUCTURES, FrameStateIn
 
 __all__ = [
     "DEFORMITY_KINDS",
+    "MEASUREMENT_LABELS",
+    "ZERO_OFFSETS",
     "DEFORMITY_PARTS",
     "FRAME_KINDS",
     "STRUCTURE_ROWS",
@@ -58,6 +60,7 @@ __all__ = [
     "form_values",
     "in_form_rows",
     "limb_group",
+    "missing_fields",
     "new_plan_values",
     "parse_field",
     "part_group",
@@ -119,6 +122,29 @@ class Field:
     placeholder: str = ""
     cases: tuple[int, ...] = ()
     """For a measurement: the mounting cases that use it (the form shows only those)."""
+    symbol: str = ""
+    """The paper's symbol of a value the label names in clinical words (shown as a hint)."""
+    required: tuple[int, ...] | bool = False
+    """Whether the form needs it: ``True`` always (when its group is read), or the mounting
+    cases that need it."""
+
+    def required_in(self, case: int | None) -> bool:
+        """Whether the form needs it when ``case`` is the mounting case chosen."""
+        if isinstance(self.required, bool):
+            return self.required
+        return case in self.required
+
+    @property
+    def required_words(self) -> str:
+        """The mark next to its label: "required", "required in case 2", or ``""``."""
+        if self.required is True:
+            return "required"
+        if not self.required:
+            return ""
+        if set(self.required) >= set(self.cases):
+            return "required"
+        cases = " and ".join(str(case) for case in self.required)
+        return f"required in case{'s' if len(self.required) > 1 else ''} {cases}"
 
     @property
     def id(self) -> str:
@@ -219,8 +245,10 @@ class PlanForm:
                 if group.pointer:
                     found[group.pointer] = group.legend
                 for f in group.fields:
-                    found[f.pointer] = f.label + (
-                        f" ({group.legend})" if group.row is not None else ""
+                    found[f.pointer] = (
+                        f.label
+                        + (f" ({f.symbol})" if f.symbol else "")
+                        + (f" ({group.legend})" if group.row is not None else "")
                     )
         found[""] = "The request"
         return found
@@ -244,6 +272,31 @@ def _unit(name: str) -> str:
     return ""
 
 
+#: Each measurement in clinical words (the label), its paper symbol the hint.
+MEASUREMENT_LABELS: Final = {
+    "e_x_mm": ("Fragment end offset along x (towards A1)", "e_x"),
+    "e_y_mm": ("Fragment end offset along y", "e_y"),
+    "e_z_mm": ("Fragment end offset along the limb (distal +)", "e_z"),
+    "b_mm": ("Proximal fragment length, ring to fracture", "b"),
+    "b_L_mm": ("Proximal fragment length on the lateral film", "b_L"),
+    "c_L_mm": ("Distal fragment length on the lateral film", "c_L"),
+    "beta_L_deg": ("Distal fragment angle on the lateral film", "beta_L"),
+    "beta_AP_deg": ("Distal fragment angle on the AP film", "beta_AP"),
+    "beta_L_prox_deg": ("Proximal fragment angle on the lateral film", "beta'_L"),
+    "beta_AP_prox_deg": ("Proximal fragment angle on the AP film", "beta'_AP"),
+    "q_x_mm": ("Proximal bone centre off the ring centre, along x", "q_x"),
+    "q_y_mm": ("Proximal bone centre off the ring centre, along y", "q_y"),
+    "r_x_mm": ("Distal bone centre off the ring centre, along x", "r_x"),
+    "r_y_mm": ("Distal bone centre off the ring centre, along y", "r_y"),
+    "delta_0_deg": ("Distal ring turned against the proximal ring", "delta_0"),
+    "delta_Ax_deg": ("Axial rotation of the distal fragment", "delta_Ax"),
+    "h_0_mm": ("Distance between the rings", "h_0"),
+    "bone_diameter_mm": ("Bone diameter at the fracture", ""),
+}
+#: The offsets a new plan's form fills in as 0 (a centred bone and rings not turned).
+ZERO_OFFSETS: Final = ("q_x_mm", "q_y_mm", "r_x_mm", "r_y_mm", "delta_0_deg")
+
+
 def _measurement_fields(*, deformity: bool) -> tuple[Field, ...]:
     """The measurement fields: the six a clinical deformity replaces (``deformity``), or the
     others."""
@@ -256,14 +309,18 @@ def _measurement_fields(*, deformity: bool) -> tuple[Field, ...]:
             for case, needed in REQUIRED.items()
             if name in needed or (case == 3 and name in ("b_mm", "b_L_mm"))
         )
-        symbol = name.removesuffix("_mm").removesuffix("_deg")
+        label, symbol = MEASUREMENT_LABELS.get(
+            name, (name.removesuffix("_mm").removesuffix("_deg"), "")
+        )
         fields.append(
             Field(
                 f"/measurements/{name}",
-                symbol,
+                label,
                 unit=_unit(name),
                 help=info.description or "",
                 cases=cases,
+                symbol=symbol,
+                required=tuple(case for case in cases if name in REQUIRED[case]),
             )
         )
     return tuple(fields)
@@ -300,13 +357,19 @@ def limb_group() -> Group:
         "bone": ("Bone", "choose"),
         "a1_direction": ("Where joint A1 points", "not given (an angle below)"),
     }
+    helps = {
+        "a1_direction": "The direction the proximal ring's joint A1 (where struts 1 and 6 "
+        "meet the ring) faces on the patient; for a ring turned between them, give the angle "
+        "instead.",
+    }
     fields = [
         Field(
             f"{_DEFORMITY}/{name}",
             label,
             kind="choice",
             choices=_word_choices(model[name].annotation, blank),
-            help=model[name].description or "",
+            help=helps.get(name, model[name].description or ""),
+            required=name != "a1_direction",
         )
         for name, (label, blank) in labels.items()
     ]
@@ -470,6 +533,7 @@ def plan_form(*, revision: bool = False) -> PlanForm:
                         "Patient reference",
                         kind="text",
                         help="The hospital's reference (e.g. MRN); a revision keeps its plan's.",
+                        required=True,
                     ),
                 ),
             ),
@@ -486,12 +550,14 @@ def plan_form(*, revision: bool = False) -> PlanForm:
                         "Proximal ring sides a1, a2, a3",
                         unit="mm",
                         size=3,
+                        required=True,
                     ),
                     Field(
                         "/frame/distal_ring_sides_mm",
                         "Distal ring sides b1, b2, b3",
                         unit="mm",
                         size=3,
+                        required=True,
                     ),
                 ),
                 kind="frame-triangles",
@@ -528,6 +594,7 @@ def plan_form(*, revision: bool = False) -> PlanForm:
                             ("2", "2: proximal perpendicular, distal oblique, rings parallel"),
                             ("3", "3: both fragments oblique"),
                         ),
+                        required=True,
                     ),
                 ),
             ),
@@ -820,10 +887,17 @@ def combined(
     """The form's own errors, then the API model's (in form rows), less those the form's own
     explain already (a required value whose text was not a number)."""
     covered = [error.pointer for error in own]
+    # an API error at a field the form's own errors name, inside it, or around it (the
+    # model's "Field required" of a whole part whose fields the form lists one by one)
     rest = [
         error
         for error in in_form_rows(api, rows)
-        if not any(error.pointer == c or error.pointer.startswith(c + "/") for c in covered)
+        if not any(
+            error.pointer == c
+            or error.pointer.startswith(c + "/")
+            or (error.pointer and c.startswith(error.pointer + "/"))
+            for c in covered
+        )
     ]
     return [*own, *rest]
 
@@ -871,13 +945,72 @@ def form_values(request: Mapping[str, Any]) -> dict[str, str]:
 
 
 def new_plan_values() -> dict[str, str]:
-    """The field texts of a new plan's form: only the choices, at their defaults (a new plan
-    is given in clinical terms)."""
-    return {
+    """The field texts of a new plan's form: the choices at their defaults (a new plan is
+    given in clinical terms), mounting case 1, and the offsets 0 (a centred bone, rings not
+    turned), which the surgeon changes where the radiographs say otherwise."""
+    values = {
         section.choice.name: section.choice.default
         for section in plan_form().sections
         if section.choice is not None
     }
+    values["/mounting_case"] = "1"
+    values.update({f"/measurements/{name}": "0" for name in ZERO_OFFSETS})
+    return values
+
+
+def _blank(f: Field, posted: Mapping[str, str]) -> bool:
+    return not any(posted.get(name, "").strip() for name in f.names())
+
+
+def _missing_words(f: Field, label: str) -> str:
+    verb = "choose" if f.kind in ("choice", "radio") else "enter"
+    return f"{verb} the {label[0].lower()}{label[1:]}" + (f" ({f.symbol})" if f.symbol else "")
+
+
+def missing_fields(form: PlanForm, posted: Mapping[str, str]) -> list[FieldError]:
+    """Every value the form needs that ``posted`` leaves blank, each at its field in the
+    form's own words (so that one submit lists them all): the fields marked required of the
+    options chosen and of the mounting case chosen, where A1 points (a direction or an
+    angle), and in case 3 one of the proximal fragment's two lengths."""
+    case_text = posted.get("/mounting_case", "").strip()
+    case = int(case_text) if case_text in ("1", "2", "3") else None
+    errors: list[FieldError] = []
+    for section in form.sections:
+        for group in section.groups:
+            if not section.read(group, posted):
+                continue
+            by_name = {f.pointer.rsplit("/", 1)[-1]: f for f in group.fields}
+            for f in group.fields:
+                if f.cases and case not in f.cases:
+                    continue
+                if f.required_in(case) and _blank(f, posted):
+                    errors.append(FieldError(f.pointer, _missing_words(f, f.label)))
+            if group.kind == "deformity-clinical":
+                direction, angle = by_name["a1_direction"], by_name["a1_angle_deg"]
+                if _blank(direction, posted) and _blank(angle, posted):
+                    errors.append(
+                        FieldError(
+                            direction.pointer,
+                            "choose where joint A1 points, or give its angle from anterior",
+                        )
+                    )
+                elif not _blank(direction, posted) and not _blank(angle, posted):
+                    errors.append(
+                        FieldError(
+                            direction.pointer,
+                            "choose where joint A1 points or give its angle, not both",
+                        )
+                    )
+            lengths = [by_name.get("b_mm"), by_name.get("b_L_mm")]
+            if case == 3 and all(lengths) and all(_blank(f, posted) for f in lengths if f):
+                errors.append(
+                    FieldError(
+                        "/measurements/b_mm",
+                        "enter the proximal fragment length (b) or its length on the lateral "
+                        "film (b_L) for mounting case 3",
+                    )
+                )
+    return errors
 
 
 def _text(value: Any) -> str:

@@ -439,8 +439,12 @@ def _post_plan_form(
     key = form.get("idempotency_key", "")
     key = key if _IDEMPOTENCY.match(key) else str(uuid.uuid4())
     data, own, rows = forms.request_data(spec, values)
+    # what the form needs and was not given, all at once, in the form's own words
+    missing = [
+        m for m in forms.missing_fields(spec, values) if m.pointer not in {o.pointer for o in own}
+    ]
     plan_request, api_errors = forms.validate(data)
-    errors = forms.combined(own, api_errors, rows)
+    errors = forms.combined([*own, *missing], api_errors, rows)
     creating = form.get("action") == "create"
     action = "plan.create" if parent is None else "plan.revise"
     origin = request_origin(request, caller.principal)

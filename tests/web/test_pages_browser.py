@@ -114,12 +114,12 @@ def test_a_field_error_is_shown_next_to_its_field(
     page.wait_for_load_state()
     field = page.locator('.field[data-pointer="/measurements/h_0_mm"]')
     error = field.locator(".field-error")
-    assert error.inner_text() == "h_0_mm is required for mounting case 2"
+    assert error.inner_text() == "enter the distance between the rings (h_0)"
     entry = page.locator("#f-measurements-h_0_mm")
     assert entry.get_attribute("aria-invalid") == "true"
     assert error.get_attribute("id") in (entry.get_attribute("aria-describedby") or "").split()
     # the error summary names the field and links to it, and has the focus
-    link = page.locator("#error-summary a", has_text="h_0")
+    link = page.locator("#error-summary a", has_text="Distance between the rings")
     assert link.get_attribute("href") == "#f-measurements-h_0_mm"
     assert page.evaluate("document.activeElement.id") == "error-summary"
     # nothing else is reported, and the other fields keep what was typed

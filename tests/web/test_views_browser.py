@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import uuid
 from pathlib import Path
 from typing import Any
@@ -26,6 +27,7 @@ import pytest
 from service.schemas import Plan
 from tests.service.conftest import KeyMaker, bearer
 from tests.web.live import LiveServer, sign_in
+from tests.web.test_pages_browser import plan_of
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -96,3 +98,49 @@ def test_a_varus_shows_on_the_ap_view_and_a_procurvatum_on_the_lateral(
         # an AP film is viewed facing the patient: the patient's right on the viewer's left
         ap_left = page.locator('.film[data-view="ap"] .edge-left').inner_text().strip().lower()
         assert ap_left == ("lateral" if side == "right" else "medial"), where
+
+
+def test_the_right_tibia_typed_in_one_submit_after_the_defaults(
+    page: Any, live: LiveServer, module_keys: KeyMaker, database_url: str
+) -> None:
+    """The README's tibia as a surgeon types it: the form's defaults (clinical terms, case 1,
+    offsets 0) kept, the rest typed by label, one press of Create plan."""
+    request = json.loads(EXAMPLE.read_text("utf-8"))
+    request["patient_ref"] = f"MRN-T{uuid.uuid4().hex[:8]}"
+    sign_in(page, live.url, module_keys("clinician"))
+    page.goto(f"{live.url}/app/plans/new")
+    assert page.locator('input[name="/mounting_case"][value="1"]').is_checked()
+    page.get_by_label("Patient reference").fill(request["patient_ref"])
+    for ring in ("proximal", "distal"):
+        for k, side in enumerate(request["frame"][f"{ring}_ring_sides_mm"]):
+            page.get_by_label(
+                re.compile(rf"^{ring.capitalize()} ring sides .*, value {k + 1}$")
+            ).fill(str(side))
+    d = request["deformity"]
+    page.get_by_label("Side", exact=True).select_option(d["side"])
+    page.get_by_label("Bone", exact=True).select_option(d["bone"])
+    page.get_by_label("Where joint A1 points").select_option(d["a1_direction"])
+    for part, types in (
+        ("coronal_angulation", "Varus or valgus"),
+        ("sagittal_angulation", "Procurvatum or recurvatum"),
+        ("axial_translation", "Short or long"),
+    ):
+        given = d[part]
+        page.get_by_label(part.replace("_", " ").capitalize()).fill(
+            str(given.get("deg", given.get("mm")))
+        )
+        page.get_by_label(types).select_option(given["type"])
+    m = request["measurements"]
+    page.get_by_label("Proximal fragment length, ring to fracture").fill(str(m["b_mm"]))
+    page.get_by_label("Distal fragment length on the lateral film").fill(str(m["c_L_mm"]))
+    page.get_by_label("Bone diameter at the fracture").fill(str(m["bone_diameter_mm"]))
+    page.get_by_label("Start date (day 1)").fill(request["correction"]["start_date"])
+    page.get_by_role("button", name="Create plan").click()
+    page.wait_for_url(re.compile(r"/app/plans/[0-9a-f-]{36}$"))
+    plan = plan_of(database_url, page.url.rsplit("/", 1)[1])
+    # the offsets the form filled in are the example's zeros: the request is the example's
+    assert plan.request.model_dump(mode="json", exclude_unset=True) == request
+    ap, ap_word = angulation(page, "ap")
+    lateral, lateral_word = angulation(page, "lateral")
+    assert (ap, ap_word) == (pytest.approx(10.0, abs=0.05), "medial")
+    assert (lateral, lateral_word) == (pytest.approx(5.0, abs=0.05), "posterior")

@@ -55,7 +55,14 @@
   update();
 
   var summary = document.getElementById("error-summary");
+  var preview = document.getElementById("preview");
   if (summary && form.getAttribute("data-focus") !== "first-error") {
     summary.focus();
+  } else if (preview) {
+    // after Preview the page comes back with the result below the form: show it
+    var heading = preview.querySelector("h2");
+    heading.setAttribute("tabindex", "-1");
+    heading.focus();
+    preview.scrollIntoView({ block: "start" });
   }
 })();
