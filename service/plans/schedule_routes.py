@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Annotated, Any, Final, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
@@ -24,6 +25,7 @@ from service.problems import HTTPProblem, Problem, problem_responses
 from service.render import csv as csv_render
 from service.render import html as html_render
 from service.render import pdf as pdf_render
+from service.render.parts import Part
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
 from service.schemas.schedule import PlanSchedule
@@ -52,6 +54,18 @@ Format = Annotated[
             "The media type to answer with, whatever `Accept` says: json (application/json), "
             "csv (text/csv), html (text/html) or pdf (application/pdf). Without it, `Accept` "
             "chooses."
+        )
+    ),
+]
+
+PartQuery = Annotated[
+    Part,
+    Query(
+        description=(
+            "Which part of the printed prescription (HTML and PDF): both (the default: the "
+            "patient's sheet, then the clinician's report from a new page), patient (the "
+            "patient's sheet alone, to hand over) or clinician (the clinician's report alone). "
+            "JSON and CSV ignore it."
         )
     ),
 ]
@@ -90,11 +104,20 @@ def _filename(plan_id: str, suffix: str) -> str:
     return f"plan-{safe}-{suffix}"
 
 
-def _json(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
+@dataclass(frozen=True)
+class Printing:
+    """How a printed format is rendered: the revision that supersedes the plan (read when
+    the plan is read: plans are never updated) and the part printed."""
+
+    superseded_by: int | None
+    part: Part
+
+
+def _json(plan: Plan, checkups: Sequence[CheckupOut], _: Printing) -> Response:
     return Response(PlanSchedule.from_plan(plan).model_dump_json(), media_type=JSON)
 
 
-def _csv(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
+def _csv(plan: Plan, checkups: Sequence[CheckupOut], _: Printing) -> Response:
     name = _filename(plan.id, "schedule.csv")
     return Response(
         csv_render.render_csv(plan),
@@ -103,26 +126,30 @@ def _csv(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) 
     )
 
 
-def _html(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
+def _html(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Response:
     return Response(
-        html_render.render_html(plan, checkups, superseded_by=superseded_by),
+        html_render.render_html(
+            plan, checkups, superseded_by=printing.superseded_by, part=printing.part
+        ),
         media_type=html_render.MEDIA_TYPE,
         headers={"Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY},
     )
 
 
-def _pdf(plan: Plan, checkups: Sequence[CheckupOut], superseded_by: int | None) -> Response:
-    name = _filename(plan.id, "prescription.pdf")
+def _pdf(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Response:
+    suffix = "prescription.pdf" if printing.part == "both" else f"{printing.part}.pdf"
+    name = _filename(plan.id, suffix)
     return Response(
-        pdf_render.render_pdf(plan, checkups, superseded_by=superseded_by),
+        pdf_render.render_pdf(
+            plan, checkups, superseded_by=printing.superseded_by, part=printing.part
+        ),
         media_type=pdf_render.MEDIA_TYPE,
         headers={"Content-Disposition": f'inline; filename="{name}"'},
     )
 
 
-#: Each format's renderer: the plan, its check-ups, and the revision that supersedes it (read
-#: at read time: plans are never updated).
-_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut], int | None], Response]]] = {
+#: Each format's renderer: the plan, its check-ups, and how it is printed.
+_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut], Printing], Response]]] = {
     JSON: _json,
     CSV: _csv,
     HTML: _html,
@@ -146,6 +173,7 @@ def get_schedule(
     plan_id: PlanId,
     session: SessionDep,
     format: Format = None,
+    part: PartQuery = "both",
 ) -> Response:
     """The stored plan's schedule, one row per step (step 0: the struts as set at mounting),
     with each strut's reading, change since the previous step and size, and the strut changes.
@@ -166,11 +194,16 @@ def get_schedule(
             "The schedule is available as " + ", ".join(OFFERED) + "; Accept names none of them.",
             title="Not acceptable",
         )
-    return _schedule_response(principal, request, plan_id, session, media_type)
+    return _schedule_response(principal, request, plan_id, session, media_type, part)
 
 
 def _schedule_response(
-    principal: Principal, request: Request, plan_id: str, session: Session, media_type: str
+    principal: Principal,
+    request: Request,
+    plan_id: str,
+    session: Session,
+    media_type: str,
+    part: Part = "both",
 ) -> Response:
     """The stored plan's schedule as ``media_type``, once the read is admitted and audited."""
     origin = request_origin(request, principal)
@@ -184,7 +217,7 @@ def _schedule_response(
     response = _RENDERERS[media_type](
         Plan.model_validate_json(record.plan_json),
         checkups,
-        None if newer is None else newer.revision,
+        Printing(None if newer is None else newer.revision, part),
     )
     response.headers["Vary"] = "Accept"
     response.headers["X-Content-Type-Options"] = "nosniff"
@@ -232,10 +265,11 @@ def _fixed_route(suffix: str, operation_id: str, types: tuple[str, ...], what: s
         request: Request,
         plan_id: PlanId,
         session: SessionDep,
+        part: PartQuery = "both",
     ) -> Response:
         media_type = negotiate(request.headers.get("accept"), types) or types[0]
         rendered = PDF if media_type == OCTET_STREAM else media_type
-        response = _schedule_response(principal, request, plan_id, session, rendered)
+        response = _schedule_response(principal, request, plan_id, session, rendered, part)
         if media_type != rendered:
             response.headers["Content-Type"] = media_type
         return response

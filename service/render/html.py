@@ -14,6 +14,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescap
 from markupsafe import Markup
 
 from service.render import plot
+from service.render.parts import Part
 from service.render.view import prescription
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
@@ -71,11 +72,16 @@ def _environment() -> Environment:
 
 
 def render_html(
-    plan: Plan, checkups: Sequence[CheckupOut] = (), *, superseded_by: int | None = None
+    plan: Plan,
+    checkups: Sequence[CheckupOut] = (),
+    *,
+    superseded_by: int | None = None,
+    part: Part = "both",
 ) -> str:
     """The printable page of a stored plan (with the check-ups recorded on it);
     ``superseded_by``: the revision that replaces it, as the reader found it (the page and
-    every printed page's header then say so)."""
+    every printed page's header then say so); ``part``: the sheet, the report or both
+    (:mod:`service.render.parts`)."""
     template = _environment().get_template("schedule.html.j2")
     p = dataclasses.replace(prescription(plan, checkups), superseded_by=superseded_by)
-    return template.render(p=p, csp=CONTENT_SECURITY_POLICY)
+    return template.render(p=p, part=part, csp=CONTENT_SECURITY_POLICY)

@@ -22,6 +22,7 @@ from fpdf import FPDF
 from fpdf.enums import XPos, YPos
 
 from service.render import plot
+from service.render.parts import Part
 from service.render.view import Cell, Prescription, Row, prescription
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
@@ -668,10 +669,15 @@ class _Document(FPDF):
 
 
 def render_pdf(
-    plan: Plan, checkups: Sequence[CheckupOut] = (), *, superseded_by: int | None = None
+    plan: Plan,
+    checkups: Sequence[CheckupOut] = (),
+    *,
+    superseded_by: int | None = None,
+    part: Part = "both",
 ) -> bytes:
     """The PDF of a stored plan (with the check-ups recorded on it); ``superseded_by``: the
-    revision that replaces it, as the reader found it (every page then says so)."""
+    revision that replaces it, as the reader found it (every page then says so); ``part``:
+    the patient's sheet, the clinician's report or both (:mod:`service.render.parts`)."""
     p = dataclasses.replace(prescription(plan, checkups), superseded_by=superseded_by)
     document = _Document(p)
     document.set_title(latin(f"Prescription {p.patient_ref} - plan {p.plan_id} rev {p.revision}"))
@@ -682,12 +688,15 @@ def render_pdf(
         document.set_creation_date(datetime.fromisoformat(p.created_at.replace("Z", "+00:00")))
     except ValueError:
         pass
-    document.add_page()
-    document.sheet_title()
-    document.when_and_clinic()
-    document.sheet_struts()
-    document.schedule()
-    document.footnote()
+    if part != "clinician":
+        document.add_page()
+        document.sheet_title()
+        document.when_and_clinic()
+        document.sheet_struts()
+        document.schedule()
+        document.footnote()
+    if part == "patient":
+        return bytes(document.output())
     document.add_page()
     document.title_block()
     document.frame_and_schedule()

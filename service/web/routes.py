@@ -36,6 +36,7 @@ from service.problems import HTTPProblem
 from service.render import html as html_render
 from service.render import pdf as pdf_render
 from service.render import plot
+from service.render.parts import Part
 from service.render.view import prescription
 from service.schemas import Plan, PlanContent, PlanRequest
 from service.schemas.checkup import CheckupOut
@@ -548,12 +549,17 @@ def _filename(plan_id: str, suffix: str) -> str:
 
 @router.get("/plans/{plan_id}/prescription.pdf", name="web_prescription_pdf")
 def prescription_pdf(
-    request: Request, caller: PrescriptionReader, plan_id: str, session: SessionDep
+    request: Request,
+    caller: PrescriptionReader,
+    plan_id: str,
+    session: SessionDep,
+    part: Part = "both",
 ) -> Response:
-    """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``)."""
+    """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``):
+    ``part`` the patient's sheet, the clinician's report or both."""
     plan = _prescription_plan(request, caller, session, plan_id)
     return Response(
-        pdf_render.render_pdf(plan, superseded_by=superseded_by(session, plan_id)),
+        pdf_render.render_pdf(plan, superseded_by=superseded_by(session, plan_id), part=part),
         media_type=pdf_render.MEDIA_TYPE,
         headers={
             "Content-Disposition": f'inline; filename="{_filename(plan.id, "prescription.pdf")}"',
@@ -565,12 +571,16 @@ def prescription_pdf(
 
 @router.get("/plans/{plan_id}/prescription.html", name="web_prescription_html")
 def prescription_html(
-    request: Request, caller: PrescriptionReader, plan_id: str, session: SessionDep
+    request: Request,
+    caller: PrescriptionReader,
+    plan_id: str,
+    session: SessionDep,
+    part: Part = "both",
 ) -> Response:
-    """The printable prescription as an A4 HTML page."""
+    """The printable prescription as an A4 HTML page (``part`` as for the PDF)."""
     plan = _prescription_plan(request, caller, session, plan_id)
     return Response(
-        html_render.render_html(plan, superseded_by=superseded_by(session, plan_id)),
+        html_render.render_html(plan, superseded_by=superseded_by(session, plan_id), part=part),
         media_type=html_render.MEDIA_TYPE,
         headers={
             "Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY,
