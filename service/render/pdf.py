@@ -35,9 +35,12 @@ _FONT = "Helvetica"
 _MARGIN = 12.0
 _WIDTH = 186.0  # A4 210 mm less two margins
 _BOTTOM = 14.0
-_COLUMNS = (7.0, 24.0, 8.0, 15.0, 20.5, 20.5, 20.5, 20.5, 20.5, 20.5, 9.0)
-_ROW = 6.0
-_ROW_TAGGED = 8.6
+_COLUMNS = (7.5, 31.0, 9.0, 13.0, 19.6, 19.6, 19.6, 19.6, 19.6, 19.6, 7.9)
+_ROW = 7.0
+_ROW_TAGGED = 9.8
+#: Body text, pt (at least 11: a sheet read at arm's length), and its line height, mm.
+_BODY = 11.0
+_LINE = 5.2
 _HEAD = 11.0
 _RED = (192, 0, 0)
 _BAND = 10.0  # the superseded band's height with the gap below it, mm
@@ -47,7 +50,7 @@ _BLUE_FILL = (231, 240, 250)
 
 _INK = (26, 26, 26)
 _MUTED = (85, 85, 85)
-_FAINT = (160, 160, 160)
+_FAINT = (89, 89, 89)  # #595959: 7:1 on white, the no-change figures
 _RULE = (187, 187, 187)
 _DARK_RULE = (85, 85, 85)
 _HEAD_FILL = (232, 232, 232)
@@ -148,8 +151,8 @@ class _Document(FPDF):
         if self.will_page_break(keep + 8.0):
             self.add_page()
         self.ln(2.5)
-        self.font(10.5, "B")
-        self.cell(_WIDTH, 5.5, latin(text), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.font(13.0, "B")
+        self.cell(_WIDTH, 6.5, latin(text), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         self.set_draw_color(153, 153, 153)
         self.set_line_width(0.3)
         self.line(_MARGIN, self.get_y(), _MARGIN + _WIDTH, self.get_y())
@@ -174,19 +177,19 @@ class _Document(FPDF):
         y = self.get_y()
         for name, value in items:
             self.set_xy(x, y)
-            self.font(8.5, "", _MUTED)
-            self.cell(key, 4.2, latin(name))
-            self.font(8.5)
+            self.font(_BODY, "", _MUTED)
+            self.cell(key, _LINE, latin(name))
+            self.font(_BODY)
             self.set_xy(x + key, y)
-            self.multi_cell(width - key, 4.2, latin(value), align="L")
+            self.multi_cell(width - key, _LINE, latin(value), align="L")
             y = self.get_y()
         return y
 
     def boxed(self, title: str, items: list[str], empty: str, line: RGB, fill: RGB) -> None:
-        self.font(8.5)
+        self.font(_BODY)
         body = [f"{i + 1}. {t}" for i, t in enumerate(items)] if items else [empty]
         text = "\n".join(latin(t) for t in body)
-        height = 5.0 + self.text_height(_WIDTH - 6.0, 4.2, text)
+        height = 6.0 + self.text_height(_WIDTH - 6.0, _LINE, text)
         if self.will_page_break(height + 2.0):
             self.add_page()
         top = self.get_y() + 1.5
@@ -195,10 +198,10 @@ class _Document(FPDF):
         self.set_line_width(0.5)
         self.rect(_MARGIN, top, _WIDTH, height + 1.5, style="DF")
         self.set_xy(_MARGIN + 3.0, top + 1.2)
-        self.font(8.5, "B")
-        self.cell(_WIDTH - 6.0, 4.2, latin(title), new_x=XPos.LEFT, new_y=YPos.NEXT)
-        self.font(8.5)
-        self.multi_cell(_WIDTH - 6.0, 4.2, text, align="L", new_x=XPos.LMARGIN)
+        self.font(_BODY, "B")
+        self.cell(_WIDTH - 6.0, _LINE, latin(title), new_x=XPos.LEFT, new_y=YPos.NEXT)
+        self.font(_BODY)
+        self.multi_cell(_WIDTH - 6.0, _LINE, text, align="L", new_x=XPos.LMARGIN)
         self.set_y(top + height + 3.0)
 
     # --- sections ----------------------------------------------------------------------------
@@ -221,45 +224,52 @@ class _Document(FPDF):
         p = self.p
         self.heading("When")
         top = self.get_y()
-        self.font(8.5)
-        for line in (*p.latency, *p.calendar):
+        self.font(_BODY)
+        visits = (p.checkup_dates,) if p.checkup_dates else ()
+        for line in (*p.latency, *p.calendar, *visits):
             self.set_x(_MARGIN)
-            self.multi_cell(88.0, 4.2, latin(line), align="L", new_x=XPos.LMARGIN)
+            self.multi_cell(88.0, _LINE, latin(line), align="L", new_x=XPos.LMARGIN)
         left = self.get_y()
         if p.clinic_name:
-            lines = [(p.clinic_name, 8.5, ""), (f"Phone {p.clinic_phone}", 12.0, "B")]
+            lines = [(p.clinic_name, _BODY, ""), (f"Phone {p.clinic_phone}", 14.0, "B")]
             if p.clinic_surgeon:
-                lines.append((f"Surgeon: {p.clinic_surgeon}", 8.5, ""))
+                lines.append((f"Surgeon: {p.clinic_surgeon}", _BODY, ""))
         else:
             lines = [
-                ("Ask the clinic to write its name and phone number here:", 8.5, ""),
-                ("Clinic: ______________________________", 8.5, ""),
-                ("Phone: ______________________________", 8.5, ""),
+                ("Ask the clinic to write its name and phone number here:", _BODY, ""),
+                ("Clinic: ________________________", _BODY, ""),
+                ("Phone: ________________________", _BODY, ""),
             ]
-        height = 6.0 + 5.5 * len(lines)
+        heights = []
+        for text, size, style in lines:
+            self.font(size, style)
+            heights.append(self.text_height(84.0, 6.0, latin(text)))
+        height = 8.0 + sum(heights)
         x = _MARGIN + 96.0
         self.set_fill_color(241, 246, 252)
         self.set_draw_color(*_BLUE)
         self.set_line_width(0.5)
         self.rect(x, top, 90.0, height, style="DF")
         self.set_xy(x + 3.0, top + 1.5)
-        self.font(8.5, "B")
-        self.cell(84.0, 4.5, "Your clinic", new_x=XPos.LEFT, new_y=YPos.NEXT)
+        self.font(_BODY, "B")
+        self.cell(84.0, 5.5, "Your clinic", new_x=XPos.LEFT, new_y=YPos.NEXT)
         for text, size, style in lines:
             self.font(size, style)
-            self.cell(84.0, 5.5, latin(text), new_x=XPos.LEFT, new_y=YPos.NEXT)
+            self.multi_cell(84.0, 6.0, latin(text), align="L", new_x=XPos.LEFT)
         self.set_y(max(left, top + height) + 1.0)
         self.boxed("Stop and call the clinic if", list(p.call_if), "", _ORANGE, _ORANGE_FILL)
 
     def sheet_struts(self) -> None:
         p = self.p
         self.heading("Your struts", keep=40.0)
-        widths = (20.0, 30.0, 30.0, 36.0)
+        widths = (24.0, 38.0, 40.0, 50.0)
         self._table_row(
             _MARGIN,
             widths,
             ("Strut", "Clip colour", "Size at the start", "Set at the operation"),
             bold=True,
+            size=_BODY,
+            height=6.5,
         )
         for s in p.struts:
             y = self.get_y()
@@ -272,8 +282,10 @@ class _Document(FPDF):
                     f"size {s.size}",
                     s.reading + ("*" if s.near_end else ""),
                 ),
+                size=_BODY,
+                height=6.5,
             )
-            self.swatch(_MARGIN + widths[0] + 1.2, y + 0.9, s.rgb)
+            self.swatch(_MARGIN + widths[0] + 1.2, y + 1.5, s.rgb, 3.5)
         self.ln(1.0)
         self.boxed(
             "Strut changes",
@@ -287,10 +299,10 @@ class _Document(FPDF):
         if not self.p.any_near_end:
             return
         self.ln(1.5)
-        self.font(8.0)
+        self.font(_BODY)
         self.multi_cell(
             _WIDTH,
-            3.8,
+            _LINE,
             "* Within 5 mm of the end of the strut's size: check the reading carefully; if the "
             "strut will not reach it, stop and call the clinic.",
             align="L",
@@ -391,18 +403,25 @@ class _Document(FPDF):
         self.set_y(max(left, self.get_y()) + 1.0)
 
     def _table_row(
-        self, x: float, widths: tuple[float, ...], texts: tuple[str, ...], *, bold: bool = False
+        self,
+        x: float,
+        widths: tuple[float, ...],
+        texts: tuple[str, ...],
+        *,
+        bold: bool = False,
+        size: float = 8.0,
+        height: float = 4.8,
     ) -> None:
         y = self.get_y()
         self.set_draw_color(*_RULE)
         self.set_line_width(0.2)
         self.set_fill_color(240, 240, 240)
-        self.font(8.0, "B" if bold else "")
+        self.font(size, "B" if bold else "")
         for width, text in zip(widths, texts, strict=True):
             self.set_xy(x, y)
-            self.cell(width, 4.8, latin(text), border=1, fill=bold)
+            self.cell(width, height, latin(text), border=1, fill=bold)
             x += width
-        self.set_xy(_MARGIN, y + 4.8)
+        self.set_xy(_MARGIN, y + height)
 
     def warnings_and_changes(self) -> None:
         p = self.p
@@ -420,7 +439,7 @@ class _Document(FPDF):
 
     def schedule(self) -> None:
         self.heading("Adjustments", keep=40.0)
-        self.font(7.5, "", (51, 51, 51))
+        self.font(_BODY, "", (51, 51, 51))
         star = (
             " * A reading with an asterisk is close to the end of its strut's range (within 5 "
             "mm): check it carefully."
@@ -429,7 +448,7 @@ class _Document(FPDF):
         )
         self.multi_cell(
             _WIDTH,
-            3.6,
+            _LINE,
             "One row per adjustment. Turn each strut until its scale shows the number in bold "
             "(for example, turn strut 3 to the number in the strut 3 column). The small number "
             "is how much it changed since the row before: + longer, - shorter. Each strut is "
@@ -452,7 +471,7 @@ class _Document(FPDF):
         heads = ["No.", "Date", "Day", "Adjustment\nof the day"]
         for width, text in zip(_COLUMNS[:4], heads, strict=True):
             self.set_xy(x, y)
-            self.font(6.5 if "\n" in text else 7.5, "B")
+            self.font(6.5 if "\n" in text else 9.0, "B")
             self.rect(x, y, width, _HEAD, style="DF")
             lines = text.split("\n")
             self.set_xy(x, y + (_HEAD - 3.4 * len(lines)) / 2)
@@ -466,16 +485,16 @@ class _Document(FPDF):
             self.rect(x, y, width, _HEAD, style="DF")
             self.swatch(x + 2.0, y + 1.5, c.rgb, 2.8)
             self.set_xy(x + 5.0, y + 1.2)
-            self.font(7.5, "B")
-            self.cell(width - 5.5, 3.6, f"Strut {c.strut}", align="C")
-            self.set_xy(x + 5.0, y + 5.2)
-            self.font(7.0)
-            self.cell(width - 5.5, 3.2, latin(c.colour), align="C")
+            self.font(10.0, "B")
+            self.cell(width - 5.5, 4.2, f"Strut {c.strut}", align="C")
+            self.set_xy(x + 5.0, y + 5.6)
+            self.font(9.0)
+            self.cell(width - 5.5, 3.6, latin(c.colour), align="C")
             x += width
         self.set_xy(x, y)
         self.set_fill_color(*_HEAD_FILL)
         self.set_draw_color(153, 153, 153)
-        self.font(7.5, "B")
+        self.font(9.0, "B")
         self.cell(_COLUMNS[-1], _HEAD, "Done", border=1, fill=True, align="C")
         self.set_xy(_MARGIN, y + _HEAD)
 
@@ -485,15 +504,15 @@ class _Document(FPDF):
             self.column_heads()
 
     def instruction_row(self, instruction: str) -> float:
-        self.font(8.0)
+        self.font(_BODY)
         text = latin(instruction)
-        return 5.4 + self.text_height(_WIDTH - 3.0, 3.8, text)
+        return 7.0 + self.text_height(_WIDTH - 3.0, _LINE, text)
 
     def schedule_row(self, row: Row) -> None:
         tagged = any(c.new_size for c in row.cells)
         height = _ROW_TAGGED if tagged else _ROW
         extra = [self.instruction_row(text) for text in row.patient_changes]
-        note = 6.0 if row.checkup else 0.0
+        note = 7.0 if row.checkup else 0.0
         self._break_for(height + sum(extra) + note)
         for text, box in zip(row.patient_changes, extra, strict=True):
             y = self.get_y()
@@ -502,16 +521,16 @@ class _Document(FPDF):
             self.set_line_width(0.4)
             self.rect(_MARGIN, y, _WIDTH, box, style="DF")
             self.set_xy(_MARGIN + 1.5, y + 0.8)
-            self.font(8.0, "B")
+            self.font(_BODY, "B")
             self.cell(
                 _WIDTH - 3.0,
-                3.8,
+                _LINE,
                 f"Strut change before adjustment {row.step}:",
                 new_x=XPos.LEFT,
                 new_y=YPos.NEXT,
             )
-            self.font(8.0)
-            self.multi_cell(_WIDTH - 3.0, 3.8, latin(text), align="L", new_x=XPos.LMARGIN)
+            self.font(_BODY)
+            self.multi_cell(_WIDTH - 3.0, _LINE, latin(text), align="L", new_x=XPos.LMARGIN)
             self.set_y(y + box)
         y = self.get_y()
         fill = _MOUNT_FILL if row.mounting else _SHADE if row.shade else None
@@ -529,7 +548,7 @@ class _Document(FPDF):
             self.set_line_width(0.45)
             self.line(_MARGIN, y, _MARGIN + _WIDTH, y)
         x = _MARGIN
-        self.font(8.5, "I" if row.mounting else "")
+        self.font(_BODY, "I" if row.mounting else "")
         self.set_xy(x, y)
         self.cell(_COLUMNS[0], height, str(row.step), align="C")
         x += _COLUMNS[0]
@@ -537,9 +556,9 @@ class _Document(FPDF):
             self.cell(sum(_COLUMNS[1:4]), height, "Set at the operation")
             x += sum(_COLUMNS[1:4])
         else:
-            self.font(8.0)
+            self.font(_BODY)
             self.cell(_COLUMNS[1], height, latin(row.plain_date))
-            self.font(8.5)
+            self.font(_BODY)
             self.cell(_COLUMNS[2], height, row.day, align="C")
             self.cell(_COLUMNS[3], height, row.adjustment, align="C")
             x += sum(_COLUMNS[1:4])
@@ -558,7 +577,7 @@ class _Document(FPDF):
             self.set_line_width(0.4)
             self.rect(_MARGIN, y, _WIDTH, note, style="DF")
             self.set_xy(_MARGIN + 1.5, y)
-            self.font(8.0, "B", _BLUE)
+            self.font(_BODY, "B", _BLUE)
             when = f" on {row.plain_date}" if row.plain_date else ""
             self.cell(
                 _WIDTH - 3.0,
@@ -590,16 +609,16 @@ class _Document(FPDF):
             self.rect(x + 1.9, y + 0.3, width - 2.2, height - 0.6)
         line = _ROW
         self.set_xy(x + 1.8, y)
-        self.font(9.5, "BI" if mounting else "B")
+        self.font(_BODY, "BI" if mounting else "B")
         reading = cell.reading + ("*" if cell.near_end else "")
-        self.cell(11.0, line, reading)
+        self.cell(11.5, line, reading)
         if not mounting:
-            self.set_xy(x + 11.5, y)
-            self.font(7.0, "", _INK if cell.moves else _FAINT)
-            self.cell(width - 11.5, line, cell.change, align="R")
+            self.set_xy(x + 12.0, y)
+            self.font(8.0, "", _INK if cell.moves else _FAINT)
+            self.cell(width - 12.0, line, cell.change, align="R")
         if cell.new_size:
             self.set_xy(x + 1.8, y + line - 1.2)
-            self.font(6.5, "", (138, 90, 0))
+            self.font(8.0, "", (138, 90, 0))
             self.cell(width - 2.2, 3.2, latin(f"new size {cell.size}"), align="R")
         self.set_text_color(*_INK)
 

@@ -52,7 +52,7 @@ _TICK_PT = 7.0
 
 AXIS = "#444444"
 GRID = "#d9d9d9"
-MARKER = "#b7791f"
+MARKER = "#8a5a00"  # strut changes: 5.9:1 on white
 INK = "#1a1a1a"
 SERIES = ("#1f4e8c", "#b83232", "#2f7d32", "#1f4e8c")
 

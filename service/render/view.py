@@ -331,6 +331,17 @@ class Prescription:
     never updated, so it is not part of the plan); ``None`` while none does."""
 
     @property
+    def checkup_dates(self) -> str:
+        """The check-up visits in one line ("Check-ups: Mon 8 Mar 2027 (day 7), ..."), or
+        ``""`` for a plan without any."""
+        visits = [
+            f"{row.plain_date} (day {row.day})" if row.plain_date else f"day {row.day}"
+            for row in self.rows
+            if row.checkup
+        ]
+        return "Check-ups at the clinic: " + ", ".join(visits) + "." if visits else ""
+
+    @property
     def superseded_banner(self) -> str:
         """The warning every page of a superseded prescription carries (``""`` if current)."""
         if self.superseded_by is None:

@@ -274,6 +274,8 @@ def _plan_context(plan: Plan, newer: int | None = None) -> dict[str, Any]:
     return {
         "plan": plan,
         "superseded_by": newer,
+        "warning_groups": summaries.warning_groups(plan),
+        "checkup_days": summaries.checkup_days(plan),
         "p": prescription(plan),
         "facts": summaries.facts(plan, _today(), superseded_by=newer),
         "uncertainty": summaries.uncertainty(plan),

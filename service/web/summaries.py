@@ -42,6 +42,9 @@ __all__ = [
     "InputDifference",
     "calendar_sentences",
     "compare",
+    "INFO_WARNINGS",
+    "WarningGroup",
+    "checkup_days",
     "facts",
     "input_differences",
     "mounting",
@@ -49,6 +52,7 @@ __all__ = [
     "status",
     "timeline",
     "uncertainty",
+    "warning_groups",
 ]
 
 
@@ -154,6 +158,47 @@ def timeline(plans: Sequence[Plan], today: dt.date) -> list[PlanFacts]:
     if current:
         lines[current[-1]] = dataclasses.replace(lines[current[-1]], current=True)
     return lines
+
+
+#: Warnings that inform rather than ask for a check (an assumption stated, a consequence of
+#: the struts' graduation, Monte Carlo trials that did not converge); every other warning,
+#: and any code not named here, is one to check before the plan is used.
+INFO_WARNINGS: Final = frozenset(
+    {"bone_diameter_assumed", "graduation_lengthens_schedule", "uncertainty_trials_failed"}
+)
+
+
+@dataclass(frozen=True)
+class WarningGroup:
+    """The warnings of one severity: its word (shown, not only its colour), CSS class and
+    messages."""
+
+    severity: str
+    heading: str
+    css: str
+    messages: tuple[str, ...]
+
+
+def warning_groups(plan: Plan) -> tuple[WarningGroup, ...]:
+    """The plan's warnings by severity, those to check first; a group without any is left
+    out."""
+    check = tuple(w.message for w in plan.warnings if w.code not in INFO_WARNINGS)
+    info = tuple(w.message for w in plan.warnings if w.code in INFO_WARNINGS)
+    groups = (
+        WarningGroup("Check", "Check before use", "severity-warn", check),
+        WarningGroup("Note", "For information", "severity-info", info),
+    )
+    return tuple(group for group in groups if group.messages)
+
+
+def checkup_days(plan: Plan) -> tuple[str, ...]:
+    """The plan's check-up days as its page lists them: "day 7, Mon 8 Mar 2027" (the day's
+    last adjustment marked ``checkup``)."""
+    return tuple(
+        f"day {step.day}" + (f", {plain_date(step.date, with_weekday=True)}" if step.date else "")
+        for step in plan.steps
+        if step.checkup
+    )
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ from gsfixator_core import rot_matrix
 from gsfixator_core.rotation import FloatArray
 from service.kinematics.inputs import core_frame
 from service.render.directions import LimbDirections, limb_directions
+from service.render.view import rows
 from service.schemas import Plan
 
 __all__ = [
@@ -182,11 +183,13 @@ def scene(plan: Plan) -> dict[str, Any]:
 
     Returns a JSON-able mapping: ``proximal`` (``joints``, ring ``centre``/``u``/``v``,
     ``fragment`` [K, far end], ``K``), ``struts`` (each strut's proximal and distal joint
-    index), ``views`` (name, ``across`` and ``down`` of each of :func:`plan_views`) and
+    index), ``views`` (name, ``across`` and ``down`` of each of :func:`plan_views`), ``changes``
+    (each strut change's pose index and words, for the slider's marks) and
     ``poses``, one per step: ``step``, ``day``, ``slot``, ``date``, ``centre`` (G1, as
     stored), ``rotation_deg`` (as stored), ``joints`` (as stored), ``end`` (G1', as stored),
     ``far`` (the distal fragment's other end), ``u`` and ``v`` (the distal ring's in-plane
-    axes scaled to its radius).
+    axes scaled to its radius), ``readings`` (struts 1-6 as the schedule prints them) and
+    ``changes`` (the struts swapped before this adjustment).
     """
     frame = core_frame(plan.request.frame)
     proximal = np.asarray(frame.proximal_joints_mm, dtype=np.float64)
@@ -204,6 +207,10 @@ def scene(plan: Plan) -> dict[str, Any]:
     )
     final_rotation = rot_matrix(*np.radians(last.rotation_deg))
     axis_in_ring = final_rotation.T @ proximal_axis
+    readings = {row.step: [cell.reading for cell in row.cells] for row in rows(plan)}
+    changed: dict[int, list[int]] = {}
+    for change in plan.strut_changes:
+        changed.setdefault(change.step, []).append(change.strut)
     poses = []
     for step in plan.steps:
         rotation = rot_matrix(*np.radians(step.rotation_deg))
@@ -222,6 +229,8 @@ def scene(plan: Plan) -> dict[str, Any]:
                 "far": _rounded(end + axis * 1.35 * c),
                 "u": _rounded(rotation[:, 0] * distal_radius),
                 "v": _rounded(rotation[:, 1] * distal_radius),
+                "readings": readings.get(step.step, []),
+                "changes": changed.get(step.step, []),
             }
         )
     return {
@@ -242,6 +251,15 @@ def scene(plan: Plan) -> dict[str, Any]:
             for v in plan_views(plan)
         ],
         "poses": poses,
+        "changes": [
+            {
+                "index": index,
+                "words": f"day {step.day}, before adjustment {step.step}: strut "
+                + ", ".join(str(k) for k in changed[step.step]),
+            }
+            for index, step in enumerate(plan.steps)
+            if step.step in changed
+        ],
     }
 
 

@@ -167,6 +167,9 @@ def test_the_day_slider_moves_the_distal_ring_in_both_views(
         seen.append(page.locator("svg#view-ap .distal-ring").get_attribute("points"))
         readout = page.locator(".readout").inner_text()
         assert readout.startswith(f"Step {index} of 10")
+        # that step's six readings, as the schedule prints them
+        shown = [float(v) for _, v in re.findall(r"strut (\d) (-?[\d.]+)", readout)]
+        assert shown == pytest.approx(plan.steps[index].strut_readings_mm, abs=1e-9)
         # strut k ends at the distal joint the frame joins it to (eq 29: B1 B1 B2 B2 B3 B3)
         for k, joint in enumerate((0, 0, 1, 1, 2, 2)):
             strut = page.locator(f'svg#view-lateral .strut[data-strut="{k + 1}"]')

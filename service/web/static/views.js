@@ -47,17 +47,25 @@
   function describe(pose, last) {
     var text = "Step " + pose.step + " of " + last;
     if (pose.step === 0) {
-      return text + ": set at mounting";
+      text += ": set at mounting";
+    } else {
+      text += ", day " + pose.day;
+      if (pose.slot > 1 || pose.slot === 0) {
+        text += " adjustment " + pose.slot;
+      }
+      if (pose.date) {
+        text += " (" + pose.date + ")";
+      }
     }
-    text += ", day " + pose.day;
-    if (pose.slot > 1 || pose.slot === 0) {
-      text += " adjustment " + pose.slot;
+    if (pose.readings && pose.readings.length) {
+      text += "; readings " + pose.readings.map(function (reading, k) {
+        return "strut " + (k + 1) + " " + reading;
+      }).join(", ") + " mm";
     }
-    if (pose.date) {
-      text += " (" + pose.date + ")";
+    if (pose.changes && pose.changes.length) {
+      text += "; strut change before it: strut " + pose.changes.join(", ");
     }
-    var c = pose.centre.map(function (v) { return v.toFixed(1); });
-    return text + "; distal ring centre " + c.join(", ") + " mm";
+    return text;
   }
 
   function setUp(block) {
@@ -108,6 +116,11 @@
     });
     controls.querySelector(".step-forward").addEventListener("click", function () {
       show(Number(slider.value) + 1);
+    });
+    Array.prototype.forEach.call(controls.querySelectorAll(".go-to-step"), function (button) {
+      button.addEventListener("click", function () {
+        show(Number(button.getAttribute("data-step")));
+      });
     });
     controls.hidden = false;
     show(0);
