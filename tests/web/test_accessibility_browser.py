@@ -128,8 +128,7 @@ def test_every_keyboard_stop_of_the_form_is_in_view_with_its_focus_shown(
         if stop["last"]:
             break
     assert seen > 40  # the whole form was walked
-    assert hidden == [], hidden
-    assert unmarked == [], unmarked
+    assert (hidden, unmarked) == ([], [])
 
 
 def test_a_phone_keeps_the_schedules_step_and_date_in_view(

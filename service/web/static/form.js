@@ -54,6 +54,20 @@
   });
   update();
 
+  // a field focused under the sticky Preview/Create bar is brought above it (scroll-padding
+  // covers most fields; a date field's parts are scrolled to without it)
+  var bar = form.querySelector(".form-actions");
+  form.addEventListener("focusin", function (event) {
+    var target = event.target;
+    if (!bar || bar.contains(target) || !target.getBoundingClientRect) {
+      return;
+    }
+    var box = target.getBoundingClientRect();
+    if (box.bottom > bar.getBoundingClientRect().top || box.top < 0) {
+      target.scrollIntoView({ block: "center" });
+    }
+  });
+
   var summary = document.getElementById("error-summary");
   var preview = document.getElementById("preview");
   if (summary && form.getAttribute("data-focus") !== "first-error") {
