@@ -447,8 +447,9 @@ def _deformity_section() -> Section:
     )
 
 
-def _struts_section() -> Section:
-    """The struts as mounted: each strut's size and scale reading, all six or none."""
+def _struts_section(strut_sizes: Sequence[str] = ()) -> Section:
+    """The struts as mounted: each strut's size (chosen from ``strut_sizes``, the catalogue's
+    names, when given) and scale reading, all six or none."""
     sizes = FrameStateIn.model_fields["strut_sizes"].description or ""
     readings = FrameStateIn.model_fields["strut_readings_mm"].description or ""
     fields = []
@@ -457,7 +458,8 @@ def _struts_section() -> Section:
             Field(
                 f"{_FRAME_STATE}/strut_sizes/{k}",
                 f"Strut {k + 1} size",
-                kind="text",
+                kind="choice" if strut_sizes else "text",
+                choices=(("", "choose"), *((name, name) for name in strut_sizes)),
                 placeholder="as the catalogue names it",
             )
         )
@@ -519,9 +521,10 @@ def _structure_group(row: int) -> Group:
     )
 
 
-def plan_form(*, revision: bool = False) -> PlanForm:
+def plan_form(*, revision: bool = False, strut_sizes: Sequence[str] = ()) -> PlanForm:
     """The planning form (``revision``: the patient is the revised plan's, and the start
-    date defaults to the day after its last adjustment)."""
+    date defaults to the day after its last adjustment; ``strut_sizes``: the catalogue's
+    size names the struts as mounted are chosen from)."""
     patient = Section(
         "Patient",
         (
@@ -627,6 +630,23 @@ def plan_form(*, revision: bool = False) -> PlanForm:
                         placeholder="after the revised plan" if revision else "days only",
                     ),
                     Field(
+                        "/correction/latency_days",
+                        "Latency",
+                        kind="integer",
+                        unit="days",
+                        placeholder="none printed",
+                        help="Days between the surgery and day 1, printed on the sheet.",
+                    ),
+                    Field(
+                        "/correction/checkup_every_days",
+                        "Check-up every",
+                        kind="integer",
+                        unit="days",
+                        placeholder="no check-ups marked",
+                        help="The sheet marks a visit to the clinic after the last adjustment "
+                        "of every this many days.",
+                    ),
+                    Field(
                         "/correction/adjustments_per_day",
                         "Adjustments a day",
                         kind="choice",
@@ -670,6 +690,23 @@ def plan_form(*, revision: bool = False) -> PlanForm:
             ),
         ),
     )
+    clinic = Section(
+        "Clinic (printed on the patient's sheet)",
+        (
+            Group(
+                "Clinic",
+                (
+                    Field("/clinic/name", "Clinic name", kind="text", placeholder="e.g. ward"),
+                    Field("/clinic/phone", "Clinic phone", kind="text", placeholder="as dialled"),
+                    Field("/clinic/surgeon", "Surgeon", kind="text", placeholder="optional"),
+                ),
+                pointer="/clinic",
+                note="The name and phone the patient calls; left blank, the sheet has lines "
+                "for the clinic to write them.",
+            ),
+        ),
+        pointer="/clinic",
+    )
     structures = Section(
         "Structures at risk",
         tuple(_structure_group(row) for row in range(STRUCTURE_ROWS)),
@@ -678,7 +715,16 @@ def plan_form(*, revision: bool = False) -> PlanForm:
         "left out.",
     )
     return PlanForm(
-        (patient, frame, _deformity_section(), mounting, _struts_section(), correction, structures),
+        (
+            patient,
+            frame,
+            _deformity_section(),
+            mounting,
+            _struts_section(strut_sizes),
+            correction,
+            clinic,
+            structures,
+        ),
         revision=revision,
     )
 

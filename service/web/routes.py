@@ -30,7 +30,7 @@ from service.plans.checkup_repository import CheckupRepository
 from service.plans.checkups import checkup_revision_start
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
-from service.plans.planning import Planner, checked_plan_content
+from service.plans.planning import Planner, checked_plan_content, strut_catalogue
 from service.plans.repository import PlanRepository
 from service.problems import HTTPProblem
 from service.render import html as html_render
@@ -290,7 +290,13 @@ def _plan_context(plan: Plan, newer: int | None = None) -> dict[str, Any]:
 @router.get("/plans/new", name="web_new_plan")
 def new_plan(request: Request, caller: PlanFormReader) -> Response:
     """The form of a new plan."""
-    return _form_page(request, caller, forms.plan_form(), forms.new_plan_values(), None)
+    spec = forms.plan_form(strut_sizes=_size_names(request.app.state.settings))
+    return _form_page(request, caller, spec, forms.new_plan_values(), None)
+
+
+def _size_names(settings: Settings) -> tuple[str, ...]:
+    """The strut catalogue's size names, the choices of the form's struts as mounted."""
+    return tuple(size.name for size in strut_catalogue(settings).sizes)
 
 
 @router.post("/plans/new", name="web_create_plan")
@@ -364,9 +370,8 @@ def revise_form(
     # the parent's readings at its mounting are not the frame the revision starts from
     request_value.pop("frame_state", None)
     values = forms.form_values(request_value)
-    return _form_page(
-        request, caller, forms.plan_form(revision=True), values, parent, checkup=checkup
-    )
+    spec = forms.plan_form(revision=True, strut_sizes=_size_names(request.app.state.settings))
+    return _form_page(request, caller, spec, values, parent, checkup=checkup)
 
 
 @router.post("/plans/{plan_id}/revise", name="web_create_revision")
@@ -433,7 +438,7 @@ def _post_plan_form(
     *,
     checkup: CheckupOut | None = None,
 ) -> Response:
-    spec = forms.plan_form(revision=parent is not None)
+    spec = forms.plan_form(revision=parent is not None, strut_sizes=_size_names(settings))
     # from a check-up, the revision starts at its readings on its day (as the API's)
     start = None if checkup is None else checkup_revision_start(checkup, settings)
     values = {name: value for name, value in form.items() if name != "csrf_token"}

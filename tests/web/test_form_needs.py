@@ -10,6 +10,8 @@ from collections.abc import Callable
 
 from fastapi.testclient import TestClient
 
+from service.plans.planning import strut_catalogue
+from service.settings import Settings
 from service.web import forms
 from tests.service.conftest import KeyMaker
 from tests.web.conftest import csrf_of, signed_in
@@ -62,3 +64,34 @@ def test_every_missing_value_is_listed_on_the_first_submit_in_the_forms_words(
     # nothing in the API's names
     for text in ("a1_direction", "a1_angle_deg", "Field required", "_mm"):
         assert text not in " ".join(detail for _, _, detail in items), text
+
+
+def test_the_form_asks_for_the_clinics_calendar_and_names_and_offers_the_catalogue(
+    page_client: Callable[..., TestClient], make_key: KeyMaker
+) -> None:
+    client = signed_in(page_client(), make_key("clinician"))
+    page = client.get("/app/plans/new").text
+    for pointer in (
+        "/correction/latency_days",
+        "/correction/checkup_every_days",
+        "/clinic/name",
+        "/clinic/phone",
+    ):
+        assert f'name="{pointer}"' in page, pointer
+    # the struts as mounted: sizes chosen from the catalogue the service plans with
+    select = page.split('name="/frame_state/strut_sizes/0"', 1)[1].split("</select>", 1)[0]
+    offered = re.findall(r'<option value="([^"]+)"', select)
+    assert offered == [s.name for s in strut_catalogue(Settings()).sizes]
+    # typed in, they are the request's
+    spec = forms.plan_form(strut_sizes=offered)
+    posted = {
+        "/correction/latency_days": "7",
+        "/correction/checkup_every_days": "14",
+        "/clinic/name": "Limb Reconstruction Unit",
+        "/clinic/phone": "+44 20 7946 0000",
+    }
+    data, own, _ = forms.request_data(spec, posted)
+    assert own == []
+    assert data["correction"]["latency_days"] == 7
+    assert data["correction"]["checkup_every_days"] == 14
+    assert data["clinic"] == {"name": "Limb Reconstruction Unit", "phone": "+44 20 7946 0000"}
