@@ -41,6 +41,8 @@ _ROW_TAGGED = 9.8
 #: Body text, pt (at least 11: a sheet read at arm's length), and its line height, mm.
 _BODY = 11.0
 _LINE = 5.2
+#: The clinician's report's two-column facts, pt (their names hold on one line).
+_REPORT = 8.5
 _HEAD = 11.0
 _RED = (192, 0, 0)
 _BAND = 10.0  # the superseded band's height with the gap below it, mm
@@ -171,17 +173,25 @@ class _Document(FPDF):
         self.rect(x, y, size, size, style="DF")
 
     def pairs(
-        self, x: float, width: float, items: tuple[tuple[str, str], ...], key: float = 34.0
+        self,
+        x: float,
+        width: float,
+        items: tuple[tuple[str, str], ...],
+        key: float = 34.0,
+        size: float = _BODY,
     ) -> float:
-        """Key-value lines in a column starting at the current y; returns the bottom."""
+        """Key-value lines in a column starting at the current y; returns the bottom (the
+        clinician's two-column facts are set smaller, ``size``, so that each name holds on
+        its line)."""
         y = self.get_y()
         for name, value in items:
+            line = _LINE if size >= _BODY else 4.2
             self.set_xy(x, y)
-            self.font(_BODY, "", _MUTED)
-            self.cell(key, _LINE, latin(name))
-            self.font(_BODY)
+            self.font(size, "", _MUTED)
+            self.cell(key, line, latin(name))
+            self.font(size)
             self.set_xy(x + key, y)
-            self.multi_cell(width - key, _LINE, latin(value), align="L")
+            self.multi_cell(width - key, line, latin(value), align="L")
             y = self.get_y()
         return y
 
@@ -216,9 +226,9 @@ class _Document(FPDF):
             self.font(12, "B")
             self.cell(_WIDTH, 6.0, latin(p.limb), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         top = self.get_y()
-        self.pairs(_MARGIN, 90.0, (("Patient", p.patient_ref),), key=18.0)
+        self.pairs(_MARGIN, 90.0, (("Patient", p.patient_ref),), key=20.0)
         self.set_y(top)
-        self.pairs(_MARGIN + 96.0, 90.0, (("Sheet", f"revision {p.revision}"),), key=18.0)
+        self.pairs(_MARGIN + 96.0, 90.0, (("Sheet", f"revision {p.revision}"),), key=20.0)
 
     def when_and_clinic(self) -> None:
         p = self.p
@@ -320,7 +330,11 @@ class _Document(FPDF):
         )
         top = self.get_y()
         left = self.pairs(
-            _MARGIN, 90.0, (("Patient", p.patient_ref), ("Revision", revision)), key=18.0
+            _MARGIN,
+            90.0,
+            (("Patient", p.patient_ref), ("Revision", revision)),
+            key=18.0,
+            size=_REPORT,
         )
         self.set_y(top)
         right = self.pairs(
@@ -328,6 +342,7 @@ class _Document(FPDF):
             90.0,
             (("Plan", p.plan_id), ("Computed", f"{p.created_at} (gsfixator {p.software_version})")),
             key=18.0,
+            size=_REPORT,
         )
         self.set_y(max(left, right))
 
@@ -335,30 +350,30 @@ class _Document(FPDF):
         p = self.p
         self.heading("Frame, measurements and schedule")
         top = self.get_y()
-        self.font(8.5)
+        self.font(_BODY)
         for line in (*p.frame, f"Mounting case {p.mounting_case}"):
             self.set_x(_MARGIN)
-            self.multi_cell(88.0, 4.2, latin(line), align="L", new_x=XPos.LMARGIN)
+            self.multi_cell(88.0, _LINE, latin(line), align="L", new_x=XPos.LMARGIN)
 
         def symbols(title: str, entries: tuple[tuple[str, str], ...]) -> None:
-            self.font(8.0)
+            self.font(_BODY)
             self.set_x(_MARGIN)
-            self.cell(88.0, 4.0, title, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
-            self.font(7.5, "", _MUTED)
+            self.cell(88.0, _LINE, title, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+            self.font(_BODY, "", _MUTED)
             text = "   ".join(
                 f"{name}\N{NO-BREAK SPACE}{value.replace(' ', chr(0xA0))}"
                 for name, value in entries
             )
             self.set_x(_MARGIN)
-            self.multi_cell(88.0, 3.8, latin(text), align="L", new_x=XPos.LMARGIN)
+            self.multi_cell(88.0, _LINE, latin(text), align="L", new_x=XPos.LMARGIN)
 
         symbols("As measured:", p.measurements)
         if p.deformity:
-            self.font(8.0)
+            self.font(_BODY)
             self.set_x(_MARGIN)
             self.multi_cell(
                 88.0,
-                4.0,
+                _LINE,
                 latin("Deformity (clinical): " + "; ".join(p.deformity)),
                 align="L",
                 new_x=XPos.LMARGIN,
@@ -368,8 +383,8 @@ class _Document(FPDF):
         left = self.get_y()
         self.set_y(top)
         speeds = tuple(("Speed" if i == 0 else "", s) for i, s in enumerate(p.points))
-        self.pairs(_MARGIN + 96.0, 90.0, p.facts + speeds)
-        right = self.pairs(_MARGIN + 96.0, 90.0, p.path, key=42.0)
+        self.pairs(_MARGIN + 96.0, 90.0, p.facts + speeds, size=_REPORT)
+        right = self.pairs(_MARGIN + 96.0, 90.0, p.path, key=42.0, size=_REPORT)
         self.set_y(max(left, right))
 
     def struts(self) -> None:
