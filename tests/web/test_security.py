@@ -43,6 +43,7 @@ EXPECTED: dict[tuple[str, str], frozenset[str]] = {
     ("GET", "/app/plans/{plan_id}/revise"): frozenset({"integration", "clinician"}),
     ("POST", "/app/plans/{plan_id}/revise"): frozenset({"integration", "clinician"}),
     ("GET", "/app/plans/{plan_id}/compare/{other_id}"): frozenset({"integration", "clinician"}),
+    ("GET", "/app/compare"): frozenset({"integration", "clinician"}),
     ("GET", "/app/plans/{plan_id}/prescription.pdf"): frozenset({"integration", "clinician"}),
     ("GET", "/app/plans/{plan_id}/prescription.html"): frozenset({"integration", "clinician"}),
     # check-ups: recorded as POST /v1/plans/{id}/checkups, read as a plan
