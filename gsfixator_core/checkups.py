@@ -1,17 +1,23 @@
 """What a check-up finds on the struts: each reading against the plan, and the likely cause.
 
 At a check-up the nurse reads the six scales. Each reading is compared with the reading the
-plan prescribes for that day; a strut is off plan when it differs by more than one graduation
-(a scale cannot be read finer). Where the difference fits one of the common slips it is named
-for that strut:
+plan prescribes at that moment (a row of the schedule: after the day's adjustments, or before
+them, the row of the day before); a strut is off plan when it differs by half a graduation or
+more (half a graduation is the finest a scale is read). Where the difference fits one of the
+common slips it is named for that strut, with its size:
 
-- ``not_turned``: the strut still shows the reading before the last prescribed adjustment;
+- ``not_turned``: the strut still shows the reading of ``k`` adjustments before
+  (``missed_adjustments``), the smallest such ``k``;
 - ``turned_wrong_way``: it moved by the last planned change with the opposite sign;
 - ``turned_twice``: it moved by twice the last planned change;
 - ``exchanged``: two struts show each other's prescribed readings (swapped struts or clips).
 
-A slip fits when the reading lies within half a graduation of what that slip would show.
-Readings in mm.
+A slip fits when the reading lies less than half a graduation from what that slip would show.
+Where two slips give the same reading (a strut moving one graduation per adjustment, not
+turned twice, reads what turning it once the wrong way gives) the order above says which one
+is named: one missed adjustment, then the wrong way, then twice, then more missed adjustments;
+exchanged struts are looked for first. Only the rows since a strut's last size change are
+compared (a reading on another size's scale says nothing of this one). Readings in mm.
 """
 
 from __future__ import annotations
@@ -28,7 +34,11 @@ from gsfixator_core.frame import Frame
 from gsfixator_core.mounting import Mounting
 from gsfixator_core.rotation import FloatArray
 
+__all__ = ["Cause", "CheckupReport", "StrutFinding", "checkup_report", "strut_findings"]
+
 Cause = Literal["not_turned", "turned_wrong_way", "turned_twice", "exchanged"]
+
+_EPS_MM = 1e-9
 
 
 @dataclass(frozen=True)
@@ -40,15 +50,17 @@ class StrutFinding:
     strut : int
         1-6.
     prescribed_mm, found_mm : float
-        The reading the plan prescribes for the day and the one read, mm.
+        The reading the plan prescribes at the check-up and the one read, mm.
     difference_mm : float
         ``found - prescribed``, mm.
     off_plan : bool
-        More than one graduation off.
+        Half a graduation or more off.
     cause : str or None
         The slip that fits (module docstring), ``None`` when none does or the strut is on plan.
     exchanged_with : int or None
         With ``cause == "exchanged"``, the other strut (1-6).
+    missed_adjustments : int or None
+        With ``cause == "not_turned"``, how many adjustments it looks not turned for.
     """
 
     strut: int
@@ -58,6 +70,7 @@ class StrutFinding:
     off_plan: bool
     cause: Cause | None = None
     exchanged_with: int | None = None
+    missed_adjustments: int | None = None
 
 
 def _six(name: str, values: ArrayLike) -> np.ndarray:
@@ -67,11 +80,36 @@ def _six(name: str, values: ArrayLike) -> np.ndarray:
     return a
 
 
+def _slip(found: float, column: np.ndarray, tolerance: float) -> tuple[Cause | None, int | None]:
+    """The slip (and missed adjustments) that explains ``found`` on one strut whose
+    prescribed readings, oldest first, end with the row compared (``column``), mm."""
+    rows = column.shape[0]
+    if rows < 2:
+        return None, None
+    planned, before = float(column[-1]), float(column[-2])
+    change = planned - before
+
+    def near(expected: float) -> bool:
+        return abs(found - expected) < tolerance
+
+    if near(before):
+        return "not_turned", 1
+    if abs(change) >= tolerance:
+        if near(before - change):
+            return "turned_wrong_way", None
+        if near(before + 2.0 * change):
+            return "turned_twice", None
+    for k in range(2, rows):
+        if near(float(column[-1 - k])):
+            return "not_turned", k
+    return None, None
+
+
 def strut_findings(
     found_mm: ArrayLike,
-    prescribed_mm: ArrayLike,
-    previous_mm: ArrayLike,
+    prescribed_history_mm: ArrayLike,
     graduation_mm: ArrayLike,
+    size_history: ArrayLike | None = None,
 ) -> tuple[StrutFinding, ...]:
     """Each strut's reading against the plan, with the slip that explains it.
 
@@ -79,51 +117,56 @@ def strut_findings(
     ----------
     found_mm : array_like, shape (6,)
         The readings found at the check-up, mm.
-    prescribed_mm : array_like, shape (6,)
-        The readings the plan prescribes after the day's last adjustment, mm.
-    previous_mm : array_like, shape (6,)
-        The readings the plan prescribes before that adjustment, mm.
+    prescribed_history_mm : array_like, shape (m, 6), m >= 1
+        The readings the plan prescribes at each of its rows up to the one the check-up is
+        compared with, which is last (step 0 first), mm.
     graduation_mm : array_like, shape (6,) or ()
         Each strut's scale graduation, mm.
+    size_history : array_like of int, shape (m, 6), optional
+        Each row's strut sizes (catalogue indices): a strut is compared only with the rows
+        since its last size change. Default: no size changes.
 
     Returns
     -------
     tuple of StrutFinding, struts 1-6 in order
     """
     found = _six("strut_readings_mm", found_mm)
-    planned = _six("prescribed_readings_mm", prescribed_mm)
-    before = _six("previous_readings_mm", previous_mm)
+    history = np.asarray(prescribed_history_mm, dtype=np.float64)
+    if history.ndim != 2 or history.shape[0] < 1 or history.shape[1] != 6:
+        raise InvalidInputError(
+            "the prescribed readings need one row of six per step", field="prescribed_readings"
+        )
+    planned = history[-1]
     grad = np.broadcast_to(np.asarray(graduation_mm, dtype=np.float64), (6,))
     if not np.all(grad > 0):
         raise InvalidInputError("graduations must be positive", field="graduation_mm")
-    fits = 0.5 * grad + 1e-9
-    off = np.abs(found - planned) > grad + 1e-9
-    change = planned - before
-    moving = np.abs(change) > fits
-    causes: list[tuple[Cause | None, int | None]] = [(None, None)] * 6
+    sizes = (
+        np.zeros(history.shape, dtype=np.int64)
+        if size_history is None
+        else np.asarray(size_history, dtype=np.int64)
+    )
+    tolerance = 0.5 * grad
+    off = np.abs(found - planned) >= tolerance - _EPS_MM
+    causes: list[tuple[Cause | None, int | None, int | None]] = [(None, None, None)] * 6
     for i in range(6):
-        if not off[i]:
+        if not off[i] or causes[i][0] is not None:
             continue
         for j in range(i + 1, 6):
             if (
                 off[j]
-                and abs(found[i] - planned[j]) <= fits[i]
-                and abs(found[j] - planned[i]) <= fits[j]
                 and causes[j][0] is None
+                and abs(found[i] - planned[j]) < tolerance[i]
+                and abs(found[j] - planned[i]) < tolerance[j]
             ):
-                causes[i] = ("exchanged", j + 1)
-                causes[j] = ("exchanged", i + 1)
+                causes[i] = ("exchanged", j + 1, None)
+                causes[j] = ("exchanged", i + 1, None)
                 break
-        if causes[i][0] is not None or not moving[i]:
+        if causes[i][0] is not None:
             continue
-        for cause, expected in (
-            ("not_turned", before[i]),
-            ("turned_wrong_way", before[i] - change[i]),
-            ("turned_twice", before[i] + 2.0 * change[i]),
-        ):
-            if abs(found[i] - expected) <= fits[i]:
-                causes[i] = (cause, None)  # type: ignore[assignment]
-                break
+        same = sizes[:, i] == sizes[-1, i]
+        first = int(np.flatnonzero(~same)[-1]) + 1 if not np.all(same) else 0
+        cause, k = _slip(float(found[i]), history[first:, i], float(tolerance[i]))
+        causes[i] = (cause, None, k)
     return tuple(
         StrutFinding(
             strut=i + 1,
@@ -133,6 +176,7 @@ def strut_findings(
             off_plan=bool(off[i]),
             cause=causes[i][0],
             exchanged_with=causes[i][1],
+            missed_adjustments=causes[i][2],
         )
         for i in range(6)
     )
@@ -147,7 +191,7 @@ class CheckupReport:
     findings : tuple of StrutFinding
         Each strut's reading against the plan (:func:`strut_findings`).
     off_plan_struts : tuple of int
-        The struts (1-6) more than one graduation off.
+        The struts (1-6) half a graduation or more off.
     distance_mm : float
         Between the distal fragment end in the pose the readings hold (direct kinematics) and
         in the pose the plan gives for the day, mm.

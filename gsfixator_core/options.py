@@ -55,24 +55,29 @@ class PointOfInterest:
 
 @dataclass(frozen=True)
 class RevisionStart:
-    """Where a revision starts: its parent's last strut settings and calendar.
+    """Where a revision starts: its parent's last strut settings and calendar, or the
+    readings found at a check-up and its day.
 
     Attributes
     ----------
     lengths_mm : tuple of 6 float
-        The lengths the parent's last readings set, joint to joint, mm.
+        The lengths the start's readings set, joint to joint, mm.
     strut_sizes : tuple of 6 str
-        The parent's last strut sizes (names in the catalogue).
+        The start's strut sizes (names in the catalogue).
     last_day : int
-        The parent's last adjustment day.
+        The start's day: the parent's last adjustment day, or the check-up's day.
     last_date : date or None
         The date of that day.
+    described_as : str
+        The start in words, for refusals and warnings ("the parent plan's last strut
+        settings", "the readings of the check-up of day 12").
     """
 
     lengths_mm: tuple[float, ...]
     strut_sizes: tuple[str, ...]
     last_day: int
     last_date: dt.date | None
+    described_as: str = "the parent plan's last strut settings"
 
 
 @dataclass(frozen=True)

@@ -5,13 +5,15 @@ settings hold (a revision), wherever that is.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from gsfixator_core.checks import PlanWarning
 from gsfixator_core.errors import RevisionMismatchError, UnreachableLengthsError
 from gsfixator_core.forward import solve_poses
 from gsfixator_core.frame import Frame
-from gsfixator_core.frame_state import MountingConsistency, mounting_consistency
+from gsfixator_core.frame_state import MountingConsistency, implied_deformity, mounting_consistency
 from gsfixator_core.motion import pose_distance_mm
 from gsfixator_core.mounting import Mounting
 from gsfixator_core.options import CorrectionOptions
@@ -86,7 +88,7 @@ def start_pose(
         )
     except UnreachableLengthsError as exc:
         raise RevisionMismatchError(
-            "the parent plan's last strut settings do not hold the ring anywhere near the "
+            f"{revision_of.described_as} do not hold the ring anywhere near the "
             "position the new measurements describe; re-measure or start a new plan",
             field="revision_start",
             values=exc.values,
@@ -97,20 +99,26 @@ def start_pose(
     )
     values = {"ring_position_difference_mm": gap}
     if gap > REVISION_LIMIT_MM:
+        agreeing = implied_deformity(mounting, p, r)
         raise RevisionMismatchError(
-            f"with the parent plan's last strut settings the distal ring sits {gap:.1f} mm "
-            "from where the new measurements put it (limit "
-            f"{REVISION_LIMIT_MM:g} mm): the measurements do not describe the frame as it "
-            "stands; re-measure, or start a new plan from a fresh mounting",
+            f"with {revision_of.described_as} the distal ring sits {gap:.1f} mm from where "
+            f"the new measurements put it (limit {REVISION_LIMIT_MM:g} mm): the "
+            "measurements do not describe the frame as it stands. The deformity the struts "
+            "hold, which would agree: "
+            + ", ".join(f"{k} {v:.1f}" for k, v in dataclasses.asdict(agreeing).items())
+            + "; re-measure, or start a new plan from a fresh mounting",
             field="revision_start",
-            values=values,
+            values={
+                **values,
+                **{f"agreeing_{k}": v for k, v in dataclasses.asdict(agreeing).items()},
+            },
         )
     warnings = []
     if gap > REVISION_WARNING_MM:
         warnings.append(
             PlanWarning(
                 "revision_start_differs",
-                f"with the parent plan's last strut settings the distal ring sits {gap:.1f} mm "
+                f"with {revision_of.described_as} the distal ring sits {gap:.1f} mm "
                 "from where the new measurements put it; the revision starts from the struts "
                 "as set and corrects to the new target",
                 values,

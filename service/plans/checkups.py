@@ -1,7 +1,8 @@
 """A check-up against its plan: which strut is off, why it may be, where the frame stands.
 
-The readings found are compared with the readings the plan prescribes after the last
-adjustment of the check-up's day; the pose they hold (direct kinematics) with the pose the
+The readings found are compared with the readings the plan prescribes when they were read:
+after the check-up day's adjustments (its last row) or before them (the last row of the day
+before); the pose they hold (direct kinematics) with the pose the
 plan gives that day. Computes through the core (:mod:`gsfixator_core.checkups`).
 """
 
@@ -11,6 +12,7 @@ import dataclasses
 import datetime as dt
 import uuid
 from datetime import UTC, datetime
+from typing import Any
 
 import numpy as np
 from sqlalchemy.orm import Session
@@ -24,11 +26,15 @@ from gsfixator_core.anatomy import (
 )
 from gsfixator_core.checkups import StrutFinding, checkup_report, strut_findings
 from gsfixator_core.errors import InvalidInputError
+from gsfixator_core.frame_state import implied_deformity
+from gsfixator_core.mounting import Mounting
 from gsfixator_core.options import RevisionStart
+from gsfixator_core.rotation import FloatArray
 from service.db.engine import WRITE
 from service.kinematics.inputs import core_frame
 from service.plans.checkup_repository import CheckupRepository
 from service.plans.planning import plan_measurements, strut_catalogue
+from service.plans.words import CLINICAL_COMPONENTS, deformity_parts
 from service.schemas import Plan
 from service.schemas.checkup import (
     CheckupOut,
@@ -40,21 +46,23 @@ from service.settings import Settings
 from service.trust import audit
 from service.trust.canonical import sha256_hex
 
-__all__ = ["checkup_document", "checkup_revision_start", "checkup_step", "store_checkup"]
+__all__ = [
+    "checkup_document",
+    "checkup_revision_start",
+    "checkup_step",
+    "revision_request",
+    "store_checkup",
+]
 
-_CLINICAL = (
-    "varus_deg",
-    "procurvatum_deg",
-    "internal_rotation_deg",
-    "medial_translation_mm",
-    "anterior_translation_mm",
-    "short_mm",
-)
+#: The fields of a request's deformity that say where the limb is, not how it is deformed.
+_DEFORMITY_FRAME = ("side", "bone", "a1_direction", "a1_angle_deg")
 
 
 def checkup_step(plan: Plan, checkup: CheckupRequest) -> tuple[int, int, dt.date | None]:
-    """``(step, day, date)``: the plan's step the check-up is compared with (the last
-    adjustment on or before its day; step 0 before day 1), its day and its date."""
+    """``(step, day, date)``: the plan's step the check-up is compared with, its day and its
+    date. Read after the day's adjustments, the step is the day's last adjustment (or the last
+    one before it); read before them, the last adjustment of an earlier day (step 0 before day
+    1 and on day 1 before its first adjustment)."""
     steps = plan.steps
     first = steps[1]
     if checkup.date is not None:
@@ -68,31 +76,46 @@ def checkup_step(plan: Plan, checkup: CheckupRequest) -> tuple[int, int, dt.date
     else:
         assert checkup.day is not None
         day = checkup.day
+    before = checkup.read == "before_adjustment"
     step = 0
     for s in steps:
-        if s.step > 0 and s.day <= day:
+        if s.step > 0 and (s.day < day or (s.day == day and not before)):
             step = s.step
     date = None if first.date is None else first.date + dt.timedelta(days=day - first.day)
     return step, day, date
 
 
-def _cause_text(f: StrutFinding, previous: float) -> str | None:
-    """The slip that explains strut ``f``, in words (``previous``: its reading before the
-    last prescribed adjustment)."""
-    found, planned = f"{f.found_mm:g}", f"{f.prescribed_mm:g}"
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
+def _cause_text(f: StrutFinding, plan: Plan, step: int) -> str | None:
+    """The slip that explains strut ``f`` (compared with ``plan``'s ``step``), in words, with
+    its size."""
+    found, planned = f"{f.found_mm:g} mm", f"{f.prescribed_mm:g} mm"
+    off = f"{abs(f.difference_mm):g} mm {'long' if f.difference_mm > 0 else 'short'}"
     if f.cause == "not_turned":
+        k = f.missed_adjustments or 1
+        was = plan.steps[step - k]
+        when = "step 0" if was.step == 0 else f"day {was.day}"
         return (
-            f"strut {f.strut} looks not turned: it reads {found}, the reading before the "
-            f"last adjustment ({previous:g})"
+            f"strut {f.strut} looks not turned for {_plural(k, 'adjustment')}: it reads "
+            f"{found}, {off} of the {planned} prescribed, the reading of {when}"
         )
     if f.cause == "turned_wrong_way":
-        return f"strut {f.strut} looks turned the wrong way: it reads {found}, not {planned}"
+        return (
+            f"strut {f.strut} looks turned the wrong way at the last adjustment: it reads "
+            f"{found}, {off} of the {planned} prescribed"
+        )
     if f.cause == "turned_twice":
-        return f"strut {f.strut} looks turned twice: it reads {found}, not {planned}"
+        return (
+            f"strut {f.strut} looks turned twice at the last adjustment: it reads {found}, "
+            f"{off} of the {planned} prescribed"
+        )
     if f.cause == "exchanged":
         return (
             f"struts {f.strut} and {f.exchanged_with} look exchanged: each shows the other's "
-            "reading"
+            f"reading ({off} on strut {f.strut})"
         )
     return None
 
@@ -101,13 +124,16 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
     """The check-up report of ``checkup`` on ``plan`` (a new id and time)."""
     step, day, date = checkup_step(plan, checkup)
     planned = plan.steps[step]
-    before = plan.steps[max(step - 1, 0)]
     sizes = list(checkup.strut_sizes or planned.strut_sizes)
     catalogue = strut_catalogue(settings)
     index = [catalogue.index_of(name) for name in sizes]
     grad = np.array([catalogue.sizes[i].graduation_mm for i in index])
+    rows = plan.steps[: step + 1]
     findings = strut_findings(
-        checkup.strut_readings_mm, planned.strut_readings_mm, before.strut_readings_mm, grad
+        checkup.strut_readings_mm,
+        [s.strut_readings_mm for s in rows],
+        grad,
+        [[catalogue.index_of(name) for name in s.strut_sizes] for s in rows],
     )
     frame = core_frame(plan.request.frame)
     measurements, _ = plan_measurements(plan.request)
@@ -122,7 +148,7 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
     )
     causes: list[str] = []
     for f in findings:
-        text = _cause_text(f, before.strut_readings_mm[f.strut - 1])
+        text = _cause_text(f, plan, step)
         if text is not None and not (f.cause == "exchanged" and (f.exchanged_with or 0) < f.strut):
             causes.append(text)
     return CheckupOut(
@@ -132,6 +158,7 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
         day=day,
         date=date,
         step=step,
+        read=checkup.read,
         strut_sizes=sizes,
         strut_readings_mm=list(checkup.strut_readings_mm),
         prescribed_readings_mm=list(planned.strut_readings_mm),
@@ -146,6 +173,7 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
                 off_plan=f.off_plan,
                 cause=f.cause,
                 exchanged_with=f.exchanged_with,
+                missed_adjustments=f.missed_adjustments,
             )
             for f in findings
         ],
@@ -154,7 +182,23 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
         angle_deg=report.angle_deg,
         distal_ring_center_mm=[float(v) for v in report.position_mm],
         residual_deformity=_residual(plan, checkup),
+        deformity_left=_left(plan, mounting, report.position_mm, report.rotation),
     )
+
+
+def _left(
+    plan: Plan, mounting: Mounting, position_mm: FloatArray, rotation: FloatArray
+) -> ResidualDeformity:
+    """The deformity the check-up's readings hold (:func:`implied_deformity` at the pose they
+    hold), in both forms where the plan knows the side and A1: what a revision from the
+    check-up corrects."""
+    paper = implied_deformity(mounting, position_mm, rotation)
+    clinical = None
+    known = plan.request.deformity
+    if known is not None:
+        c = clinical_deformity(paper, known.side, known.a1_angle, mounting.proximal_bone_rotation)
+        clinical = {name: float(getattr(c, name)) for name in CLINICAL_COMPONENTS}
+    return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
 
 
 def _residual(plan: Plan, checkup: CheckupRequest) -> ResidualDeformity | None:
@@ -174,8 +218,30 @@ def _residual(plan: Plan, checkup: CheckupRequest) -> ResidualDeformity | None:
     clinical = None
     if known is not None:
         c = clinical_deformity(paper, known.side, known.a1_angle)
-        clinical = {name: float(getattr(c, name)) for name in _CLINICAL}
+        clinical = {name: float(getattr(c, name)) for name in CLINICAL_COMPONENTS}
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
+
+
+def revision_request(parent: Plan, checkup: CheckupOut) -> dict[str, Any]:
+    """The request of a revision from ``checkup``, as JSON values: the parent's, with the
+    deformity the check-up's readings hold (``deformity_left``, in the terms the parent gave
+    it: clinical parts or the six measurements) and no start date (the day after the
+    check-up) nor readings at mounting (the revision starts from the check-up's)."""
+    values: dict[str, Any] = parent.request.model_dump(mode="json", exclude_unset=True)
+    values.get("correction", {}).pop("start_date", None)
+    values.pop("frame_state", None)
+    left = checkup.deformity_left
+    if left is None:
+        return values
+    if "deformity" in values and left.clinical is not None:
+        kept = {k: v for k, v in values["deformity"].items() if k in _DEFORMITY_FRAME}
+        values["deformity"] = {**kept, **deformity_parts(left.clinical)}
+    elif "deformity" not in values:
+        values["measurements"] = {
+            **values.get("measurements", {}),
+            **{k: round(v, 2) for k, v in left.paper.items()},
+        }
+    return values
 
 
 def checkup_revision_start(checkup: CheckupOut, settings: Settings) -> RevisionStart:
@@ -183,11 +249,14 @@ def checkup_revision_start(checkup: CheckupOut, settings: Settings) -> RevisionS
     catalogue = strut_catalogue(settings)
     index = [catalogue.index_of(name) for name in checkup.strut_sizes]
     lengths = catalogue.length_of_reading_mm(index, np.asarray(checkup.strut_readings_mm))
+    read = ", ".join(f"{v:g}" for v in checkup.strut_readings_mm)
+    when = f"day {checkup.day}" + ("" if checkup.date is None else f", {checkup.date:%a %d %b %Y}")
     return RevisionStart(
         lengths_mm=tuple(float(v) for v in lengths),
         strut_sizes=tuple(checkup.strut_sizes),
         last_day=checkup.day,
         last_date=checkup.date,
+        described_as=f"the readings of the check-up of {when} (struts 1-6: {read} mm)",
     )
 
 

@@ -12,10 +12,10 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import json
-from collections.abc import Callable
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -27,13 +27,14 @@ from gsfixator_core.anatomy import (
     paper_deformity,
     proximal_bone_rotation,
 )
-from gsfixator_core.errors import FixatorError, InvalidInputError
+from gsfixator_core.errors import FixatorError, InvalidInputError, RevisionMismatchError
 from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
 from gsfixator_core.struts import StrutCatalogue, StrutChange
 from service.kinematics.inputs import core_frame, core_measurements
 from service.plans.limits import check_limits
+from service.plans.words import CLINICAL_COMPONENTS, deformity_words
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
 from service.schemas.measurements import DEFORMITY_FIELDS
 from service.schemas.plan import (
@@ -59,8 +60,21 @@ __all__ = [
     "strut_catalogue",
 ]
 
-Planner = Callable[[PlanRequest, Settings, Plan | None], PlanContent]
-"""What computes a plan's content: :func:`plan_content`, or a test's stand-in for it."""
+
+class Planner(Protocol):
+    """What computes a plan's content: :func:`plan_content`, or a test's stand-in for it.
+
+    ``parent`` is the plan a revision continues; ``start``, where given, the readings and day
+    it starts from (a check-up's), else it starts from the parent's last step."""
+
+    def __call__(
+        self,
+        request: PlanRequest,
+        settings: Settings,
+        parent: Plan | None,
+        *,
+        start: RevisionStart | None = None,
+    ) -> PlanContent: ...
 
 
 @lru_cache(maxsize=8)
@@ -90,20 +104,30 @@ def revision_start(parent: Plan) -> RevisionStart:
 
 
 def core_options(
-    request: PlanRequest, settings: Settings, parent: Plan | None
+    request: PlanRequest,
+    settings: Settings,
+    parent: Plan | None,
+    *,
+    start: RevisionStart | None = None,
 ) -> CorrectionOptions:
-    """The core's schedule options from the request's ``correction``."""
+    """The core's schedule options from the request's ``correction``; a revision starts from
+    ``start`` (a check-up's readings and day) when given, else from ``parent``'s last step."""
     c = request.correction
-    rev = None if parent is None else revision_start(parent)
+    rev = start if start is not None or parent is None else revision_start(parent)
     if (
         rev is not None
         and c.start_date is not None
         and rev.last_date is not None
         and c.start_date <= rev.last_date
     ):
+        after = (
+            "its parent's last adjustment day"
+            if start is None
+            else "the day of the check-up it starts from"
+        )
         raise InvalidInputError(
-            "a revision must start after its parent's last adjustment day "
-            f"({rev.last_date.isoformat()})",
+            f"a revision must start after {after} ({rev.last_date.isoformat()}): give a "
+            f"later start date, or none for the day after ({rev.last_date + dt.timedelta(days=1)})",
             field="correction.start_date",
         )
     return CorrectionOptions(
@@ -327,17 +351,7 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
         implied = clinical_deformity(
             mc.implied_deformity, d.side, d.a1_angle, mc.proximal_bone_rotation
         )
-        clinical = {
-            name: float(getattr(implied, name))
-            for name in (
-                "varus_deg",
-                "procurvatum_deg",
-                "internal_rotation_deg",
-                "medial_translation_mm",
-                "anterior_translation_mm",
-                "short_mm",
-            )
-        }
+        clinical = {name: float(getattr(implied, name)) for name in CLINICAL_COMPONENTS}
     return MountingConsistencyOut(
         distance_mm=mc.distance_mm,
         angle_deg=mc.angle_deg,
@@ -388,16 +402,46 @@ def plan_content(
     raises ``FixatorError``."""
     frame = core_frame(request.frame)
     measurements, used = plan_measurements(request)
-    options = core_options(request, settings, parent)
-    if start is not None:
-        options = dataclasses.replace(options, revision_of=start)
+    options = core_options(request, settings, parent, start=start)
     try:
         schedule = plan_correction(frame, measurements, options)
+    except RevisionMismatchError as exc:
+        if start is not None:
+            _refer_to_start(exc, request, start)
+        raise
     except FixatorError as exc:
         if request.deformity is not None and exc.field in DEFORMITY_FIELDS:
             exc.field = "deformity"  # the request gave it in clinical terms
         raise
     return schedule_content(request, frame, schedule, used)
+
+
+def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: RevisionStart) -> None:
+    """Point a revision mismatch from a check-up's readings at the deformity the request
+    gives, saying (in the request's terms) the deformity those readings hold."""
+    exc.field = "measurements" if request.deformity is None else "deformity"
+    agreeing = {
+        k.removeprefix("agreeing_"): float(v)
+        for k, v in exc.values.items()
+        if k.startswith("agreeing_")
+    }
+    d = request.deformity
+    if d is None or len(agreeing) != 6:
+        return
+    proximal = None
+    given = request.measurements
+    if request.mounting_case == 3:
+        assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
+        proximal = proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
+    clinical = clinical_deformity(PaperDeformity(**agreeing), d.side, d.a1_angle, proximal)
+    signed = {name: float(getattr(clinical, name)) for name in CLINICAL_COMPONENTS}
+    gap = float(exc.values.get("ring_position_difference_mm", 0.0))
+    exc.reason = (
+        f"with {start.described_as} the distal ring sits {gap:.1f} mm from where this "
+        "deformity puts it: a revision from a check-up gives the deformity left at the "
+        f"check-up, which those readings hold: {deformity_words(signed)}"
+    )
+    exc.values = {**exc.values, **{f"agreeing_{k}": v for k, v in signed.items()}}
 
 
 def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformity]:
@@ -442,6 +486,4 @@ def checked_plan_content(
     """The content ``planner`` computes, once :func:`~service.plans.limits.check_limits` has
     admitted the request (and the parent a revision continues, from ``start`` if given)."""
     check_limits(request, settings, parent)
-    if start is None:
-        return planner(request, settings, parent)
-    return plan_content(request, settings, parent, start=start)
+    return planner(request, settings, parent, start=start)

@@ -46,6 +46,15 @@ class CheckupRequest(InputModel):
         None,
         description="The sizes of struts 1-6 where struts were changed; default the plan's.",
     )
+    read: Literal["after_adjustment", "before_adjustment"] = Field(
+        "after_adjustment",
+        description=(
+            "When on its day the struts were read: after_adjustment (the default: the day's "
+            "adjustments done, so the readings are compared with the day's row of the sheet, "
+            "as the patient's sheet prints it) or before_adjustment (before the day's first "
+            "adjustment: compared with the row of the day before)."
+        ),
+    )
     measurements: CheckupMeasurements | None = Field(
         None, description="New radiographic measurements of the deformity left."
     )
@@ -72,16 +81,20 @@ class StrutFindingOut(OutputModel):
     prescribed_mm: FiniteFloat = Field(..., description="The reading the plan prescribes, mm.")
     found_mm: FiniteFloat = Field(..., description="The reading found, mm.")
     difference_mm: FiniteFloat = Field(..., description="found - prescribed, mm.")
-    off_plan: bool = Field(..., description="More than one graduation off.")
+    off_plan: bool = Field(..., description="Half a graduation or more off.")
     cause: Cause | None = Field(
         ...,
         description=(
-            "The slip that explains the reading: not_turned (still the previous prescribed "
-            "reading), turned_wrong_way (moved by the planned change with the opposite sign), "
-            "turned_twice, exchanged (two struts show each other's readings); null if none fits."
+            "The slip that explains the reading: not_turned (still the reading prescribed "
+            "missed_adjustments adjustments before), turned_wrong_way (moved by the planned "
+            "change with the opposite sign), turned_twice, exchanged (two struts show each "
+            "other's readings); null if none fits."
         ),
     )
     exchanged_with: int | None = Field(..., description="With exchanged, the other strut.")
+    missed_adjustments: int | None = Field(
+        None, ge=1, description="With not_turned, how many adjustments it looks not turned for."
+    )
 
 
 class ResidualDeformity(OutputModel):
@@ -106,7 +119,15 @@ class CheckupOut(OutputModel):
     day: int = Field(..., ge=0, description="The plan's day of the check-up.")
     date: dt.date | None = Field(..., description="Its date, when the plan has dates.")
     step: int = Field(
-        ..., ge=0, description="The plan's step the readings are compared with (the day's last)."
+        ...,
+        ge=0,
+        description=(
+            "The plan's step the readings are compared with: the day's last adjustment read "
+            "after it, the day before's last read before the day's adjustments."
+        ),
+    )
+    read: Literal["after_adjustment", "before_adjustment"] = Field(
+        "after_adjustment", description="When on its day the struts were read."
     )
     strut_sizes: list[str] = Field(..., description="The sizes of struts 1-6.")
     strut_readings_mm: list[FiniteFloat] = Field(..., description="The readings found, mm.")
@@ -115,7 +136,7 @@ class CheckupOut(OutputModel):
     )
     differences_mm: list[FiniteFloat] = Field(..., description="found - prescribed, mm.")
     off_plan_struts: list[int] = Field(
-        ..., description="Struts more than one graduation off the plan."
+        ..., description="Struts half a graduation or more off the plan."
     )
     struts: list[StrutFindingOut] = Field(..., description="Each strut's finding.")
     likely_causes: list[str] = Field(..., description="The slips that fit, in words.")
@@ -134,6 +155,14 @@ class CheckupOut(OutputModel):
     )
     residual_deformity: ResidualDeformity | None = Field(
         ..., description="With new measurements, the deformity left."
+    )
+    deformity_left: ResidualDeformity | None = Field(
+        None,
+        description=(
+            "The deformity the readings hold (the distal fragment where they put it, against "
+            "the plan's radiographs): what a revision from this check-up corrects, and what "
+            "its request gives as the deformity."
+        ),
     )
 
 

@@ -27,7 +27,7 @@ from service.db.models import AuditHeadRow
 from service.deps import SessionDep, SettingsDep
 from service.plans import store
 from service.plans.checkup_repository import CheckupRepository
-from service.plans.checkups import checkup_revision_start
+from service.plans.checkups import checkup_revision_start, revision_request
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import Planner, checked_plan_content
@@ -347,10 +347,14 @@ def revise_form(
     parent, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkup = None if checkup_id is None else plan_checkup(session, plan_id, checkup_id)
     record_read(request, caller, session, plan_id, text)
-    request_value = parent.request.model_dump(mode="json", exclude_unset=True)
-    request_value.get("correction", {}).pop("start_date", None)
-    # the parent's readings at its mounting are not the frame the revision starts from
-    request_value.pop("frame_state", None)
+    if checkup is None:
+        request_value = parent.request.model_dump(mode="json", exclude_unset=True)
+        request_value.get("correction", {}).pop("start_date", None)
+        # the parent's readings at its mounting are not the frame the revision starts from
+        request_value.pop("frame_state", None)
+    else:
+        # the deformity left at the check-up: the one its readings hold
+        request_value = revision_request(parent, checkup)
     values = forms.form_values(request_value)
     return _form_page(
         request, caller, forms.plan_form(revision=True), values, parent, checkup=checkup

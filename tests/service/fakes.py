@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from gsfixator_core.options import RevisionStart
 from service.examples import PAPER_CORRECTION, paper_example_request
 from service.schemas import Plan, PlanContent, PlanRequest
 from service.settings import Settings
@@ -19,10 +20,17 @@ class FakePlanner:
         self.error = error
         self.calls: list[Any] = []
         self.parents: list[Plan | None] = []
+        self.starts: list[RevisionStart | None] = []
 
     def __call__(
-        self, request: PlanRequest, settings: Settings, parent: Plan | None
+        self,
+        request: PlanRequest,
+        settings: Settings,
+        parent: Plan | None,
+        *,
+        start: RevisionStart | None = None,
     ) -> PlanContent:
+        self.starts.append(start)
         document = self.plan_document(request, settings=settings, parent=parent)
         return PlanContent.model_validate({**document, "request": request})
 

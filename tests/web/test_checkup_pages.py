@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import uuid
 from collections.abc import Callable
+from html.parser import HTMLParser
 from typing import Any
 
 import pytest
@@ -443,3 +444,69 @@ def test_a_revision_from_a_checkup_starts_at_its_readings_on_its_day(
     assert child.steps[1].day == 13
     missing = client.get(f"/app/plans/{plan['id']}/revise?checkup_id={uuid.uuid4()}")
     assert missing.status_code == 404 and "No such check-up" in missing.text
+
+
+class _FormValues(HTMLParser):
+    """What a browser posts of a page's form as served: each input's value (checked boxes
+    and radios only), each select's selected option, each textarea's text."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.values: dict[str, str] = {}
+        self._select: str | None = None
+        self._textarea: str | None = None
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        a = {k: v or "" for k, v in attrs}
+        name = a.get("name")
+        if tag == "input" and name:
+            if a.get("type") in ("checkbox", "radio") and "checked" not in a:
+                return
+            if a.get("type") not in ("submit", "button"):
+                self.values[name] = a.get("value", "on")
+        elif tag == "select" and name:
+            self._select = name
+        elif tag == "option" and self._select is not None:
+            if "selected" in a or self._select not in self.values:
+                self.values[self._select] = a.get("value", "")
+        elif tag == "textarea" and name:
+            self._textarea = name
+            self.values[name] = ""
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag == "select":
+            self._select = None
+        elif tag == "textarea":
+            self._textarea = None
+
+    def handle_data(self, data: str) -> None:
+        if self._textarea is not None:
+            self.values[self._textarea] += data
+
+
+def test_the_revision_form_from_a_checkup_plans_as_pre_filled(
+    planned: tuple[TestClient, dict[str, Any], str], database_url: str
+) -> None:
+    client, plan, owner = planned
+    now, _ = day_steps(plan, 12)
+    readings = now["strut_readings_mm"]
+    location = post_checkup(client, plan["id"], form_values(12, readings)).headers["location"]
+    checkup_id = location.rsplit("/", 1)[1]
+    (c,) = client.get(f"/v1/plans/{plan['id']}/checkups", headers=bearer(owner)).json()["items"]
+    form = client.get(f"/app/plans/{plan['id']}/revise?checkup_id={checkup_id}")
+    parsed = _FormValues()
+    parsed.feed(form.text)
+    values = parsed.values
+    # pre-filled with the deformity the check-up's readings hold, not the parent's
+    varus = c["deformity_left"]["clinical"]["varus_deg"]
+    assert values["/deformity/coronal_angulation/deg"] == f"{round(abs(varus), 2):g}"
+    values.update(action="create", idempotency_key="as-filled")
+    created = client.post(
+        f"/app/plans/{plan['id']}/revise?checkup_id={checkup_id}",
+        data=values,
+        follow_redirects=False,
+    )
+    assert created.status_code == 303, created.text
+    child = plan_of(database_url, created.headers["location"].rsplit("/", 1)[1])
+    assert child.steps[0].strut_readings_mm == readings
+    assert child.steps[1].day == 13

@@ -1,0 +1,56 @@
+"""The clinical deformity in a surgeon's words, for refusals and reports."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Final
+
+__all__ = ["CLINICAL_COMPONENTS", "deformity_parts", "deformity_words"]
+
+#: The six clinical components as the core signs them (varus, procurvatum, internal
+#: rotation, medial, anterior and short positive): the request's part, the type of a
+#: positive value, of a negative one, the unit.
+_PARTS: Final = {
+    "varus_deg": ("coronal_angulation", "varus", "valgus", "deg"),
+    "procurvatum_deg": ("sagittal_angulation", "procurvatum", "recurvatum", "deg"),
+    "internal_rotation_deg": ("axial_rotation", "internal", "external", "deg"),
+    "medial_translation_mm": ("coronal_translation", "medial", "lateral", "mm"),
+    "anterior_translation_mm": ("sagittal_translation", "anterior", "posterior", "mm"),
+    "short_mm": ("axial_translation", "short", "long", "mm"),
+}
+#: ... and in words: the word of a positive value, of a negative one, the unit.
+_WORDS: Final = {
+    "varus_deg": ("varus", "valgus", "deg"),
+    "procurvatum_deg": ("procurvatum", "recurvatum", "deg"),
+    "internal_rotation_deg": ("internal rotation", "external rotation", "deg"),
+    "medial_translation_mm": ("medial translation", "lateral translation", "mm"),
+    "anterior_translation_mm": ("anterior translation", "posterior translation", "mm"),
+    "short_mm": ("short", "long", "mm"),
+}
+
+#: Their names, in the order of the request's deformity.
+CLINICAL_COMPONENTS: Final = tuple(_WORDS)
+
+
+def deformity_words(signed: Mapping[str, float]) -> str:
+    """``{"varus_deg": 5.04, "short_mm": -1.0, ...}`` -> "5.0 deg varus, 1.0 mm long" (one
+    decimal; components that round to zero left out; "no deformity" if all do)."""
+    parts = []
+    for key, (positive, negative, unit) in _WORDS.items():
+        value = float(signed.get(key, 0.0))
+        if round(abs(value), 1) == 0:
+            continue
+        parts.append(f"{abs(value):.1f} {unit} {positive if value > 0 else negative}")
+    return ", ".join(parts) or "no deformity"
+
+
+def deformity_parts(signed: Mapping[str, float], decimals: int = 2) -> dict[str, dict[str, Any]]:
+    """The request's clinical deformity parts of signed components, JSON values
+    (``{"varus_deg": -2.0}`` -> ``{"coronal_angulation": {"deg": 2.0, "type": "valgus"}}``),
+    each magnitude rounded to ``decimals``; components that round to zero left out."""
+    out: dict[str, dict[str, Any]] = {}
+    for key, (part, positive, negative, unit) in _PARTS.items():
+        value = round(float(signed.get(key, 0.0)), decimals)
+        if value != 0:
+            out[part] = {unit: abs(value), "type": positive if value > 0 else negative}
+    return out
