@@ -38,6 +38,7 @@ from service.plans.words import CLINICAL_COMPONENTS, deformity_words
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
 from service.schemas.measurements import DEFORMITY_FIELDS
 from service.schemas.plan import (
+    CheckupDay,
     MountingConsistencyOut,
     PaperMeasurements,
     PatientOut,
@@ -413,7 +414,11 @@ def plan_content(
         if request.deformity is not None and exc.field in DEFORMITY_FIELDS:
             exc.field = "deformity"  # the request gave it in clinical terms
         raise
-    return schedule_content(request, frame, schedule, used)
+    content = schedule_content(request, frame, schedule, used)
+    if start is not None:
+        checkup = CheckupDay(day=start.last_day, date=start.last_date)
+        content = content.model_copy(update={"start_checkup": checkup})
+    return content
 
 
 def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: RevisionStart) -> None:

@@ -247,7 +247,7 @@ class _Document(FPDF):
         self._table_row(
             _MARGIN,
             widths,
-            ("Strut", "Clip colour", "Size at the start", "Set at the operation"),
+            ("Strut", "Clip colour", "Size at the start", "Reading at step 0 (mm)"),
             bold=True,
         )
         for s in p.struts:
@@ -523,7 +523,7 @@ class _Document(FPDF):
         self.cell(_COLUMNS[0], height, str(row.step), align="C")
         x += _COLUMNS[0]
         if row.mounting:
-            self.cell(sum(_COLUMNS[1:4]), height, "Set at the operation")
+            self.cell(sum(_COLUMNS[1:4]), height, latin(self.p.step_0_label))
             x += sum(_COLUMNS[1:4])
         else:
             self.font(8.0)

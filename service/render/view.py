@@ -324,6 +324,10 @@ class Prescription:
     checkups: tuple[str, ...] = ()
     schedule_facts: tuple[tuple[str, str], ...] = ()
     """The calendar's facts alone (the pages show the uncertainty in a section of its own)."""
+    step_0_label: str = ""
+    """Where step 0's readings come from, as its row and column are headed."""
+    provisional: str = ""
+    """The provisional mark of a plan whose step 0 was not read ("" once it was)."""
 
     @property
     def running_header(self) -> str:
@@ -620,12 +624,17 @@ def _calendar(plan: Plan) -> tuple[str, ...]:
 
 
 def _latency(plan: Plan) -> tuple[str, ...]:
-    return (*_latency_lines(plan), _mounting_note(plan))
+    provisional = provisional_line(plan)
+    return (*_latency_lines(plan), _mounting_note(plan), *((provisional,) if provisional else ()))
 
 
 def _latency_lines(plan: Plan) -> tuple[str, ...]:
     s = plan.schedule
     start = plain_date(s.start_date, with_weekday=True)
+    if plan.parent_id is not None:
+        # a revision keeps the course's day numbers: its rows start where the course is
+        when = f"day {s.first_day}" + (f", {start}" if start else "")
+        return (f"This plan continues the correction: it continues on {when}.",)
     if s.latency_days is not None and s.surgery_date is not None:
         return (
             f"Surgery on {plain_date(s.surgery_date)}; start {s.latency_days} days later, "
@@ -639,12 +648,38 @@ def _latency_lines(plan: Plan) -> tuple[str, ...]:
 
 
 def _mounting_note(plan: Plan) -> str:
-    """What the patient's sheet says of the readings at mounting."""
+    """What the sheet says of step 0, the readings the plan starts from."""
+    c = plan.start_checkup
+    if c is not None:
+        date = plain_date(c.date, with_weekday=True)
+        when = f"day {c.day}" + (f", {date}" if date else "")
+        return f"Step 0 is read at the check-up of {when}: your struts as the clinic read them."
     if plan.step_0_from_readings:
-        return "The readings at the operation are your struts as the clinic read them."
+        return "Step 0 is read at the operation: your struts as the clinic read them."
+    first = plan.schedule.first_day
     return (
-        "The readings at the operation are computed from the X-rays: the clinic sets the "
-        "struts to them and checks them before day 1."
+        f"Step 0: check that the struts read these numbers before day {first}; if any "
+        "differs by half a graduation or more, do not start: call the clinic."
+    )
+
+
+def step_0_label(plan: Plan) -> str:
+    """Where step 0's readings come from, as its row is labelled (short: a table cell)."""
+    c = plan.start_checkup
+    if c is not None:
+        return f"Read at the check-up of day {c.day}"
+    if plan.step_0_from_readings:
+        return "Read at the operation"
+    return f"Check before day {plan.schedule.first_day}"
+
+
+def provisional_line(plan: Plan) -> str:
+    """The mark of a plan whose step 0 is computed, not read ("" when it was read)."""
+    if plan.step_0_from_readings or plan.start_checkup is not None:
+        return ""
+    return (
+        "PROVISIONAL: step 0 is computed from the X-rays, not read from the struts. Give the "
+        "struts' readings as mounted to make the plan final."
     )
 
 
@@ -872,4 +907,6 @@ def prescription(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> Prescriptio
         path=_path(plan),
         any_near_end=any(c.near_end for r in table for c in r.cells),
         any_checkup=any(r.checkup for r in table),
+        step_0_label=step_0_label(plan),
+        provisional=provisional_line(plan),
     )

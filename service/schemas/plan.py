@@ -559,6 +559,13 @@ class PatientOut(OutputModel):
     bone: str = Field(..., description="tibia, femur, humerus, radius, ulna or other.")
 
 
+class CheckupDay(OutputModel):
+    """The day (and date) of a check-up."""
+
+    day: int = Field(..., ge=0, description="The course's day of the check-up.")
+    date: dt.date | None = Field(None, description="Its date, when the plan has dates.")
+
+
 class PlanContent(OutputModel):
     """What the planning computes: the plan without its storage facts (id, time, lineage)."""
 
@@ -623,7 +630,15 @@ class PlanContent(OutputModel):
         None,
         description=(
             "Step 0 is the frame as read after surgery (frame_state); false: computed from the "
-            "radiographs, to be set and checked before day 1."
+            "radiographs, to be checked against the struts before day 1 (the plan is "
+            "provisional until they are read)."
+        ),
+    )
+    start_checkup: CheckupDay | None = Field(
+        None,
+        description=(
+            "A revision from a check-up: the check-up whose readings are its step 0 (its day "
+            "and date)."
         ),
     )
 

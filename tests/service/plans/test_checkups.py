@@ -4,6 +4,7 @@ named for its strut, and a revision from a check-up starts at its readings on it
 from __future__ import annotations
 
 import copy
+import datetime as dt
 from typing import Any
 
 import pytest
@@ -194,6 +195,13 @@ def test_a_revision_from_a_check_up_starts_at_its_readings_on_its_day(
     assert v["steps"][1]["day"] == 13
     assert [w["code"] for w in v["warnings"] if w["code"].startswith("revision")] == []
     assert [s is not None and s.last_day == 12 for s in starts] == [False, True, True]
+    # Its sheet: rows in the course's days, the day it continues on, step 0 as read.
+    sheet = " ".join(client.get(f"/v1/plans/{v['id']}/schedule?format=html").text.split())
+    day_13 = dt.date.fromisoformat(c["date"]) + dt.timedelta(days=1)
+    assert v["steps"][1]["date"] == day_13.isoformat()
+    assert f"continues on day 13, {day_13:%a} {day_13.day} {day_13:%b %Y}" in sheet
+    assert "Step 0 is read at the check-up of day 12" in sheet
+    assert "Day 1 is" not in sheet and "PROVISIONAL" not in sheet
     other = client.post(f"/v1/plans/{p['id']}/revisions?checkup_id=nope", json=revision)
     assert other.status_code == 404 and other.json()["code"] == "checkup_not_found"
 

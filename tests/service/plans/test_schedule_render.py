@@ -30,7 +30,7 @@ from typing import Any
 import pytest
 from fastapi.testclient import TestClient
 
-from service.examples import clinic_tibia_request, paper_example_request
+from service.examples import clinic_tibia_request, paper_example_request, safe_request
 from service.problems import PROBLEM_JSON
 from service.render.csv import HEADER
 from service.render.html import render_html
@@ -195,9 +195,8 @@ def assert_every_row_and_change(text: str, plan: dict[str, Any]) -> None:
     list and the row of its adjustment, just before that row)."""
     lines = line_tokens(text)
     mounting = [reading(v) for v in plan["steps"][0]["strut_readings_mm"]]
-    assert any("operation" in line and is_subsequence(mounting, line) for line in lines), (
-        "no 'set at the operation' row"
-    )
+    label = "Read" if plan.get("step_0_from_readings") else "Check"
+    assert any(label in line and is_subsequence(mounting, line) for line in lines), "no step 0 row"
     for step in plan["steps"][1:]:
         wanted = row_tokens(step)
         assert any(line[:1] == wanted[:1] and is_subsequence(wanted, line) for line in lines), (
@@ -466,7 +465,7 @@ def test_html_printed_by_chromium_shows_every_row_and_change_on_a4(
     assert_every_row_and_change(text, plan)
     assert_overrides_on_every_page(pages)
     assert_strut_colours_by_number(pages)
-    assert plan["id"] in text and "Set at the operation" in text
+    assert plan["id"] in text and "Check before day 1" in text
     for words in ("Surgeon's sign-off", "Signature", "Patient's acknowledgement", "Warnings"):
         assert words in text
     # On screen the page has the red box once, and no running-header line.
@@ -785,3 +784,20 @@ def test_three_overrides_fit_the_box_on_every_pdf_page(
     # In the on-screen box and in the print pages' margin box (a CSS string).
     assert html.count("Measurement mismatch check overridden by the surgeon") == 2
     assert "margin: 34mm 12mm 14mm 12mm" in html
+
+
+def test_a_sheet_without_readings_asks_to_check_them_and_is_provisional(
+    make_client: Any, settings: Any
+) -> None:
+    client = make_client(settings, real=True)
+    request = safe_request(patient_ref="MRN-provisional", uncertainty_trials=0)
+    request.pop("frame_state", None)
+    plan = client.post("/v1/plans", json=request).json()
+    assert not plan["step_0_from_readings"]
+    sheet = " ".join(client.get(f"/v1/plans/{plan['id']}/schedule?format=html").text.split())
+    assert (
+        "check that the struts read these numbers before day 1; if any differs by half a "
+        "graduation or more, do not start: call the clinic" in sheet
+    )
+    assert "PROVISIONAL" in sheet
+    assert "sets the struts" not in sheet and "set at the operation" not in sheet.lower()
