@@ -145,6 +145,11 @@ class CorrectionOptions:
         Standard deviation of a measurement's error by its name in :class:`Measurements`
         (``"delta_Ax_deg": 5.0``), mm or deg as the name says, 0 or more; the others keep
         ``uncertainty.MEASUREMENT_SD``.
+    checkup_every_days : int or None
+        A check-up every this many days of the correction (:mod:`gsfixator_core.visits`).
+    clinic_weekdays : frozenset of int
+        The weekdays the clinic sees patients, Monday 0 to Sunday 6 (default Monday to
+        Friday): check-ups, strut changes and the end-of-correction visit fall on them.
     """
 
     steps: int | None = None
@@ -161,6 +166,8 @@ class CorrectionOptions:
     frame_state: FrameState | None = None
     uncertainty_trials: int = DEFAULT_TRIALS
     uncertainty_sd: Mapping[str, float] = field(default_factory=dict)
+    checkup_every_days: int | None = None
+    clinic_weekdays: frozenset[int] = frozenset(range(5))
 
 
 def initial_strut_sizes(options: CorrectionOptions) -> tuple[str, ...] | None:

@@ -15,7 +15,7 @@ surgeon names the override (``CorrectionOptions.overrides``).
 from __future__ import annotations
 
 import datetime as dt
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -26,7 +26,7 @@ from gsfixator_core.checks import (
     condition_warnings,
     measurement_warnings,
 )
-from gsfixator_core.delivery import points_of_interest
+from gsfixator_core.delivery import Delivery, points_of_interest
 from gsfixator_core.errors import InvalidInputError, RateLimitError
 from gsfixator_core.frame import Frame
 from gsfixator_core.frame_state import MountingConsistency
@@ -46,6 +46,7 @@ from gsfixator_core.rotation import FloatArray
 from gsfixator_core.struts import StrutAssignment
 from gsfixator_core.trajectory import distance_from_segment_mm
 from gsfixator_core.uncertainty import Uncertainty, correction_uncertainty
+from gsfixator_core.visits import Visit, Visits, clinic_visits
 
 __all__ = [
     "PlanResult",
@@ -119,6 +120,11 @@ class PlanResult:
         0.
     warnings : tuple of PlanWarning
     options : CorrectionOptions
+    visits : tuple of Visit
+        The days the patient comes to the clinic (:mod:`gsfixator_core.visits`): check-ups,
+        strut changes, the end of the correction.
+    checkup_steps : ndarray of bool, shape (n + 1,)
+        The last adjustment of each check-up day.
     """
 
     mounting: Mounting
@@ -148,6 +154,8 @@ class PlanResult:
     uncertainty: Uncertainty | None
     warnings: tuple[PlanWarning, ...]
     options: CorrectionOptions = field(repr=False)
+    visits: tuple[Visit, ...] = ()
+    checkup_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     @property
     def steps(self) -> int:
@@ -302,6 +310,16 @@ def plan_correction(
         steps_given=options.steps is not None,
     )
     motion, delivery = cand.motion, cand.delivery
+    calendar_of_clinic = clinic_visits(
+        cand.day,
+        cand.dates,
+        checkup_every_days=options.checkup_every_days,
+        clinic_weekdays=options.clinic_weekdays,
+        struts=delivery.struts,
+        lengths_mm=motion.lengths_mm,
+        catalogue=options.catalogue,
+    )
+    delivery = _at_visits(delivery, calendar_of_clinic, motion, options)
     n = motion.lengths_mm.shape[0] - 1
     step_names = _step_names(cand.day, cand.slot)
     report = path_report(frame, mounting, delivery, options.catalogue, diameter)
@@ -361,4 +379,18 @@ def plan_correction(
         uncertainty=uncertainty,
         warnings=tuple(warnings),
         options=options,
+        visits=calendar_of_clinic.visits,
+        checkup_steps=calendar_of_clinic.checkup_steps,
     )
+
+
+def _at_visits(
+    delivery: Delivery, visits: Visits, motion: Motion, options: CorrectionOptions
+) -> Delivery:
+    """The delivery with its strut changes made at the clinic's visits: the sizes and readings
+    change, the lengths they set do not (:func:`gsfixator_core.visits.clinic_visits`)."""
+    if visits.struts is None or delivery.readings_mm is None or options.catalogue is None:
+        return delivery
+    readings = options.catalogue.reading_mm(visits.struts.size_index, motion.lengths_mm)
+    readings[0] = delivery.readings_mm[0]  # step 0 as read, if it was
+    return replace(delivery, struts=visits.struts, readings_mm=readings)

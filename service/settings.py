@@ -17,6 +17,8 @@ Variables (the README's configuration table lists the same):
 - ``GSFIXATOR_AUTH``: ``on`` (default: every API call needs a key) or ``off`` (development only:
   refused with ``GSFIXATOR_ENV=production``)
 - ``GSFIXATOR_SESSION_HOURS``: how long a sign-in to the clinician's pages lasts; default 12
+- ``GSFIXATOR_CLINIC_WEEKDAYS``: the weekdays the clinic sees patients, a JSON list; default
+  ``["mon", "tue", "wed", "thu", "fri"]``
 
 Every value is checked when the settings are read, so a misconfigured service refuses to
 start instead of failing on the first request.
@@ -26,7 +28,7 @@ from __future__ import annotations
 
 from importlib import resources
 from pathlib import Path
-from typing import Literal, Self
+from typing import Annotated, Literal, Self
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -39,6 +41,10 @@ STEPS_HARD_LIMIT = 100_000
 Environment = Literal["development", "production"]
 LogLevel = Literal["critical", "error", "warning", "info", "debug"]
 AuthMode = Literal["on", "off"]
+#: A weekday, as clinics and the settings name it.
+Weekday = Literal["mon", "tue", "wed", "thu", "fri", "sat", "sun"]
+#: The weekdays in order, Monday first (as ``date.weekday()`` numbers them, 0-6).
+WEEKDAYS: tuple[Weekday, ...] = ("mon", "tue", "wed", "thu", "fri", "sat", "sun")
 
 
 class Settings(BaseSettings):
@@ -84,6 +90,13 @@ class Settings(BaseSettings):
             "JSON file of the strut sizes available (name, min/max joint-to-joint length, "
             "scale offset, graduation, colour); default: the generic catalogue shipped in "
             "gsfixator_core/data/generic_struts.json."
+        ),
+    )
+    clinic_weekdays: Annotated[list[Weekday], Field(min_length=1, max_length=7)] = Field(
+        default_factory=lambda: list(WEEKDAYS[:5]),
+        description=(
+            'The weekdays the clinic sees patients, as a JSON list (e.g. \'["mon", "thu"]\'); '
+            "default Monday to Friday. A request's clinic.weekdays replaces it."
         ),
     )
     db_pool_size: int = Field(

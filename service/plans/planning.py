@@ -48,8 +48,9 @@ from service.schemas.plan import (
     StrutChangeOut,
     StrutSizeOut,
     UncertaintyOut,
+    VisitOut,
 )
-from service.settings import Settings
+from service.settings import WEEKDAYS, Settings, Weekday
 
 __all__ = [
     "Planner",
@@ -156,10 +157,20 @@ def core_options(
             for s in c.structures_at_risk
         ),
         start_date=c.start_date,
+        checkup_every_days=c.checkup_every_days,
+        clinic_weekdays=frozenset(WEEKDAYS.index(d) for d in clinic_weekdays(request, settings)),
         catalogue=strut_catalogue(settings),
         revision_of=rev,
         max_steps=settings.max_steps,
     )
+
+
+def clinic_weekdays(request: PlanRequest, settings: Settings) -> list[Weekday]:
+    """The weekdays the clinic sees patients: the request's clinic's, else the settings'."""
+    clinic = request.clinic
+    if clinic is not None and clinic.weekdays is not None:
+        return list(clinic.weekdays)
+    return list(settings.clinic_weekdays)
 
 
 def _vec(a: FloatArray) -> list[float]:
@@ -167,31 +178,26 @@ def _vec(a: FloatArray) -> list[float]:
     return values
 
 
-def _instruction(change: StrutChange, day: int, date: dt.date | None) -> str:
+def _instruction(change: StrutChange, day: int, date: dt.date | None, *, by_patient: bool) -> str:
+    """The clinician's instruction of a strut change: by the clinic at its visit, unless the
+    patient changes struts."""
     when = f"day {day}" + ("" if date is None else f" ({date.isoformat()})")
+    if by_patient:
+        return (
+            f"On {when}, before adjustment {change.step}: set a new {change.to_size} strut to "
+            f"{change.set_reading_mm:g} mm and replace strut {change.strut} "
+            f"({change.from_size}) with it, one strut at a time."
+        )
     return (
-        f"On {when}, before adjustment {change.step}: set a new {change.to_size} strut to "
-        f"{change.set_reading_mm:g} mm and replace strut {change.strut} ({change.from_size}) "
-        "with it, one strut at a time."
+        f"At the clinic visit of {when}, before adjustment {change.step}: the clinic sets a "
+        f"new {change.to_size} strut to {change.set_reading_mm:g} mm and replaces strut "
+        f"{change.strut} ({change.from_size}) with it, one strut at a time."
     )
 
 
-def _checkup_steps(s: PlanResult, every_days: int | None) -> np.ndarray:
-    """Whether each step is the last adjustment of a check-up day (day N, 2N, ... of the
-    correction, counted from its first day)."""
-    marks = np.zeros(s.steps + 1, dtype=bool)
-    if every_days is None:
-        return marks
-    day = s.day
-    last_of_day = np.append(day[1:] != day[:-1], True)[1:]  # step i ends its day
-    counted = day - day[1] + 1
-    marks[1:] = last_of_day & (counted[1:] % every_days == 0)
-    return marks
-
-
-def _steps(frame: Frame, s: PlanResult, checkup_every_days: int | None) -> list[Step]:
+def _steps(frame: Frame, s: PlanResult) -> list[Step]:
     """Steps 0..n of a core schedule."""
-    checkups = _checkup_steps(s, checkup_every_days)
+    checkups = s.checkup_steps
     motion = s.motion
     assert s.struts is not None and s.readings_mm is not None and s.set_lengths_mm is not None
     assert s.rounding_error_mm is not None and s.options.catalogue is not None
@@ -244,6 +250,8 @@ def _summary(s: PlanResult, request: PlanRequest) -> ScheduleSummary:
         latency_days=c.latency_days,
         surgery_date=surgery,
         checkup_every_days=c.checkup_every_days,
+        clinic_weekdays=[WEEKDAYS[d] for d in sorted(s.options.clinic_weekdays)],
+        visits=[VisitOut(day=v.day, date=v.date, reasons=list(v.reasons)) for v in s.visits],
         strut_colours=list(catalogue.strut_colours),
         strut_diameter_mm=catalogue.diameter_mm,
         max_joint_angle_deg=catalogue.max_joint_angle_deg,
@@ -278,7 +286,7 @@ def _strut_sizes(s: PlanResult) -> list[StrutSizeOut]:
     ]
 
 
-def _strut_changes(s: PlanResult) -> list[StrutChangeOut]:
+def _strut_changes(s: PlanResult, patient_changes_struts: bool) -> list[StrutChangeOut]:
     """The strut swaps of a core schedule, in order, with their printed instructions."""
     assert s.struts is not None
     return [
@@ -290,7 +298,9 @@ def _strut_changes(s: PlanResult) -> list[StrutChangeOut]:
             from_size=c.from_size,
             to_size=c.to_size,
             set_reading_mm=c.set_reading_mm,
-            instruction=_instruction(c, int(s.day[c.step]), s.date[c.step]),
+            instruction=_instruction(
+                c, int(s.day[c.step]), s.date[c.step], by_patient=patient_changes_struts
+            ),
         )
         for c in s.struts.changes
     ]
@@ -385,9 +395,9 @@ def schedule_content(
         warnings=[PlanWarning(code=w.code, message=w.message, values=w.values) for w in s.warnings],
         schedule=_summary(s, request),
         strut_sizes=_strut_sizes(s),
-        strut_changes=_strut_changes(s),
+        strut_changes=_strut_changes(s, request.correction.patient_changes_struts),
         points_of_interest=_points_of_interest(s),
-        steps=_steps(frame, s, request.correction.checkup_every_days),
+        steps=_steps(frame, s),
     )
 
 

@@ -482,7 +482,7 @@ class _Document(FPDF):
         tagged = any(c.new_size for c in row.cells)
         height = _ROW_TAGGED if tagged else _ROW
         extra = [self.instruction_row(text) for text in row.patient_changes]
-        note = 6.0 if row.checkup else 0.0
+        note = 6.0 * len(row.notes)
         self._break_for(height + sum(extra) + note)
         for text, box in zip(row.patient_changes, extra, strict=True):
             y = self.get_y()
@@ -540,25 +540,17 @@ class _Document(FPDF):
         box = 3.4
         self.rect(x + (_COLUMNS[-1] - box) / 2, y + (height - box) / 2, box, box)
         self.set_xy(_MARGIN, y + height)
-        if row.checkup:
+        for text in row.notes:
             y = self.get_y()
             self.set_fill_color(*_BLUE_FILL)
             self.set_draw_color(*_BLUE)
             self.set_line_width(0.4)
-            self.rect(_MARGIN, y, _WIDTH, note, style="DF")
+            self.rect(_MARGIN, y, _WIDTH, 6.0, style="DF")
             self.set_xy(_MARGIN + 1.5, y)
             self.font(8.0, "B", _BLUE)
-            when = f" on {row.plain_date}" if row.plain_date else ""
-            self.cell(
-                _WIDTH - 3.0,
-                note,
-                latin(
-                    f"CHECK-UP after adjustment {row.step}: come to the clinic{when} and bring "
-                    "this sheet."
-                ),
-            )
+            self.cell(_WIDTH - 3.0, 6.0, latin(text))
             self.set_text_color(*_INK)
-            self.set_xy(_MARGIN, y + note)
+            self.set_xy(_MARGIN, y + 6.0)
 
     def strut_cell(
         self,

@@ -27,7 +27,7 @@ from pydantic import TypeAdapter
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
-from service.schemas.plan import MountingConsistencyOut, UncertaintyOut
+from service.schemas.plan import MountingConsistencyOut, UncertaintyOut, VisitOut
 
 __all__ = [
     "DEFAULT_CALL_IF",
@@ -268,6 +268,9 @@ class Row:
     adjustment: str = ""
     checkup: bool = False
     patient_changes: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+    """What the sheet prints under the row: its check-up, the stop line of the last row."""
+    last: bool = False
 
 
 @dataclass(frozen=True)
@@ -401,22 +404,62 @@ def strut_colours(plan: Plan) -> tuple[str, ...]:
 
 
 def _change_words(plan: Plan) -> dict[int, list[str]]:
-    """Each strut change in the patient's words, by the adjustment it comes before."""
+    """Each strut change in the patient's words, by the adjustment it comes before: made by
+    the clinic at a visit, unless the request lets the patient change struts."""
     colours = strut_colours(plan)
     decimals = _graduations(plan)
     by_step = {step.step: step for step in plan.steps}
+    by_patient = plan.request.correction.patient_changes_struts
     words: dict[int, list[str]] = {}
     for c in plan.strut_changes:
         step = by_step.get(c.step)
         when = f"day {c.day}" + (f", {plain_date(c.date, with_weekday=True)}" if c.date else "")
         slot = f"the {ordinal(step.slot)} adjustment of the day" if step else "this adjustment"
         reading = fmt_mm(c.set_reading_mm, decimals.get(c.to_size, 1))
-        words.setdefault(c.step, []).append(
-            f"On {when}, before {slot}: set a new size {c.to_size} strut to {reading} on its "
-            f"scale, then take out strut {c.strut} ({colours[c.strut - 1]}, size "
-            f"{c.from_size}) and put the new strut in its place. Change one strut at a time."
-        )
+        strut = f"strut {c.strut} ({colours[c.strut - 1]}, size {c.from_size})"
+        if by_patient:
+            text = (
+                f"On {when}, before {slot}: set a new size {c.to_size} strut to {reading} mm "
+                f"on its scale, then take out {strut} and put the new strut in its place. "
+                "Change one strut at a time."
+            )
+        else:
+            text = (
+                f"At your clinic visit on {when}, before {slot}: the clinic changes {strut} "
+                f"for a new size {c.to_size} strut set to {reading} mm. Do not change struts "
+                "yourself: come to the clinic."
+            )
+        words.setdefault(c.step, []).append(text)
     return words
+
+
+def _visit_words(visit: VisitOut) -> str:
+    """A clinic visit's day and date."""
+    date = plain_date(visit.date, with_weekday=True)
+    return f"day {visit.day}" + (f", {date}" if date else "")
+
+
+def _row_notes(plan: Plan, step: Step, last: bool) -> tuple[str, ...]:
+    """The lines printed under a row: its check-up; on the last row, the stop line and the
+    end-of-correction visit."""
+    notes = []
+    when = plain_date(step.date, with_weekday=True)
+    if step.checkup and step.step > 0:
+        notes.append(
+            f"CHECK-UP after adjustment {step.step}: come to the clinic"
+            + (f" on {when}" if when else "")
+            + " and bring this sheet."
+        )
+    if last and step.step > 0:
+        end = next(
+            (v for v in plan.schedule.visits or () if "end_of_correction" in v.reasons), None
+        )
+        visit = "" if end is None else f" Come to the clinic on {_visit_words(end)}."
+        notes.append(
+            f"STOP TURNING AFTER THIS ROW: adjustment {step.step} is the last of the "
+            f"correction.{visit}"
+        )
+    return tuple(notes)
 
 
 def rows(plan: Plan) -> tuple[Row, ...]:
@@ -430,6 +473,7 @@ def rows(plan: Plan) -> tuple[Row, ...]:
     result: list[Row] = []
     previous: Step | None = None
     shade = False
+    final = plan.steps[-1].step if plan.steps else -1
     for step in plan.steps:
         mounting = step.step == 0
         new_day = previous is None or previous.day != step.day
@@ -451,6 +495,8 @@ def rows(plan: Plan) -> tuple[Row, ...]:
                 adjustment="" if mounting else ordinal(step.slot),
                 checkup=bool(step.checkup) and not mounting,
                 patient_changes=tuple(words.get(step.step, ())),
+                notes=_row_notes(plan, step, step.step == final),
+                last=step.step == final and step.step > 0,
             )
         )
         previous = step
@@ -618,7 +664,21 @@ def _calendar(plan: Plan) -> tuple[str, ...]:
     lines = [f"{s.adjustments} adjustments, {per_day}, on {span}."]
     if s.checkup_every_days:
         lines.append(
-            f"Check-up at the clinic every {s.checkup_every_days} days: the rows marked CHECK-UP."
+            f"Check-up at the clinic about every {s.checkup_every_days} days, on a clinic "
+            "day: the rows marked CHECK-UP."
+        )
+    reasons = {
+        "checkup": "check-up",
+        "strut_change": "strut change",
+        "end_of_correction": "end of the correction",
+    }
+    if s.visits:
+        lines.append(
+            "Clinic visits: "
+            + "; ".join(
+                f"{_visit_words(v)} ({', '.join(reasons[r] for r in v.reasons)})" for v in s.visits
+            )
+            + "."
         )
     return tuple(lines)
 

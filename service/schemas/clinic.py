@@ -7,6 +7,7 @@ from typing import Annotated
 from pydantic import Field, StringConstraints
 
 from service.schemas.base import InputModel
+from service.settings import Weekday
 
 __all__ = ["Clinic"]
 
@@ -22,6 +23,15 @@ class Clinic(InputModel):
     name: _Line = Field(..., description="The clinic or ward, e.g. 'Limb Reconstruction Unit'.")
     phone: _Line = Field(..., description="The number the patient calls, as it is dialled.")
     surgeon: _Line | None = Field(None, description="The responsible surgeon.")
+    weekdays: Annotated[list[Weekday], Field(min_length=1, max_length=7)] | None = Field(
+        None,
+        description=(
+            "The weekdays the clinic sees patients (mon ... sun); check-ups, strut changes and "
+            "the end-of-correction visit fall on them. Default the service's "
+            "GSFIXATOR_CLINIC_WEEKDAYS (Monday to Friday)."
+        ),
+        examples=[["mon", "wed", "fri"]],
+    )
     call_if: Annotated[list[_Line], Field(min_length=1, max_length=12)] | None = Field(
         None,
         description=(

@@ -20,7 +20,7 @@ from service.schemas.clinic import Clinic
 from service.schemas.deformity import Deformity
 from service.schemas.frame import Frame
 from service.schemas.measurements import Measurements, MountingCase, check_case_fields
-from service.settings import STEPS_HARD_LIMIT
+from service.settings import STEPS_HARD_LIMIT, Weekday
 
 __all__ = [
     "MAX_RATE_MM_PER_DAY",
@@ -166,12 +166,20 @@ class Correction(InputModel):
         ge=1,
         le=90,
         description=(
-            "A check-up every this many adjustment days: the last adjustment of days N, 2N, ... "
-            "is marked as a check-up row."
+            "A check-up every this many days of the correction: on the clinic day (clinic "
+            "weekdays) nearest day N, 2N, ... at or before it; the last adjustment of that day "
+            "is marked as a check-up row. Without start_date, days N, 2N, ..."
         ),
     )
     structures_at_risk: Annotated[list[StructureAtRisk], Field(max_length=MAX_STRUCTURES)] = Field(
         default_factory=list, description="Points whose speed is limited besides G1'."
+    )
+    patient_changes_struts: bool = Field(
+        False,
+        description=(
+            "The patient may change struts at home: the sheet tells the patient how. By "
+            "default (false) the clinic changes them at a visit and the sheet says when."
+        ),
     )
     trajectory: Literal["equal_strut_increments", "straight_line"] = Field(
         "equal_strut_increments",
@@ -452,6 +460,16 @@ class PointOfInterestOut(OutputModel):
     )
 
 
+class VisitOut(OutputModel):
+    """A day the patient comes to the clinic."""
+
+    day: int = Field(..., ge=0, description="The course's day.")
+    date: dt.date | None = Field(None, description="Its date, when the plan has dates.")
+    reasons: list[Literal["checkup", "strut_change", "end_of_correction"]] = Field(
+        ..., description="Why: a check-up, a strut change, the end of the correction."
+    )
+
+
 class ScheduleSummary(OutputModel):
     """The calendar of the correction."""
 
@@ -475,6 +493,17 @@ class ScheduleSummary(OutputModel):
         None, description="start_date minus latency_days, when both are known."
     )
     checkup_every_days: int | None = Field(None, description="Check-up interval, days.")
+    clinic_weekdays: list[Weekday] | None = Field(
+        None, description="The weekdays the clinic sees patients, that the visits fall on."
+    )
+    visits: list[VisitOut] | None = Field(
+        None,
+        description=(
+            "The days the patient comes to the clinic, in order: check-ups, strut changes "
+            "(made by the clinic unless correction.patient_changes_struts) and the "
+            "end-of-correction visit (the first clinic day on or after the last adjustment)."
+        ),
+    )
     strut_colours: list[str] | None = Field(
         None, description="Colour of the clip of each strut number 1-6, in words."
     )

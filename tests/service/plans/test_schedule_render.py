@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import datetime
+import datetime as dt
 import io
 import json
 import os
@@ -213,14 +214,25 @@ def assert_every_row_and_change(text: str, plan: dict[str, Any]) -> None:
         assert sheet.count(marker) == 1, marker
         after = sheet[sheet.index(marker) :]
         step = plan["steps"][change["step"]]
-        words = (
-            rf"set a new size {change['to_size']} strut to {reading(change['set_reading_mm'])} "
-            rf"on its scale, then take out strut {change['strut']} "
+        strut = (
+            rf"strut {change['strut']} "
             rf"\({COLOURS[change['strut'] - 1]}, size {change['from_size']}\)"
         )
+        set_to = rf"{reading(change['set_reading_mm'])} mm"
+        if plan["request"]["correction"].get("patient_changes_struts"):
+            words = (
+                rf"On day {change['day']}, {plain_date(change['date'])}, [^:]*: set a new "
+                rf"size {change['to_size']} strut to {set_to} on its scale, then take out "
+                rf"{strut}.{{0,120}}?Change one strut at a time\. "
+            )
+        else:  # the clinic changes struts, at a visit
+            words = (
+                rf"At your clinic visit on day {change['day']}, {plain_date(change['date'])}, "
+                rf"[^:]*: the clinic changes {strut} for a new size {change['to_size']} strut "
+                rf"set to {set_to}\. Do not change struts yourself: come to the clinic\. "
+            )
         assert re.search(
-            rf"^{re.escape(marker)} On day {change['day']}, {plain_date(change['date'])}, "
-            rf"[^:]*: {words}.{{0,120}}?Change one strut at a time\. "
+            rf"^{re.escape(marker)} {words}"
             rf"(?:Patient .{{0,200}}?Done )?{change['step']} {plain_date(step['date'])} ",
             after,
         ), f"the change before adjustment {change['step']} is not just above its row"
@@ -511,7 +523,7 @@ def test_pdf_shows_every_row_and_change_with_vector_plots(
     # Vector, not raster: no image XObject (nor inline image), and the pages draw lines.
     assert not re.search(rb"/Subtype\s*/Image", pdf) and b"/XObject" not in pdf
     drawn = b"\n".join(content_streams(pdf))
-    assert not re.search(rb"\bDo\b|\bBI\b", drawn)
+    assert not re.search(rb"/[^\s/()]+\s+Do\b|\bBI\b", drawn)  # paint an XObject, inline image
     assert re.search(rb"[\d.]+ [\d.]+ l\b", drawn), "no line-to operator"
     assert re.search(rb"\bS\b", drawn), "no stroke operator"
     assert len(re.findall(rb"[\d.]+ [\d.]+ l\b", drawn)) > 4 * len(plan["steps"])
@@ -615,14 +627,18 @@ def assert_patient_sheet(
     laid_out = " ".join(" ".join(pages).split()).split("Clinician's report", 1)[1]
     assert "Your strut adjustment sheet Right tibia" in sheet
     assert "Surgery on 28 Dec 2026; start 7 days later, on Mon 4 Jan 2027 (day 1)." in sheet
-    assert "Check-up at the clinic every 7 days" in sheet
+    assert "Check-up at the clinic about every 7 days, on a clinic day" in sheet
     assert "Your clinic Limb Reconstruction Unit" in sheet
     assert "Phone +44 20 7946 0000 Surgeon: Ms A. Surgeon" in sheet
     assert "Stop and call the clinic if" in sheet
     for note in ("a pin site is red, hot, swollen or discharging", "a strut is loose"):
         assert note in sheet, note
     checkups = [s for s in plan["steps"] if s["checkup"]]
-    assert checkups and [s["step"] for s in checkups] == [7, 14, 21, 28, 35, 42]
+    # Day 1 is Monday 4 Jan 2027, one adjustment a day: day 7k is a Sunday, so each check-up
+    # is on the Friday before it, day 7k - 2 (the clinic sees patients Monday to Friday).
+    assert checkups and [s["step"] for s in checkups] == [5, 12, 19, 26, 33, 40]
+    assert {dt.date.fromisoformat(s["date"]).weekday() for s in checkups} == {4}
+    assert any("STOP TURNING AFTER THIS ROW" in line for line in pages)
     for step in checkups:
         note = (
             f"CHECK-UP after adjustment {step['step']}: come to the clinic on "
@@ -764,7 +780,8 @@ def test_latency_without_dates_and_no_clinic(
     assert "Day 1 is 7 days after surgery." in sheet
     assert "Ask the clinic to write its name and phone number here" in sheet
     assert "a strut is loose, broken or will not turn" in sheet
-    assert "CHECK-UP after adjustment 7: come to the clinic and bring this sheet." in sheet
+    first = next(s["step"] for s in steps if s["checkup"])
+    assert f"CHECK-UP after adjustment {first}: come to the clinic and bring this sheet." in sheet
     assert render_pdf(document).startswith(b"%PDF-")
 
 
