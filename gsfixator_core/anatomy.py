@@ -139,6 +139,38 @@ def anatomical_axes(side: Side, a1_angle_deg: float) -> tuple[FloatArray, FloatA
     return anterior, lateral, distal
 
 
+#: The eight directions of the limb on its axial view, every 45 deg from anterior towards
+#: lateral.
+_COMPASS = (
+    "anterior",
+    "anterolateral",
+    "lateral",
+    "posterolateral",
+    "posterior",
+    "posteromedial",
+    "medial",
+    "anteromedial",
+)
+
+
+def cortex_direction(angle_from_u_deg: float, side: Side, a1_angle_deg: float) -> str:
+    """The anatomical name of a cortex point at ``angle_from_u_deg`` from ``u'`` (towards
+    ``v'``) in the distal fragment frame, with the fragment corrected (``u'``, ``v'`` along
+    the proximal ring's ``x``, ``y``: :func:`anatomical_axes`): "anterior", "posteromedial",
+    ...; between the eight, "N deg lateral of anterior" style (N rounded to a degree)."""
+    phi = np.radians(angle_from_u_deg)
+    anterior, lateral, _ = anatomical_axes(side, a1_angle_deg)
+    direction = np.array([np.cos(phi), np.sin(phi), 0.0])
+    psi = float(np.degrees(np.arctan2(direction @ lateral, direction @ anterior))) % 360.0
+    nearest = round(psi / 45.0) % 8
+    if abs((psi - 45.0 * nearest + 180.0) % 360.0 - 180.0) < 0.5:
+        return _COMPASS[nearest]
+    octant = int(psi // 90.0) % 4
+    base = ("anterior", "lateral", "posterior", "medial")[octant]
+    towards = ("lateral", "posterior", "medial", "anterior")[octant]
+    return f"{psi - 90.0 * octant:.0f} deg {towards} of {base}"
+
+
 def proximal_bone_rotation(beta_L_prox_deg: float, beta_AP_prox_deg: float) -> FloatArray:
     """``[e_x' e_y' e_z']``, the proximal bone frame of mounting case 3 (eqs 47-55), from the
     proximal fragment's radiographic angles, shape (3, 3)."""

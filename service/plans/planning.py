@@ -425,6 +425,9 @@ def plan_content(
             exc.field = "deformity"  # the request gave it in clinical terms
         raise
     content = schedule_content(request, frame, schedule, used)
+    illustrative = settings.strut_catalogue is None  # the catalogue shipped, not a hospital's
+    summary = content.schedule.model_copy(update={"strut_catalogue_illustrative": illustrative})
+    content = content.model_copy(update={"schedule": summary})
     if start is not None:
         checkup = CheckupDay(day=start.last_day, date=start.last_date)
         content = content.model_copy(update={"start_checkup": checkup})

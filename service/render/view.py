@@ -15,6 +15,7 @@ one decimal), with more decimals only where that would hide a stored digit.
 
 from __future__ import annotations
 
+import colorsys
 import datetime as dt
 import re
 from collections.abc import Mapping, Sequence
@@ -24,6 +25,7 @@ from typing import Final
 
 from pydantic import TypeAdapter
 
+from gsfixator_core.anatomy import cortex_direction
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
@@ -32,6 +34,7 @@ from service.schemas.plan import MountingConsistencyOut, UncertaintyOut, VisitOu
 __all__ = [
     "DEFAULT_CALL_IF",
     "DEFAULT_STRUT_COLOURS",
+    "ILLUSTRATIVE_BAND",
     "OVERRIDE_TEXT",
     "STRUTS",
     "Cell",
@@ -61,6 +64,9 @@ __all__ = [
 
 #: Struts of a hexapod, numbered as the paper's L1..L6 (docs/conventions.md).
 STRUTS = range(1, 7)
+
+#: Printed on every page of a plan made on the illustrative strut catalogue.
+ILLUSTRATIVE_BAND: Final = "ILLUSTRATIVE STRUT CATALOGUE: NOT FOR CLINICAL USE"
 
 #: Clip colour of each strut number 1-6 when the plan names none.
 DEFAULT_STRUT_COLOURS: Final = ("red", "orange", "yellow", "green", "blue", "violet")
@@ -120,6 +126,39 @@ def colour_rgb(colour: str) -> tuple[int, int, int] | None:
             digits = "".join(c * 2 for c in digits)
         return (int(digits[0:2], 16), int(digits[2:4], 16), int(digits[4:6], 16))
     return _NAMED_COLOURS.get(text.lower())
+
+
+#: Hue ranges (deg, upper bound) of the plain colour words a sheet names a colour by.
+_HUES: Final = (
+    (15.0, "red"),
+    (38.0, "orange"),
+    (70.0, "yellow"),
+    (170.0, "green"),
+    (255.0, "blue"),
+    (290.0, "purple"),
+    (340.0, "pink"),
+    (360.0, "red"),
+)
+
+
+def colour_name(colour: str) -> str:
+    """A catalogue colour in a word the patient and the nurse say: a CSS name as given, a
+    ``#rrggbb`` code by its hue ("#2f855a" -> "green"; grey, black or white when it has
+    little colour); an unknown text as given."""
+    text = colour.strip()
+    if not _HEX_COLOUR.match(text):
+        return text
+    rgb = colour_rgb(text)
+    assert rgb is not None
+    hue, lightness, saturation = colorsys.rgb_to_hls(*(v / 255.0 for v in rgb))
+    if lightness < 0.12:
+        return "black"
+    if lightness > 0.92:
+        return "white"
+    if saturation < 0.15:
+        return "grey"
+    degrees = hue * 360.0
+    return next(name for bound, name in _HUES if degrees < bound + 1e-9)
 
 
 def css_colour(colour: str) -> str | None:
@@ -332,13 +371,23 @@ class Prescription:
     provisional: str = ""
     """The provisional mark of a plan whose step 0 was not read ("" once it was)."""
 
+    catalogue_band: str = ""
+    """The band of a plan made on the illustrative catalogue ("" on a hospital's own)."""
+
     @property
-    def running_header(self) -> str:
-        """The line repeated at the top of every printed page."""
+    def identity(self) -> str:
+        """Whose plan, which plan, which revision: the running header's first part."""
         return (
             f"Patient {self.patient_ref} \N{MIDDLE DOT} plan {self.plan_id} "
             f"\N{MIDDLE DOT} revision {self.revision}"
         )
+
+    @property
+    def running_header(self) -> str:
+        """The line repeated at the top of every printed page (with the illustrative
+        catalogue's band, when the plan used it)."""
+        band = f" \N{MIDDLE DOT} {self.catalogue_band}" if self.catalogue_band else ""
+        return self.identity + band
 
     @property
     def override_banner(self) -> str:
@@ -351,7 +400,7 @@ def _size_entries(plan: Plan) -> dict[str, SizeEntry]:
     for size in plan.strut_sizes:
         entries[size.name] = SizeEntry(
             name=size.name,
-            colour=size.colour,
+            colour=colour_name(size.colour),
             css=css_colour(size.colour),
             rgb=colour_rgb(size.colour),
             min_length=fmt_number(size.min_length_mm),
@@ -876,11 +925,27 @@ def _struts(plan: Plan, mounted: tuple[Cell, ...]) -> tuple[StrutEntry, ...]:
     )
 
 
+#: The points of interest the core names first: the distal fragment end, then its cortex
+#: every 45 deg from u' (:func:`gsfixator_core.delivery.points_of_interest`).
+_CORTEX_POINTS: Final = range(1, 9)
+
+
+def point_name(plan: Plan, index: int) -> str:
+    """How the report names point of interest ``index``: a cortex point by its anatomical
+    side when the plan knows the limb's side and where A1 points ("the anteromedial
+    cortex"), else as the plan names it."""
+    d = plan.request.deformity
+    name = plan.points_of_interest[index].name
+    if d is None or index not in _CORTEX_POINTS or not name.startswith("the cortex at "):
+        return name
+    return f"the {cortex_direction(45.0 * (index - 1), d.side, d.a1_angle)} cortex"
+
+
 def _points(plan: Plan) -> tuple[str, ...]:
     return tuple(
-        f"{p.name}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm/day "
+        f"{point_name(plan, k)}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm/day "
         f"(limit {fmt_fixed(p.max_rate_mm_per_day)} mm/day)"
-        for p in plan.points_of_interest
+        for k, p in enumerate(plan.points_of_interest)
     )
 
 
@@ -969,4 +1034,5 @@ def prescription(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> Prescriptio
         any_checkup=any(r.checkup for r in table),
         step_0_label=step_0_label(plan),
         provisional=provisional_line(plan),
+        catalogue_band=(ILLUSTRATIVE_BAND if plan.schedule.strut_catalogue_illustrative else ""),
     )

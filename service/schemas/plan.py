@@ -482,6 +482,14 @@ class ScheduleSummary(OutputModel):
     end_date: dt.date | None = Field(..., description="Date of the last adjustment day.")
     trajectory: str = Field(..., description="The trajectory model used.")
     strut_catalogue: str = Field(..., description="Name of the strut catalogue used.")
+    strut_catalogue_illustrative: bool | None = Field(
+        None,
+        description=(
+            "The catalogue is the illustrative one shipped with the service (no hospital's "
+            "GSFIXATOR_STRUT_CATALOGUE): every page of the prescription says it is not for "
+            "clinical use."
+        ),
+    )
     max_rounding_error_mm: FiniteFloat = Field(
         ..., ge=0, description="Largest rounding_error_mm of any step, mm."
     )

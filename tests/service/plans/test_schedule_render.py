@@ -25,6 +25,7 @@ import subprocess
 import uuid
 import zlib
 from collections.abc import Callable, Sequence
+from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
 
@@ -673,8 +674,13 @@ def assert_patient_sheet(
         "Surgery 2026-12-28",
     ):
         assert words in report or words in laid_out, words
-    for point in plan["points_of_interest"]:
-        assert f"{point['name']}: at most {point['max_speed_mm_per_day']:.2f} mm/day" in report
+    # the cortex every 45 deg from u' is named anatomically: right tibia, A1 anterior, so u'
+    # is anterior and v' lateral (docs/conventions.md)
+    compass = ["anterior", "anterolateral", "lateral", "posterolateral", "posterior"]
+    compass += ["posteromedial", "medial", "anteromedial"]
+    for k, point in enumerate(plan["points_of_interest"]):
+        name = f"the {compass[k - 1]} cortex" if 1 <= k <= 8 else point["name"]
+        assert f"{name}: at most {point['max_speed_mm_per_day']:.2f} mm/day" in report
 
 
 def test_tibia_printed_by_chromium_is_a_patient_sheet_and_a_report(
@@ -723,7 +729,9 @@ def test_clinic_notes_and_strut_colours_come_from_the_plan(
     sheet = html.split("Clinician's report")[0]
     assert all(f"<li>{note}</li>" in sheet for note in notes)
     assert "a pin site is red" not in sheet
-    assert all(f'Strut {k}<span class="clip">{c}</span>' in sheet for k, c in enumerate(colours, 1))
+    assert all(
+        f'Strut {k} (mm)<span class="clip">{c}</span>' in sheet for k, c in enumerate(colours, 1)
+    )
     text = " ".join(
         re.sub(r"\(cid:\d+\)", "", line) for line in render_pdf(document).decode("latin-1").split()
     )
@@ -818,3 +826,53 @@ def test_a_sheet_without_readings_asks_to_check_them_and_is_provisional(
     )
     assert "PROVISIONAL" in sheet
     assert "sets the struts" not in sheet and "set at the operation" not in sheet.lower()
+
+
+class _VisibleText(HTMLParser):
+    """The text a browser shows of a page: everything but style and script."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.parts: list[str] = []
+        self._hidden = 0
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self._hidden += tag in ("style", "script")
+
+    def handle_endtag(self, tag: str) -> None:
+        self._hidden -= tag in ("style", "script")
+
+    def handle_data(self, data: str) -> None:
+        if not self._hidden:
+            self.parts.append(data)
+
+
+def test_no_sheet_asks_to_set_the_struts_or_prints_a_hex_colour(
+    tibia: tuple[TestClient, dict[str, Any]], tmp_path: Path
+) -> None:
+    """The tibial case on the illustrative catalogue (sizes coloured by hex codes): every page
+    carries the catalogue's band, colours are words, cortex points anatomical, reading
+    columns in mm; nothing asks anyone to set the struts to the computed numbers."""
+    client, plan = tibia
+    assert plan["schedule"]["strut_catalogue_illustrative"] is True
+    html = client.get(f"/v1/plans/{plan['id']}/schedule?format=html").text
+    parser = _VisibleText()
+    parser.feed(html)
+    texts = [" ".join(" ".join(parser.parts).split())]
+    tools = tools_or_skip("pdftotext", "pdfinfo")
+    path = tmp_path / "tibia.pdf"
+    path.write_bytes(client.get(f"/v1/plans/{plan['id']}/schedule?format=pdf").content)
+    pages = pdf_pages(tools, path)
+    assert all("ILLUSTRATIVE STRUT CATALOGUE: NOT FOR CLINICAL USE" in p for p in pages)
+    texts.append(" ".join(" ".join(pages).split()))
+    for text in texts:
+        assert "sets the struts" not in text and "set the struts" not in text
+        assert not re.search(r"#[0-9a-fA-F]{3,6}\b", text), "a hex colour"
+        assert "deg from u'" not in text
+        # right tibia, A1 anterior: u' anterior, v' lateral (docs/conventions.md)
+        for name in ("anterior", "anterolateral", "lateral", "posteromedial", "medial"):
+            assert f"the {name} cortex" in text, name
+        assert "Strut 1 (mm)" in text and "Reading at step 0 (mm)" in text
+        assert "ILLUSTRATIVE STRUT CATALOGUE: NOT FOR CLINICAL USE" in text
+    # the catalogue's sizes by colour word: #2f855a is a green, #d69e2e a yellow
+    assert "green" in texts[0]
