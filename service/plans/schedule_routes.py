@@ -8,23 +8,25 @@ and computes nothing clinical.
 
 from __future__ import annotations
 
-import re
-from collections.abc import Callable, Sequence
 from typing import Annotated, Any, Final, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
 from sqlalchemy.orm import Session
 
 from service.deps import SessionDep
-from service.plans.checkup_repository import CheckupRepository
 from service.plans.negotiation import negotiate
 from service.plans.routes import PlanId, visible_record
+from service.prescriptions import (
+    CSV,
+    FORMATS,
+    HTML,
+    JSON,
+    PDF,
+    plan_checkups,
+    prescription_response,
+)
 from service.problems import HTTPProblem, Problem, problem_responses
-from service.render import csv as csv_render
-from service.render import html as html_render
-from service.render import pdf as pdf_render
 from service.schemas import Plan
-from service.schemas.checkup import CheckupOut
 from service.schemas.schedule import PlanSchedule
 from service.trust import audit
 from service.trust.auth import request_origin, require_roles
@@ -35,15 +37,9 @@ __all__ = ["OFFERED", "router"]
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"])
 
-JSON: Final = "application/json"
-CSV: Final = "text/csv"
-HTML: Final = "text/html"
-PDF: Final = "application/pdf"
 OCTET_STREAM: Final = "application/octet-stream"
 #: What the route offers, in its order of preference when the client likes several equally.
 OFFERED: Final = (JSON, HTML, PDF, CSV)
-#: The media type of each ``?format=`` value.
-FORMATS: Final = {"json": JSON, "csv": CSV, "html": HTML, "pdf": PDF}
 Format = Annotated[
     Literal["json", "csv", "html", "pdf"] | None,
     Query(
@@ -81,49 +77,6 @@ _RESPONSES: dict[int | str, dict[str, Any]] = {
             "text/html, application/pdf."
         ),
     },
-}
-
-
-def _filename(plan_id: str, suffix: str) -> str:
-    safe = re.sub(r"[^A-Za-z0-9._-]", "_", plan_id)
-    return f"plan-{safe}-{suffix}"
-
-
-def _json(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
-    return Response(PlanSchedule.from_plan(plan).model_dump_json(), media_type=JSON)
-
-
-def _csv(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
-    name = _filename(plan.id, "schedule.csv")
-    return Response(
-        csv_render.render_csv(plan),
-        media_type=csv_render.MEDIA_TYPE,
-        headers={"Content-Disposition": f'attachment; filename="{name}"'},
-    )
-
-
-def _html(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
-    return Response(
-        html_render.render_html(plan, checkups),
-        media_type=html_render.MEDIA_TYPE,
-        headers={"Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY},
-    )
-
-
-def _pdf(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
-    name = _filename(plan.id, "prescription.pdf")
-    return Response(
-        pdf_render.render_pdf(plan, checkups),
-        media_type=pdf_render.MEDIA_TYPE,
-        headers={"Content-Disposition": f'inline; filename="{name}"'},
-    )
-
-
-_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut]], Response]]] = {
-    JSON: _json,
-    CSV: _csv,
-    HTML: _html,
-    PDF: _pdf,
 }
 
 
@@ -175,12 +128,9 @@ def _schedule_response(
     record = visible_record(principal, origin, session, plan_id, action="schedule.read")
     # Recorded before anything is served, so no schedule leaves unrecorded.
     audit.record(session, origin, action="schedule.read", plan_id=plan_id)
-    checkups = CheckupRepository(session).of_plan(plan_id) if media_type in (HTML, PDF) else []
-    response = _RENDERERS[media_type](Plan.model_validate_json(record.plan_json), checkups)
+    plan = Plan.model_validate_json(record.plan_json)
+    response = prescription_response(plan, plan_checkups(session, plan_id, media_type), media_type)
     response.headers["Vary"] = "Accept"
-    response.headers["X-Content-Type-Options"] = "nosniff"
-    # Patient data: no shared cache may keep it.
-    response.headers["Cache-Control"] = "private, no-store"
     return response
 
 

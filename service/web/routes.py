@@ -32,9 +32,8 @@ from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import Planner, checked_plan_content
 from service.plans.repository import PlanRepository
+from service.prescriptions import HTML, PDF, plan_checkups, prescription_response
 from service.problems import HTTPProblem
-from service.render import html as html_render
-from service.render import pdf as pdf_render
 from service.render import plot
 from service.render.view import prescription
 from service.schemas import Plan, PlanContent, PlanRequest
@@ -531,42 +530,24 @@ def _prescription_plan(request: Request, caller: Caller, session: Session, plan_
     return plan
 
 
-def _filename(plan_id: str, suffix: str) -> str:
-    return "plan-" + re.sub(r"[^A-Za-z0-9._-]", "_", plan_id) + "-" + suffix
-
-
 @router.get("/plans/{plan_id}/prescription.pdf", name="web_prescription_pdf")
 def prescription_pdf(
     request: Request, caller: PrescriptionReader, plan_id: str, session: SessionDep
 ) -> Response:
-    """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``)."""
+    """The printable prescription as PDF, with its check-ups: the bytes of
+    ``/v1/plans/{id}/schedule.pdf``."""
     plan = _prescription_plan(request, caller, session, plan_id)
-    return Response(
-        pdf_render.render_pdf(plan),
-        media_type=pdf_render.MEDIA_TYPE,
-        headers={
-            "Content-Disposition": f'inline; filename="{_filename(plan.id, "prescription.pdf")}"',
-            "Cache-Control": "private, no-store",
-            "X-Content-Type-Options": "nosniff",
-        },
-    )
+    return prescription_response(plan, plan_checkups(session, plan_id, PDF), PDF)
 
 
 @router.get("/plans/{plan_id}/prescription.html", name="web_prescription_html")
 def prescription_html(
     request: Request, caller: PrescriptionReader, plan_id: str, session: SessionDep
 ) -> Response:
-    """The printable prescription as an A4 HTML page."""
+    """The printable prescription as an A4 HTML page, with its check-ups: the page of
+    ``/v1/plans/{id}/schedule.html``."""
     plan = _prescription_plan(request, caller, session, plan_id)
-    return Response(
-        html_render.render_html(plan),
-        media_type=html_render.MEDIA_TYPE,
-        headers={
-            "Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY,
-            "Cache-Control": "private, no-store",
-            "X-Content-Type-Options": "nosniff",
-        },
-    )
+    return prescription_response(plan, plan_checkups(session, plan_id, HTML), HTML)
 
 
 # --- audit log and keys ---------------------------------------------------------------------------

@@ -510,3 +510,21 @@ def test_the_revision_form_from_a_checkup_plans_as_pre_filled(
     child = plan_of(database_url, created.headers["location"].rsplit("/", 1)[1])
     assert child.steps[0].strut_readings_mm == readings
     assert child.steps[1].day == 13
+
+
+def test_the_pages_prescription_is_the_apis_check_ups_included(
+    planned: tuple[TestClient, dict[str, Any]], database_url: str
+) -> None:
+    client, plan, owner = planned
+    now, before = day_steps(plan, 12)
+    found = list(now["strut_readings_mm"])
+    k = moving_strut(plan, 12)
+    found[k] = before["strut_readings_mm"][k]
+    assert post_checkup(client, plan["id"], form_values(12, found)).status_code == 303
+    for suffix, api in (("pdf", "schedule.pdf"), ("html", "schedule.html")):
+        page = client.get(f"/app/plans/{plan['id']}/prescription.{suffix}")
+        served = client.get(f"/v1/plans/{plan['id']}/{api}", headers=bearer(owner))
+        assert page.status_code == served.status_code == 200
+        assert page.content == served.content, suffix
+        assert page.headers["content-type"] == served.headers["content-type"]
+    assert f"off plan: strut {k + 1}" in page.text  # the check-up is on both
