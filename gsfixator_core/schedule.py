@@ -320,6 +320,7 @@ def plan_correction(
         catalogue=options.catalogue,
     )
     delivery = _at_visits(delivery, calendar_of_clinic, motion, options)
+    warnings += _closed_day_warnings(calendar_of_clinic, options)
     n = motion.lengths_mm.shape[0] - 1
     step_names = _step_names(cand.day, cand.slot)
     report = path_report(frame, mounting, delivery, options.catalogue, diameter)
@@ -382,6 +383,24 @@ def plan_correction(
         visits=calendar_of_clinic.visits,
         checkup_steps=calendar_of_clinic.checkup_steps,
     )
+
+
+def _closed_day_warnings(visits: Visits, options: CorrectionOptions) -> list[PlanWarning]:
+    """A warning for each visit the clinic's weekdays could not hold: a strut change whose
+    new size holds the strut on no clinic day before it is needed."""
+    out = []
+    for v in visits.visits:
+        if v.date is not None and v.date.weekday() not in options.clinic_weekdays:
+            out.append(
+                PlanWarning(
+                    "visit_on_a_closed_day",
+                    f"the strut change of day {v.day} ({v.date.isoformat()}) can be made on no "
+                    "clinic day before it: no size holds the strut's lengths from an earlier "
+                    "clinic day on; plan a visit that day, or let the patient change it",
+                    {"day": float(v.day)},
+                )
+            )
+    return out
 
 
 def _at_visits(

@@ -120,6 +120,27 @@ def _cause_text(f: StrutFinding, plan: Plan, step: int) -> str | None:
     return None
 
 
+def _read_before_the_day(
+    plan: Plan, checkup: CheckupRequest, step: int, findings: tuple[StrutFinding, ...]
+) -> str:
+    """A hint when readings said to be taken after the day's adjustments are exactly the row
+    before them: every strut off plan (two or more) looks not turned for the day's
+    adjustments."""
+    if checkup.read != "after_adjustment" or step == 0:
+        return ""
+    day = plan.steps[step].day
+    today = [s.step for s in plan.steps if s.step > 0 and s.day == day]
+    k = len(today)
+    off = [f for f in findings if f.off_plan]
+    if len(off) < 2 or any(f.cause != "not_turned" or f.missed_adjustments != k for f in off):
+        return ""
+    return (
+        f"every strut off plan reads as before the {k} adjustment(s) of day {day}: if the "
+        "struts were read before that day's adjustment, record the check-up as read "
+        "before_adjustment (then they are on plan)"
+    )
+
+
 def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) -> CheckupOut:
     """The check-up report of ``checkup`` on ``plan`` (a new id and time)."""
     step, day, date = checkup_step(plan, checkup)
@@ -151,6 +172,9 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
         text = _cause_text(f, plan, step)
         if text is not None and not (f.cause == "exchanged" and (f.exchanged_with or 0) < f.strut):
             causes.append(text)
+    read_early = _read_before_the_day(plan, checkup, step, findings)
+    if read_early:
+        causes.append(read_early)
     return CheckupOut(
         id=str(uuid.uuid4()),
         plan_id=plan.id,

@@ -158,3 +158,28 @@ def test_a_clinic_needs_a_weekday() -> None:
             lengths_mm=np.zeros((4, 6)),
             catalogue=None,
         )
+
+
+def test_a_change_no_clinic_day_can_hold_is_made_the_day_it_is_needed() -> None:
+    # Strut 1 grows 4 mm a day from 124 mm on S (85-135): it needs M (120-200) at step 3
+    # (136 mm), and M would hold it from step 0 (124 mm) on; but day 1 is Tuesday 2 March
+    # 2027 and the clinic sees patients on Mondays only (day 7): no clinic day before day 3.
+    n = 10
+    lengths = np.full((n + 1, 6), 150.0)
+    lengths[:, 0] = 124.0 + 4.0 * np.arange(n + 1)
+    day, _, dates = calendar(n, 1, dt.date(2027, 3, 2))
+    struts = assign_struts(CATALOGUE, lengths, initial_sizes=("S", "M", "M", "M", "M", "M"))
+    assert [c.step for c in struts.changes] == [3]
+    v = clinic_visits(
+        day,
+        dates,
+        checkup_every_days=None,
+        clinic_weekdays=frozenset({0}),
+        struts=struts,
+        lengths_mm=lengths,
+        catalogue=CATALOGUE,
+    )
+    assert v.struts is not None and [c.step for c in v.struts.changes] == [3]
+    (change, end) = v.visits
+    assert (change.day, change.reasons, change.date) == (3, ("strut_change",), dt.date(2027, 3, 4))
+    assert (end.day, end.reasons) == (14, ("end_of_correction",))  # Monday 15 March = 2 + 13

@@ -130,6 +130,7 @@ def test_readings_before_the_days_adjustment_are_on_plan_against_the_day_before(
     assert {f["strut"]: f["missed_adjustments"] for f in after["struts"] if f["off_plan"]} == {
         s: 1 for s in moved
     }
+    assert "record the check-up as read before_adjustment" in after["likely_causes"][-1]
 
 
 def _deformity_request(d: dict[str, float]) -> dict[str, Any]:
