@@ -15,6 +15,7 @@ one decimal), with more decimals only where that would hide a stored digit.
 
 from __future__ import annotations
 
+import colorsys
 import datetime as dt
 import re
 from collections.abc import Mapping, Sequence
@@ -24,14 +25,16 @@ from typing import Final
 
 from pydantic import TypeAdapter
 
+from gsfixator_core.anatomy import cortex_direction
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
-from service.schemas.plan import MountingConsistencyOut, UncertaintyOut
+from service.schemas.plan import MountingConsistencyOut, UncertaintyOut, VisitOut
 
 __all__ = [
     "DEFAULT_CALL_IF",
     "DEFAULT_STRUT_COLOURS",
+    "ILLUSTRATIVE_BAND",
     "OVERRIDE_TEXT",
     "STRUTS",
     "Cell",
@@ -61,6 +64,9 @@ __all__ = [
 
 #: Struts of a hexapod, numbered as the paper's L1..L6 (docs/conventions.md).
 STRUTS = range(1, 7)
+
+#: Printed on every page of a plan made on the illustrative strut catalogue.
+ILLUSTRATIVE_BAND: Final = "ILLUSTRATIVE STRUT CATALOGUE: NOT FOR CLINICAL USE"
 
 #: Clip colour of each strut number 1-6 when the plan names none.
 DEFAULT_STRUT_COLOURS: Final = ("red", "orange", "yellow", "green", "blue", "violet")
@@ -120,6 +126,39 @@ def colour_rgb(colour: str) -> tuple[int, int, int] | None:
             digits = "".join(c * 2 for c in digits)
         return (int(digits[0:2], 16), int(digits[2:4], 16), int(digits[4:6], 16))
     return _NAMED_COLOURS.get(text.lower())
+
+
+#: Hue ranges (deg, upper bound) of the plain colour words a sheet names a colour by.
+_HUES: Final = (
+    (15.0, "red"),
+    (38.0, "orange"),
+    (70.0, "yellow"),
+    (170.0, "green"),
+    (255.0, "blue"),
+    (290.0, "purple"),
+    (340.0, "pink"),
+    (360.0, "red"),
+)
+
+
+def colour_name(colour: str) -> str:
+    """A catalogue colour in a word the patient and the nurse say: a CSS name as given, a
+    ``#rrggbb`` code by its hue ("#2f855a" -> "green"; grey, black or white when it has
+    little colour); an unknown text as given."""
+    text = colour.strip()
+    if not _HEX_COLOUR.match(text):
+        return text
+    rgb = colour_rgb(text)
+    assert rgb is not None
+    hue, lightness, saturation = colorsys.rgb_to_hls(*(v / 255.0 for v in rgb))
+    if lightness < 0.12:
+        return "black"
+    if lightness > 0.92:
+        return "white"
+    if saturation < 0.15:
+        return "grey"
+    degrees = hue * 360.0
+    return next(name for bound, name in _HUES if degrees < bound + 1e-9)
 
 
 def css_colour(colour: str) -> str | None:
@@ -270,6 +309,9 @@ class Row:
     adjustment: str = ""
     checkup: bool = False
     patient_changes: tuple[str, ...] = ()
+    notes: tuple[str, ...] = ()
+    """What the sheet prints under the row: its check-up, the stop line of the last row."""
+    last: bool = False
 
 
 @dataclass(frozen=True)
@@ -348,13 +390,28 @@ class Prescription:
             return ""
         return f"Superseded by revision {self.superseded_by} - do not use"
 
+    step_0_label: str = ""
+    """Where step 0's readings come from, as its row and column are headed."""
+    provisional: str = ""
+    """The provisional mark of a plan whose step 0 was not read ("" once it was)."""
+
+    catalogue_band: str = ""
+    """The band of a plan made on the illustrative catalogue ("" on a hospital's own)."""
+
     @property
-    def running_header(self) -> str:
-        """The line repeated at the top of every printed page."""
+    def identity(self) -> str:
+        """Whose plan, which plan, which revision: the running header's first part."""
         return (
             f"Patient {self.patient_ref} \N{MIDDLE DOT} plan {self.plan_id} "
             f"\N{MIDDLE DOT} revision {self.revision}"
         )
+
+    @property
+    def running_header(self) -> str:
+        """The line repeated at the top of every printed page (with the illustrative
+        catalogue's band, when the plan used it)."""
+        band = f" \N{MIDDLE DOT} {self.catalogue_band}" if self.catalogue_band else ""
+        return self.identity + band
 
     @property
     def override_banner(self) -> str:
@@ -367,7 +424,7 @@ def _size_entries(plan: Plan) -> dict[str, SizeEntry]:
     for size in plan.strut_sizes:
         entries[size.name] = SizeEntry(
             name=size.name,
-            colour=size.colour,
+            colour=colour_name(size.colour),
             css=css_colour(size.colour),
             rgb=colour_rgb(size.colour),
             min_length=fmt_number(size.min_length_mm),
@@ -420,22 +477,62 @@ def strut_colours(plan: Plan) -> tuple[str, ...]:
 
 
 def _change_words(plan: Plan) -> dict[int, list[str]]:
-    """Each strut change in the patient's words, by the adjustment it comes before."""
+    """Each strut change in the patient's words, by the adjustment it comes before: made by
+    the clinic at a visit, unless the request lets the patient change struts."""
     colours = strut_colours(plan)
     decimals = _graduations(plan)
     by_step = {step.step: step for step in plan.steps}
+    by_patient = plan.request.correction.patient_changes_struts
     words: dict[int, list[str]] = {}
     for c in plan.strut_changes:
         step = by_step.get(c.step)
         when = f"day {c.day}" + (f", {plain_date(c.date, with_weekday=True)}" if c.date else "")
         slot = f"the {ordinal(step.slot)} adjustment of the day" if step else "this adjustment"
         reading = fmt_mm(c.set_reading_mm, decimals.get(c.to_size, 1))
-        words.setdefault(c.step, []).append(
-            f"On {when}, before {slot}: set a new size {c.to_size} strut to {reading} on its "
-            f"scale, then take out strut {c.strut} ({colours[c.strut - 1]}, size "
-            f"{c.from_size}) and put the new strut in its place. Change one strut at a time."
-        )
+        strut = f"strut {c.strut} ({colours[c.strut - 1]}, size {c.from_size})"
+        if by_patient:
+            text = (
+                f"On {when}, before {slot}: set a new size {c.to_size} strut to {reading} mm "
+                f"on its scale, then take out {strut} and put the new strut in its place. "
+                "Change one strut at a time."
+            )
+        else:
+            text = (
+                f"At your clinic visit on {when}, before {slot}: the clinic changes {strut} "
+                f"for a new size {c.to_size} strut set to {reading} mm. Do not change struts "
+                "yourself: come to the clinic."
+            )
+        words.setdefault(c.step, []).append(text)
     return words
+
+
+def _visit_words(visit: VisitOut) -> str:
+    """A clinic visit's day and date."""
+    date = plain_date(visit.date, with_weekday=True)
+    return f"day {visit.day}" + (f", {date}" if date else "")
+
+
+def _row_notes(plan: Plan, step: Step, last: bool) -> tuple[str, ...]:
+    """The lines printed under a row: its check-up; on the last row, the stop line and the
+    end-of-correction visit."""
+    notes = []
+    when = plain_date(step.date, with_weekday=True)
+    if step.checkup and step.step > 0:
+        notes.append(
+            f"CHECK-UP after adjustment {step.step}: come to the clinic"
+            + (f" on {when}" if when else "")
+            + " and bring this sheet."
+        )
+    if last and step.step > 0:
+        end = next(
+            (v for v in plan.schedule.visits or () if "end_of_correction" in v.reasons), None
+        )
+        visit = "" if end is None else f" Come to the clinic on {_visit_words(end)}."
+        notes.append(
+            f"STOP TURNING AFTER THIS ROW: adjustment {step.step} is the last of the "
+            f"correction.{visit}"
+        )
+    return tuple(notes)
 
 
 def rows(plan: Plan) -> tuple[Row, ...]:
@@ -449,6 +546,7 @@ def rows(plan: Plan) -> tuple[Row, ...]:
     result: list[Row] = []
     previous: Step | None = None
     shade = False
+    final = plan.steps[-1].step if plan.steps else -1
     for step in plan.steps:
         mounting = step.step == 0
         new_day = previous is None or previous.day != step.day
@@ -470,6 +568,8 @@ def rows(plan: Plan) -> tuple[Row, ...]:
                 adjustment="" if mounting else ordinal(step.slot),
                 checkup=bool(step.checkup) and not mounting,
                 patient_changes=tuple(words.get(step.step, ())),
+                notes=_row_notes(plan, step, step.step == final),
+                last=step.step == final and step.step > 0,
             )
         )
         previous = step
@@ -637,18 +737,37 @@ def _calendar(plan: Plan) -> tuple[str, ...]:
     lines = [f"{s.adjustments} adjustments, {per_day}, on {span}."]
     if s.checkup_every_days:
         lines.append(
-            f"Check-up at the clinic every {s.checkup_every_days} days: the rows marked CHECK-UP."
+            f"Check-up at the clinic about every {s.checkup_every_days} days, on a clinic "
+            "day: the rows marked CHECK-UP."
+        )
+    reasons = {
+        "checkup": "check-up",
+        "strut_change": "strut change",
+        "end_of_correction": "end of the correction",
+    }
+    if s.visits:
+        lines.append(
+            "Clinic visits: "
+            + "; ".join(
+                f"{_visit_words(v)} ({', '.join(reasons[r] for r in v.reasons)})" for v in s.visits
+            )
+            + "."
         )
     return tuple(lines)
 
 
 def _latency(plan: Plan) -> tuple[str, ...]:
-    return (*_latency_lines(plan), _mounting_note(plan))
+    provisional = provisional_line(plan)
+    return (*_latency_lines(plan), _mounting_note(plan), *((provisional,) if provisional else ()))
 
 
 def _latency_lines(plan: Plan) -> tuple[str, ...]:
     s = plan.schedule
     start = plain_date(s.start_date, with_weekday=True)
+    if plan.parent_id is not None:
+        # a revision keeps the course's day numbers: its rows start where the course is
+        when = f"day {s.first_day}" + (f", {start}" if start else "")
+        return (f"This plan continues the correction: it continues on {when}.",)
     if s.latency_days is not None and s.surgery_date is not None:
         return (
             f"Surgery on {plain_date(s.surgery_date)}; start {s.latency_days} days later, "
@@ -662,12 +781,38 @@ def _latency_lines(plan: Plan) -> tuple[str, ...]:
 
 
 def _mounting_note(plan: Plan) -> str:
-    """What the patient's sheet says of the readings at mounting."""
+    """What the sheet says of step 0, the readings the plan starts from."""
+    c = plan.start_checkup
+    if c is not None:
+        date = plain_date(c.date, with_weekday=True)
+        when = f"day {c.day}" + (f", {date}" if date else "")
+        return f"Step 0 is read at the check-up of {when}: your struts as the clinic read them."
     if plan.step_0_from_readings:
-        return "The readings at the operation are your struts as the clinic read them."
+        return "Step 0 is read at the operation: your struts as the clinic read them."
+    first = plan.schedule.first_day
     return (
-        "The readings at the operation are computed from the X-rays: the clinic sets the "
-        "struts to them and checks them before day 1."
+        f"Step 0: check that the struts read these numbers before day {first}; if any "
+        "differs by half a graduation or more, do not start: call the clinic."
+    )
+
+
+def step_0_label(plan: Plan) -> str:
+    """Where step 0's readings come from, as its row is labelled (short: a table cell)."""
+    c = plan.start_checkup
+    if c is not None:
+        return f"Read at the check-up of day {c.day}"
+    if plan.step_0_from_readings:
+        return "Read at the operation"
+    return f"Check before day {plan.schedule.first_day}"
+
+
+def provisional_line(plan: Plan) -> str:
+    """The mark of a plan whose step 0 is computed, not read ("" when it was read)."""
+    if plan.step_0_from_readings or plan.start_checkup is not None:
+        return ""
+    return (
+        "PROVISIONAL: step 0 is computed from the X-rays, not read from the struts. Give the "
+        "struts' readings as mounted to make the plan final."
     )
 
 
@@ -804,11 +949,27 @@ def _struts(plan: Plan, mounted: tuple[Cell, ...]) -> tuple[StrutEntry, ...]:
     )
 
 
+#: The points of interest the core names first: the distal fragment end, then its cortex
+#: every 45 deg from u' (:func:`gsfixator_core.delivery.points_of_interest`).
+_CORTEX_POINTS: Final = range(1, 9)
+
+
+def point_name(plan: Plan, index: int) -> str:
+    """How the report names point of interest ``index``: a cortex point by its anatomical
+    side when the plan knows the limb's side and where A1 points ("the anteromedial
+    cortex"), else as the plan names it."""
+    d = plan.request.deformity
+    name = plan.points_of_interest[index].name
+    if d is None or index not in _CORTEX_POINTS or not name.startswith("the cortex at "):
+        return name
+    return f"the {cortex_direction(45.0 * (index - 1), d.side, d.a1_angle)} cortex"
+
+
 def _points(plan: Plan) -> tuple[str, ...]:
     return tuple(
-        f"{p.name}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm/day "
+        f"{point_name(plan, k)}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm/day "
         f"(limit {fmt_fixed(p.max_rate_mm_per_day)} mm/day)"
-        for p in plan.points_of_interest
+        for k, p in enumerate(plan.points_of_interest)
     )
 
 
@@ -895,4 +1056,7 @@ def prescription(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> Prescriptio
         path=_path(plan),
         any_near_end=any(c.near_end for r in table for c in r.cells),
         any_checkup=any(r.checkup for r in table),
+        step_0_label=step_0_label(plan),
+        provisional=provisional_line(plan),
+        catalogue_band=(ILLUSTRATIVE_BAND if plan.schedule.strut_catalogue_illustrative else ""),
     )

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import csv
 import datetime
+import datetime as dt
 import io
 import json
 import os
@@ -24,13 +25,14 @@ import subprocess
 import uuid
 import zlib
 from collections.abc import Callable, Sequence
+from html.parser import HTMLParser
 from pathlib import Path
 from typing import Any
 
 import pytest
 from fastapi.testclient import TestClient
 
-from service.examples import clinic_tibia_request, paper_example_request
+from service.examples import clinic_tibia_request, paper_example_request, safe_request
 from service.problems import PROBLEM_JSON
 from service.render.csv import HEADER
 from service.render.html import render_html
@@ -195,9 +197,8 @@ def assert_every_row_and_change(text: str, plan: dict[str, Any]) -> None:
     list and the row of its adjustment, just before that row)."""
     lines = line_tokens(text)
     mounting = [reading(v) for v in plan["steps"][0]["strut_readings_mm"]]
-    assert any("operation" in line and is_subsequence(mounting, line) for line in lines), (
-        "no 'set at the operation' row"
-    )
+    label = "Read" if plan.get("step_0_from_readings") else "Check"
+    assert any(label in line and is_subsequence(mounting, line) for line in lines), "no step 0 row"
     for step in plan["steps"][1:]:
         wanted = row_tokens(step)
         assert any(line[:1] == wanted[:1] and is_subsequence(wanted, line) for line in lines), (
@@ -214,14 +215,25 @@ def assert_every_row_and_change(text: str, plan: dict[str, Any]) -> None:
         assert sheet.count(marker) == 1, marker
         after = sheet[sheet.index(marker) :]
         step = plan["steps"][change["step"]]
-        words = (
-            rf"set a new size {change['to_size']} strut to {reading(change['set_reading_mm'])} "
-            rf"on its scale, then take out strut {change['strut']} "
+        strut = (
+            rf"strut {change['strut']} "
             rf"\({COLOURS[change['strut'] - 1]}, size {change['from_size']}\)"
         )
+        set_to = rf"{reading(change['set_reading_mm'])} mm"
+        if plan["request"]["correction"].get("patient_changes_struts"):
+            words = (
+                rf"On day {change['day']}, {plain_date(change['date'])}, [^:]*: set a new "
+                rf"size {change['to_size']} strut to {set_to} on its scale, then take out "
+                rf"{strut}.{{0,120}}?Change one strut at a time\. "
+            )
+        else:  # the clinic changes struts, at a visit
+            words = (
+                rf"At your clinic visit on day {change['day']}, {plain_date(change['date'])}, "
+                rf"[^:]*: the clinic changes {strut} for a new size {change['to_size']} strut "
+                rf"set to {set_to}\. Do not change struts yourself: come to the clinic\. "
+            )
         assert re.search(
-            rf"^{re.escape(marker)} On day {change['day']}, {plain_date(change['date'])}, "
-            rf"[^:]*: {words}.{{0,120}}?Change one strut at a time\. "
+            rf"^{re.escape(marker)} {words}"
             rf"(?:Patient .{{0,200}}?Done )?{change['step']} {plain_date(step['date'])} ",
             after,
         ), f"the change before adjustment {change['step']} is not just above its row"
@@ -466,7 +478,7 @@ def test_html_printed_by_chromium_shows_every_row_and_change_on_a4(
     assert_every_row_and_change(text, plan)
     assert_overrides_on_every_page(pages)
     assert_strut_colours_by_number(pages)
-    assert plan["id"] in text and "Set at the operation" in text
+    assert plan["id"] in text and "Check before day 1" in text
     for words in ("Surgeon's sign-off", "Signature", "Patient's acknowledgement", "Warnings"):
         assert words in text
     # On screen the page has the red box once, and no running-header line.
@@ -512,7 +524,7 @@ def test_pdf_shows_every_row_and_change_with_vector_plots(
     # Vector, not raster: no image XObject (nor inline image), and the pages draw lines.
     assert not re.search(rb"/Subtype\s*/Image", pdf) and b"/XObject" not in pdf
     drawn = b"\n".join(content_streams(pdf))
-    assert not re.search(rb"\bDo\b|\bBI\b", drawn)
+    assert not re.search(rb"/[^\s/()]+\s+Do\b|\bBI\b", drawn)  # paint an XObject, inline image
     assert re.search(rb"[\d.]+ [\d.]+ l\b", drawn), "no line-to operator"
     assert re.search(rb"\bS\b", drawn), "no stroke operator"
     assert len(re.findall(rb"[\d.]+ [\d.]+ l\b", drawn)) > 4 * len(plan["steps"])
@@ -616,14 +628,18 @@ def assert_patient_sheet(
     laid_out = " ".join(" ".join(pages).split()).split("Clinician's report", 1)[1]
     assert "Your strut adjustment sheet Right tibia" in sheet
     assert "Surgery on 28 Dec 2026; start 7 days later, on Mon 4 Jan 2027 (day 1)." in sheet
-    assert "Check-up at the clinic every 7 days" in sheet
+    assert "Check-up at the clinic about every 7 days, on a clinic day" in sheet
     assert "Your clinic Limb Reconstruction Unit" in sheet
     assert "Phone +44 20 7946 0000 Surgeon: Ms A. Surgeon" in sheet
     assert "Stop and call the clinic if" in sheet
     for note in ("a pin site is red, hot, swollen or discharging", "a strut is loose"):
         assert note in sheet, note
     checkups = [s for s in plan["steps"] if s["checkup"]]
-    assert checkups and [s["step"] for s in checkups] == [7, 14, 21, 28, 35, 42]
+    # Day 1 is Monday 4 Jan 2027, one adjustment a day: day 7k is a Sunday, so each check-up
+    # is on the Friday before it, day 7k - 2 (the clinic sees patients Monday to Friday).
+    assert checkups and [s["step"] for s in checkups] == [5, 12, 19, 26, 33, 40]
+    assert {dt.date.fromisoformat(s["date"]).weekday() for s in checkups} == {4}
+    assert any("STOP TURNING AFTER THIS ROW" in line for line in pages)
     for step in checkups:
         note = (
             f"CHECK-UP after adjustment {step['step']}: come to the clinic on "
@@ -658,8 +674,13 @@ def assert_patient_sheet(
         "Surgery 2026-12-28",
     ):
         assert words in report or words in laid_out, words
-    for point in plan["points_of_interest"]:
-        assert f"{point['name']}: at most {point['max_speed_mm_per_day']:.2f} mm/day" in report
+    # the cortex every 45 deg from u' is named anatomically: right tibia, A1 anterior, so u'
+    # is anterior and v' lateral (docs/conventions.md)
+    compass = ["anterior", "anterolateral", "lateral", "posterolateral", "posterior"]
+    compass += ["posteromedial", "medial", "anteromedial"]
+    for k, point in enumerate(plan["points_of_interest"]):
+        name = f"the {compass[k - 1]} cortex" if 1 <= k <= 8 else point["name"]
+        assert f"{name}: at most {point['max_speed_mm_per_day']:.2f} mm/day" in report
 
 
 def test_tibia_printed_by_chromium_is_a_patient_sheet_and_a_report(
@@ -708,7 +729,9 @@ def test_clinic_notes_and_strut_colours_come_from_the_plan(
     sheet = html.split("Clinician's report")[0]
     assert all(f"<li>{note}</li>" in sheet for note in notes)
     assert "a pin site is red" not in sheet
-    assert all(f'Strut {k}<span class="clip">{c}</span>' in sheet for k, c in enumerate(colours, 1))
+    assert all(
+        f'Strut {k} (mm)<span class="clip">{c}</span>' in sheet for k, c in enumerate(colours, 1)
+    )
     text = " ".join(
         re.sub(r"\(cid:\d+\)", "", line) for line in render_pdf(document).decode("latin-1").split()
     )
@@ -765,7 +788,8 @@ def test_latency_without_dates_and_no_clinic(
     assert "Day 1 is 7 days after surgery." in sheet
     assert "Ask the clinic to write its name and phone number here" in sheet
     assert "a strut is loose, broken or will not turn" in sheet
-    assert "CHECK-UP after adjustment 7: come to the clinic and bring this sheet." in sheet
+    first = next(s["step"] for s in steps if s["checkup"])
+    assert f"CHECK-UP after adjustment {first}: come to the clinic and bring this sheet." in sheet
     assert render_pdf(document).startswith(b"%PDF-")
 
 
@@ -785,3 +809,70 @@ def test_three_overrides_fit_the_box_on_every_pdf_page(
     # In the on-screen box and in the print pages' margin box (a CSS string).
     assert html.count("Measurement mismatch check overridden by the surgeon") == 2
     assert "margin: 34mm 12mm 14mm 12mm" in html
+
+
+def test_a_sheet_without_readings_asks_to_check_them_and_is_provisional(
+    make_client: Any, settings: Any
+) -> None:
+    client = make_client(settings, real=True)
+    request = safe_request(patient_ref="MRN-provisional", uncertainty_trials=0)
+    request.pop("frame_state", None)
+    plan = client.post("/v1/plans", json=request).json()
+    assert not plan["step_0_from_readings"]
+    sheet = " ".join(client.get(f"/v1/plans/{plan['id']}/schedule?format=html").text.split())
+    assert (
+        "check that the struts read these numbers before day 1; if any differs by half a "
+        "graduation or more, do not start: call the clinic" in sheet
+    )
+    assert "PROVISIONAL" in sheet
+    assert "sets the struts" not in sheet and "set at the operation" not in sheet.lower()
+
+
+class _VisibleText(HTMLParser):
+    """The text a browser shows of a page: everything but style and script."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.parts: list[str] = []
+        self._hidden = 0
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self._hidden += tag in ("style", "script")
+
+    def handle_endtag(self, tag: str) -> None:
+        self._hidden -= tag in ("style", "script")
+
+    def handle_data(self, data: str) -> None:
+        if not self._hidden:
+            self.parts.append(data)
+
+
+def test_no_sheet_asks_to_set_the_struts_or_prints_a_hex_colour(
+    tibia: tuple[TestClient, dict[str, Any]], tmp_path: Path
+) -> None:
+    """The tibial case on the illustrative catalogue (sizes coloured by hex codes): every page
+    carries the catalogue's band, colours are words, cortex points anatomical, reading
+    columns in mm; nothing asks anyone to set the struts to the computed numbers."""
+    client, plan = tibia
+    assert plan["schedule"]["strut_catalogue_illustrative"] is True
+    html = client.get(f"/v1/plans/{plan['id']}/schedule?format=html").text
+    parser = _VisibleText()
+    parser.feed(html)
+    texts = [" ".join(" ".join(parser.parts).split())]
+    tools = tools_or_skip("pdftotext", "pdfinfo")
+    path = tmp_path / "tibia.pdf"
+    path.write_bytes(client.get(f"/v1/plans/{plan['id']}/schedule?format=pdf").content)
+    pages = pdf_pages(tools, path)
+    assert all("ILLUSTRATIVE STRUT CATALOGUE: NOT FOR CLINICAL USE" in p for p in pages)
+    texts.append(" ".join(" ".join(pages).split()))
+    for text in texts:
+        assert "sets the struts" not in text and "set the struts" not in text
+        assert not re.search(r"#[0-9a-fA-F]{3,6}\b", text), "a hex colour"
+        assert "deg from u'" not in text
+        # right tibia, A1 anterior: u' anterior, v' lateral (docs/conventions.md)
+        for name in ("anterior", "anterolateral", "lateral", "posteromedial", "medial"):
+            assert f"the {name} cortex" in text, name
+        assert "Strut 1 (mm)" in text and "Reading at step 0 (mm)" in text
+        assert "ILLUSTRATIVE STRUT CATALOGUE: NOT FOR CLINICAL USE" in text
+    # the catalogue's sizes by colour word: #2f855a is a green, #d69e2e a yellow
+    assert "green" in texts[0]
