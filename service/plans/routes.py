@@ -19,18 +19,17 @@ from service.deps import RawBodyDep, SessionDep, SettingsDep
 from service.fhir import FHIR_JSON, FHIR_JSON_R4B, plan_bundle
 from service.fhir.edge import wants_fhir
 from service.paging import Limit, page_size
-from service.plans import store
-from service.plans.checkup_repository import CheckupRepository
+from service.plans import access, store
 from service.plans.checkups import checkup_document, checkup_revision_start, store_checkup
 from service.plans.cursor import cursor_of, key_of
-from service.plans.deps import PlannerDep, RepositoryDep
+from service.plans.deps import PlannerDep
 from service.plans.idempotency import HEADER, KEY_PATTERN
 from service.plans.planning import checked_plan_content
-from service.plans.repository import PlanRecord, PlanRepository
+from service.plans.repository import PlanRecord
 from service.problems import HTTPProblem, problem_responses
 from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
 from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
-from service.trust import audit, keys
+from service.trust import audit
 from service.trust.auth import request_origin, require_roles
 from service.trust.canonical import sha256_hex
 from service.trust.principal import Principal
@@ -154,8 +153,8 @@ def create_revision(
     parent = Plan.model_validate_json(record.plan_json)
     start = None
     if checkup_id is not None:
-        found = CheckupRepository(session).get(checkup_id)
-        if found is None or found.plan_id != plan_id:
+        found = access.checkup_of(session, plan_id, checkup_id)
+        if found is None:
             raise HTTPProblem(
                 404,
                 "checkup_not_found",
@@ -216,7 +215,7 @@ def list_checkups(
     """Every check-up of the plan (readable by whoever may read the plan)."""
     origin = request_origin(request, principal)
     visible_record(principal, origin, session, plan_id, action="checkup.list")
-    items = CheckupRepository(session).of_plan(plan_id)
+    items = access.checkups_of(session, plan_id)
     audit.record(session, origin, action="checkup.list", plan_id=plan_id)
     return CheckupPage(items=items)
 
@@ -263,7 +262,7 @@ def get_plan(
             patient_identifier_system=settings.fhir_patient_system,
             created_by_key_id=record.created_by,
             document_sha256=digest,
-            checkups=CheckupRepository(session).of_plan(plan_id),
+            checkups=access.checkups_of(session, plan_id),
         )
         body = bundle.model_dump_json(exclude_none=True)
     audit.record(session, origin, action="plan.read", plan_id=plan_id, document_sha256=digest)
@@ -282,7 +281,6 @@ def get_plan(
 def list_plans(
     principal: Lister,
     request: Request,
-    repository: RepositoryDep,
     session: SessionDep,
     settings: SettingsDep,
     patient_ref: Annotated[
@@ -306,11 +304,12 @@ def list_plans(
     the keys it replaced by rotation); a clinician key lists every plan of the patient.
     """
     size = page_size(limit, settings)
-    rows, next_key = repository.list(
+    rows, next_key = access.plans_of_patient(
+        principal,
+        session,
         patient_ref,
         limit=size,
         after=None if cursor is None else key_of(cursor),
-        owner=principal.owner_id if principal.reads_only_its_owners else None,
     )
     audit.record(session, request_origin(request, principal), action="plan.list")
     return PlanPage(
@@ -322,13 +321,10 @@ def list_plans(
 def visible_record(
     principal: Principal, origin: audit.Origin, session: Session, plan_id: str, *, action: str
 ) -> PlanRecord:
-    """The plan, if it exists and ``principal`` may read it; else 404 (the same 404 either
-    way; a plan hidden from an integration key is recorded in the audit log)."""
-    record = PlanRepository(session).get_record(plan_id)
+    """The plan, if it exists and ``principal`` may see it (:func:`service.plans.access.plan_for`);
+    else 404, the same 404 either way."""
+    record = access.plan_for(principal, session, plan_id, origin=origin, action=action)
     if record is None:
-        raise not_found(plan_id)
-    if not principal.may_read(record.created_by, lambda key_id: keys.owner_of(session, key_id)):
-        audit.record(session, origin, action=action, status=404, plan_id=plan_id)
         raise not_found(plan_id)
     return record
 

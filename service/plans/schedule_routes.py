@@ -16,7 +16,7 @@ from fastapi import APIRouter, Depends, Query, Request, Response
 from sqlalchemy.orm import Session
 
 from service.deps import SessionDep
-from service.plans.checkup_repository import CheckupRepository
+from service.plans import access
 from service.plans.negotiation import negotiate
 from service.plans.routes import PlanId, visible_record
 from service.problems import HTTPProblem, Problem, problem_responses
@@ -175,7 +175,7 @@ def _schedule_response(
     record = visible_record(principal, origin, session, plan_id, action="schedule.read")
     # Recorded before anything is served, so no schedule leaves unrecorded.
     audit.record(session, origin, action="schedule.read", plan_id=plan_id)
-    checkups = CheckupRepository(session).of_plan(plan_id) if media_type in (HTML, PDF) else []
+    checkups = access.checkups_of(session, plan_id) if media_type in (HTML, PDF) else []
     response = _RENDERERS[media_type](Plan.model_validate_json(record.plan_json), checkups)
     response.headers["Vary"] = "Accept"
     response.headers["X-Content-Type-Options"] = "nosniff"

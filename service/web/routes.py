@@ -25,13 +25,11 @@ from sqlalchemy.orm import Session
 from gsfixator_core.errors import FixatorError
 from service.db.models import AuditHeadRow
 from service.deps import SessionDep, SettingsDep
-from service.plans import store
-from service.plans.checkup_repository import CheckupRepository
+from service.plans import access, store
 from service.plans.checkups import checkup_revision_start
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import Planner, checked_plan_content
-from service.plans.repository import PlanRepository
 from service.problems import HTTPProblem
 from service.render import html as html_render
 from service.render import pdf as pdf_render
@@ -65,7 +63,6 @@ router = APIRouter(prefix=PREFIX, include_in_schema=False)
 TIMELINE_LIMIT: Final = 100
 #: Audit entries per page.
 AUDIT_PAGE_SIZE: Final = 50
-_PLAN_ID: Final = re.compile(r"^[!-~]{1,64}$")
 _KEY_ID: Final = re.compile(r"^[0-9a-f]{12}$")
 _IDEMPOTENCY: Final = re.compile(KEY_PATTERN)
 #: The API's patient_ref (:data:`service.schemas.plan.PatientRef`).
@@ -145,7 +142,7 @@ def home(
         if not ref or len(ref) > 128 or not _PATIENT.match(ref):
             context["error"] = "A patient reference is 1-128 printable characters."
         else:
-            rows, _ = repository.list(ref, limit=TIMELINE_LIMIT)
+            rows, _ = access.plans_of_patient(caller.principal, session, ref, limit=TIMELINE_LIMIT)
             plans = []
             for row in rows:
                 text = repository.get_json(row.id)
@@ -223,21 +220,9 @@ def visible_plan(
 ) -> tuple[Plan, str]:
     """The plan and its stored text, if it exists and the caller may read it; else a 404
     (the same either way, as in the API; a plan hidden from its caller is recorded)."""
-    if not _PLAN_ID.match(plan_id):
-        raise _not_found(plan_id)
-    record = PlanRepository(session).get_record(plan_id)
+    origin = request_origin(request, caller.principal)
+    record = access.plan_for(caller.principal, session, plan_id, origin=origin, action=action)
     if record is None:
-        raise _not_found(plan_id)
-    if not caller.principal.may_read(
-        record.created_by, lambda key_id: keys.owner_of(session, key_id)
-    ):
-        audit.record(
-            session,
-            request_origin(request, caller.principal),
-            action=action,
-            status=404,
-            plan_id=plan_id,
-        )
         raise _not_found(plan_id)
     return Plan.model_validate_json(record.plan_json), record.plan_json
 
@@ -309,7 +294,7 @@ def _listed_checkups(
 ) -> list[CheckupOut]:
     """The plan's check-ups in the order recorded; a page that shows some records their
     listing as ``GET /v1/plans/{id}/checkups`` does (``checkup.list``)."""
-    checkups = CheckupRepository(session).of_plan(plan_id)
+    checkups = access.checkups_of(session, plan_id)
     if checkups:
         audit.record(
             session,
@@ -320,14 +305,11 @@ def _listed_checkups(
     return checkups
 
 
-_CHECKUP_ID: Final = re.compile(r"^[!-~]{1,64}$")
-
-
 def plan_checkup(session: Session, plan_id: str, checkup_id: str) -> CheckupOut:
     """The check-up ``checkup_id`` of the plan ``plan_id`` (already found visible); a 404 page
     if the plan has no such check-up (as the API's ``checkup_not_found``)."""
-    found = CheckupRepository(session).get(checkup_id) if _CHECKUP_ID.match(checkup_id) else None
-    if found is None or found.plan_id != plan_id:
+    found = access.checkup_of(session, plan_id, checkup_id)
+    if found is None:
         raise PageRefusal(
             404, "No such check-up", "This plan has no check-up with this id.", record=False
         )

@@ -1,0 +1,80 @@
+"""What a principal may see of the stored plans and check-ups: the one answer that the API
+routes (``/v1/plans...``) and the clinician's pages (``/app/...``) both ask.
+
+An integration key sees the plans created by its owner's keys (its own, and those of the keys
+it replaced by rotation); a clinician key, and every caller with ``GSFIXATOR_AUTH=off``, sees
+every plan. A plan another owner created is, to an integration key, exactly a plan that does
+not exist: :func:`plan_for` answers ``None`` for both (the caller answers its own 404), and
+records the hidden one in the audit log; :func:`plans_of_patient` leaves it out of listings.
+A check-up is seen through its plan: :func:`checkup_of` is asked only of a plan already seen.
+
+Which roles may open a route at all is the route's own declaration (:mod:`service.trust.roles`);
+this module answers *which* plans, once a role is admitted.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Final
+
+from sqlalchemy.orm import Session
+
+from service.plans.checkup_repository import CheckupRepository
+from service.plans.repository import PlanKey, PlanRecord, PlanRepository, SummaryPage
+from service.schemas.checkup import CheckupOut
+from service.trust import audit, keys
+from service.trust.principal import Principal
+
+__all__ = ["checkup_of", "checkups_of", "plan_for", "plans_of_patient"]
+
+#: What a plan or check-up id can be (the API's ``PlanId`` pattern and length): anything else
+#: names nothing, so it is not looked up.
+_ID: Final = re.compile(r"^[!-~]{1,64}$")
+
+
+def plan_for(
+    principal: Principal, session: Session, plan_id: str, *, origin: audit.Origin, action: str
+) -> PlanRecord | None:
+    """The stored plan ``plan_id`` if it exists and ``principal`` may see it, else ``None``.
+
+    A plan that exists but is hidden from ``principal`` (another owner's, to an integration
+    key) is recorded in the audit log under ``action`` with status 404, the answer it gets."""
+    if not _ID.match(plan_id):
+        return None
+    record = PlanRepository(session).get_record(plan_id)
+    if record is None:
+        return None
+    if not principal.may_read(record.created_by, lambda key_id: keys.owner_of(session, key_id)):
+        audit.record(session, origin, action=action, status=404, plan_id=plan_id)
+        return None
+    return record
+
+
+def plans_of_patient(
+    principal: Principal,
+    session: Session,
+    patient_ref: str,
+    *,
+    limit: int,
+    after: PlanKey | None = None,
+) -> SummaryPage:
+    """One page (newest first) of the plans of ``patient_ref`` that ``principal`` may see:
+    an integration key's owner's only, every plan for anyone else."""
+    owner = principal.owner_id if principal.reads_only_its_owners else None
+    if principal.reads_only_its_owners and owner is None:
+        return [], None  # an integration key with no owner owns nothing
+    return PlanRepository(session).list(patient_ref, limit=limit, after=after, owner=owner)
+
+
+def checkups_of(session: Session, plan_id: str) -> list[CheckupOut]:
+    """The check-ups of a plan already seen through :func:`plan_for`, in the order recorded."""
+    return CheckupRepository(session).of_plan(plan_id)
+
+
+def checkup_of(session: Session, plan_id: str, checkup_id: str) -> CheckupOut | None:
+    """The check-up ``checkup_id`` of the plan ``plan_id`` (already seen through
+    :func:`plan_for`), ``None`` if that plan has no such check-up."""
+    if not _ID.match(checkup_id):
+        return None
+    found = CheckupRepository(session).get(checkup_id)
+    return found if found is not None and found.plan_id == plan_id else None
