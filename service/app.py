@@ -5,9 +5,10 @@ globals); it never migrates: ``gsfixator migrate`` is its own step, and ``/ready
 until it has run.
 
 Every route but ``/livez`` and ``/readyz`` needs an API key of the roles it declares
-(:func:`service.trust.auth.require_roles`); a route that declares none admits no key at all
-(:func:`service.trust.auth.deny_undeclared`). Refused requests are appended to the audit log
-through the problem handlers (:func:`service.trust.refusals.observe_problem`).
+(:func:`service.trust.auth.require_roles`), checked before its body is read
+(:class:`service.trust.credentials.CredentialsMiddleware`); a route that declares none admits
+no key at all (:func:`service.trust.auth.deny_undeclared`). Refused requests are appended to
+the audit log (:mod:`service.trust.refusals`).
 """
 
 from __future__ import annotations
@@ -28,11 +29,18 @@ from service.db.migrate import script_head
 from service.fhir.edge import FhirBodyMiddleware
 from service.kinematics import routes as kinematics_routes
 from service.logging import configure_once, quiet_uvicorn_access
-from service.middleware import AccessLogMiddleware, BodyLimitMiddleware, RequestIdMiddleware
+from service.middleware import (
+    AccessLogMiddleware,
+    BodyLimitMiddleware,
+    BodyTimeoutMiddleware,
+    RequestIdMiddleware,
+)
 from service.plans import routes as plan_routes
 from service.plans import schedule_routes
 from service.settings import Settings, check_production_catalogue
 from service.trust import audit_routes, auth, key_routes, refusals
+from service.trust.credentials import CredentialsMiddleware
+from service.trust.limits import WindowCounter
 from service.web import install as install_pages
 
 __all__ = ["create_app"]
@@ -74,9 +82,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             logger.warning(
                 "GSFIXATOR_AUTH=off: the API answers anyone without a key (development only)"
             )
+        if settings.audit_secret is None:
+            logger.warning(
+                "GSFIXATOR_AUDIT_SECRET is not set: the audit log's request hashes use a random "
+                "key of this process, which no one can check a request against later"
+            )
         try:
             yield
         finally:
+            app.state.refusals.flush(database)
             database.dispose()
 
     app = FastAPI(
@@ -89,12 +103,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         dependencies=[Depends(auth.deny_undeclared)],
     )
     app.state.settings = settings
+    app.state.request_hash_key = auth.request_hash_key(settings)
+    app.state.refusals = refusals.RefusalTally()
+    # bad keys and failed sign-ins, per client address (the API's and the pages' together)
+    app.state.auth_failures = WindowCounter(limit=settings.auth_failures_per_minute, window_s=60)
+    app.state.plan_requests = WindowCounter(limit=settings.plans_per_minute, window_s=60)
     problems.install(app, observe=refusals.observe_problem)
     docs_assets.install(app)
     # The last added is the outermost: request ids wrap the access log, which wraps the body
-    # limit, so a 413 carries a request id and is logged; the JSON body checks read within it.
+    # limit and timeout, so a 413 or 408 carries a request id and is logged. The API key is
+    # checked next, before anything reads the body; the JSON body checks read within that.
     app.add_middleware(FhirBodyMiddleware, patient_identifier_system=settings.fhir_patient_system)
     app.add_middleware(JsonBodyMiddleware)
+    app.add_middleware(
+        CredentialsMiddleware,
+        settings=settings,
+        failures=app.state.auth_failures,
+        tally=app.state.refusals,
+    )
+    app.add_middleware(BodyTimeoutMiddleware, timeout_s=settings.body_read_timeout_s)
     app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
     app.add_middleware(AccessLogMiddleware)
     app.add_middleware(RequestIdMiddleware)

@@ -25,27 +25,29 @@ from __future__ import annotations
 import json
 import re
 import sys
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Coroutine, Iterable, Mapping
 from typing import Any, Final
 
+import anyio.to_thread
+from fastapi import Request, Response
 from fastapi.params import Form
 from fastapi.routing import APIRoute
 from starlette.datastructures import Headers
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from service.problems import (
-    flat_routes,
-    json_pointer,
-    problem,
-    route_path,
-    send_problem,
-    validation_problem,
-)
+from service.problems import json_pointer, problem, send_problem, validation_problem
+from service.route_index import RouteIndex
 
 #: The media types a JSON body may be sent as, the one place that lists them: exact types, or
 #: ``application/*+json`` for every structured-syntax suffix (RFC 6839). A type that needs its
 #: own handling (``application/fhir+json``, say) goes here, before the wildcard.
 JSON_MEDIA_TYPES: Final[tuple[str, ...]] = ("application/json", "application/*+json")
+
+#: Bodies longer than this are parsed in a worker thread: parsing a megabyte takes tens of
+#: milliseconds, which the event loop (and every other request) must not wait for.
+PARSE_IN_THREAD_BYTES: Final = 64 * 1024
+#: Key of ``scope["state"]`` holding the JSON document of a body the middleware checked.
+PARSED_BODY: Final = "json_body"
 
 #: Deepest nesting of arrays and objects a body may have (a plan request needs 4).
 MAX_NESTING: Final = 32
@@ -267,37 +269,17 @@ def _takes_json_body(route: Any) -> bool:
 class JsonBodyMiddleware:
     """Check the body of each request to a route that takes a JSON body (see the module
     docstring); the body is read whole (inside the size limit of
-    :class:`service.middleware.BodyLimitMiddleware`) and handed on unchanged."""
+    :class:`service.middleware.BodyLimitMiddleware`) and handed on unchanged, and the document
+    it holds is kept in ``scope["state"]`` (:data:`PARSED_BODY`) so that nothing parses it
+    again (:class:`ParsedBodyRoute`, the audit log's request hash). A body over
+    :data:`PARSE_IN_THREAD_BYTES` is parsed in a worker thread, not on the event loop."""
 
     def __init__(self, app: ASGIApp) -> None:
         self.app = app
-        #: (path regex, methods, takes a JSON body) of each route, in the router's order.
-        self._routes: list[tuple[re.Pattern[str], frozenset[str], bool]] | None = None
-        self._methods: frozenset[str] = frozenset()
-
-    def _json_route(self, scope: Scope) -> bool:
-        """Whether the route that will serve ``scope`` takes a JSON body (the first route whose
-        path and method match, as the router picks it)."""
-        if self._routes is None:
-            self._routes = [
-                (route.path_regex, frozenset(route.methods or ()), _takes_json_body(route))
-                for route in flat_routes(scope["app"])
-                if getattr(route, "path_regex", None) is not None
-            ]
-            self._methods = frozenset(
-                method for _, methods, json_body in self._routes if json_body for method in methods
-            )
-        method = scope["method"]
-        if method not in self._methods:
-            return False
-        path = route_path(scope)
-        for regex, methods, json_body in self._routes:
-            if method in methods and regex.match(path):
-                return json_body
-        return False
+        self._index = RouteIndex(_takes_json_body, False)
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if scope["type"] != "http" or not self._json_route(scope):
+        if scope["type"] != "http" or not self._index.of(scope):
             await self.app(scope, receive, send)
             return
         messages: list[Message] = []
@@ -314,7 +296,11 @@ class JsonBodyMiddleware:
         if raw:
             try:
                 check_content_type(Headers(scope=scope).get("content-type"), scope["method"])
-                parse_json(raw)
+                if len(raw) > PARSE_IN_THREAD_BYTES:
+                    document = await anyio.to_thread.run_sync(parse_json, raw)
+                else:
+                    document = parse_json(raw)
+                scope.setdefault("state", {})[PARSED_BODY] = document
             except BodyProblem as refused:
                 await send_problem(
                     send,
@@ -329,3 +315,27 @@ class JsonBodyMiddleware:
             return messages.pop(0) if messages else await receive()
 
         await self.app(scope, replay, send)
+
+
+_UNPARSED: Final = object()
+
+
+class _ParsedBodyRequest(Request):
+    """A request whose :meth:`json` is the document :class:`JsonBodyMiddleware` parsed."""
+
+    async def json(self) -> Any:
+        document = self.scope.get("state", {}).get(PARSED_BODY, _UNPARSED)
+        return await super().json() if document is _UNPARSED else document
+
+
+class ParsedBodyRoute(APIRoute):
+    """The route class of the routers whose operations take a JSON body: FastAPI validates
+    the document the middleware parsed instead of parsing the body a second time."""
+
+    def get_route_handler(self) -> Callable[[Request], Coroutine[Any, Any, Response]]:
+        handler = super().get_route_handler()
+
+        async def handle(request: Request) -> Response:
+            return await handler(_ParsedBodyRequest(request.scope, request.receive))
+
+        return handle

@@ -26,6 +26,8 @@ from service.settings import Settings
 
 #: The X-Request-ID of the request being served in this context (``None`` outside requests).
 REQUEST_ID: ContextVar[str | None] = ContextVar("gsfixator_request_id", default=None)
+#: The ``X-Request-ID`` the client sent with the current request, kept beside the server's.
+CLIENT_REQUEST_ID: ContextVar[str | None] = ContextVar("gsfixator_client_request_id", default=None)
 
 #: The ``extra=`` fields of the access log, in the order they are written.
 ACCESS_FIELDS: Final = ("method", "path", "status", "duration_ms", "key_id")
@@ -40,6 +42,8 @@ class RequestIdFilter(logging.Filter):
     def filter(self, record: logging.LogRecord) -> bool:
         if getattr(record, "request_id", None) is None:
             record.request_id = REQUEST_ID.get()
+        if getattr(record, "client_request_id", None) is None:
+            record.client_request_id = CLIENT_REQUEST_ID.get()
         return True
 
 
@@ -75,6 +79,9 @@ class JsonFormatter(logging.Formatter):
             "message": record.getMessage(),
             "request_id": getattr(record, "request_id", None),
         }
+        client_request_id = getattr(record, "client_request_id", None)
+        if client_request_id is not None:
+            entry["client_request_id"] = client_request_id
         for field in ACCESS_FIELDS:
             if hasattr(record, field):
                 entry[field] = getattr(record, field)
@@ -93,6 +100,10 @@ class TextFormatter(logging.Formatter):
     def format(self, record: logging.LogRecord) -> str:
         if getattr(record, "request_id", None) is None:
             record.request_id = "-"
+        client_request_id = getattr(record, "client_request_id", None)
+        shown = str(getattr(record, "request_id", "-"))
+        if client_request_id is not None and " client=" not in shown:
+            record.request_id = f"{shown} client={client_request_id}"
         exc_info, record.exc_info, record.exc_text = record.exc_info, None, None
         try:
             text = super().format(record)

@@ -1,5 +1,5 @@
-"""Pure ASGI middleware (no ``BaseHTTPMiddleware``): request ids, the access log and the body
-size limit."""
+"""Pure ASGI middleware (no ``BaseHTTPMiddleware``): request ids, the access log, the body
+size limit and the body read timeout."""
 
 from __future__ import annotations
 
@@ -9,11 +9,12 @@ import time
 import uuid
 from typing import Final
 
+import anyio
 from starlette.datastructures import Headers, MutableHeaders
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from service.logging import REQUEST_ID
-from service.problems import REQUEST_ID_HEADER, body_too_large_problem, send_problem
+from service.logging import CLIENT_REQUEST_ID, REQUEST_ID
+from service.problems import REQUEST_ID_HEADER, body_too_large_problem, problem, send_problem
 
 access_logger = logging.getLogger("service.access")
 
@@ -22,10 +23,14 @@ _PROBES: Final = frozenset({"/livez", "/readyz"})
 
 
 class RequestIdMiddleware:
-    """Echo a well-formed ``X-Request-ID`` (or make one, a UUID4 hex) on every response.
+    """Give every request an id drawn by the server (a UUID4 hex), sent back as
+    ``X-Request-ID``.
 
-    The id is kept in ``request.state.request_id`` for problem bodies and in
+    The id is kept in ``request.state.request_id`` for problem bodies and the audit log, and in
     :data:`service.logging.REQUEST_ID` for every log line written while the request is served.
+    A well-formed ``X-Request-ID`` the client sent is kept beside it
+    (``request.state.client_request_id``, the audit entry's ``client_request_id``), never in
+    its place: two clients may send one id, and the audit log must tell their requests apart.
     """
 
     def __init__(self, app: ASGIApp) -> None:
@@ -36,8 +41,11 @@ class RequestIdMiddleware:
             await self.app(scope, receive, send)
             return
         given = Headers(scope=scope).get(REQUEST_ID_HEADER)
-        request_id = given if given and _VALID_REQUEST_ID.match(given) else uuid.uuid4().hex
-        scope.setdefault("state", {})["request_id"] = request_id
+        request_id = uuid.uuid4().hex
+        state = scope.setdefault("state", {})
+        state["request_id"] = request_id
+        client_request_id = given if given and _VALID_REQUEST_ID.match(given) else None
+        state["client_request_id"] = client_request_id
 
         async def send_with_id(message: Message) -> None:
             if message["type"] == "http.response.start":
@@ -47,9 +55,11 @@ class RequestIdMiddleware:
             await send(message)
 
         token = REQUEST_ID.set(request_id)
+        client_token = CLIENT_REQUEST_ID.set(client_request_id)
         try:
             await self.app(scope, receive, send_with_id)
         finally:
+            CLIENT_REQUEST_ID.reset(client_token)
             REQUEST_ID.reset(token)
 
 
@@ -169,4 +179,77 @@ class BodyLimitMiddleware:
                 body_too_large_problem(self.max_body_bytes),
                 instance=scope["path"],
                 request_id=request_id,
+            )
+
+
+class _BodyTimedOut(Exception):
+    pass
+
+
+class BodyTimeoutMiddleware:
+    """Answer 408 (problem+json) to a request whose body takes longer than ``timeout_s`` to
+    arrive: uvicorn's h11 protocol has no read timeout of its own, so a client sending a byte
+    a minute would hold a connection and a request slot for ever.
+
+    Only the body's arrival is timed (from the first read of it to its last part); waiting for
+    a disconnect after the body, as streaming responses do, is not.
+    """
+
+    def __init__(self, app: ASGIApp, *, timeout_s: float) -> None:
+        self.app = app
+        self.timeout_s = timeout_s
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        deadline: float | None = None
+        complete = False
+        timed_out = False
+        response_started = False
+
+        async def timed_receive() -> Message:
+            nonlocal deadline, complete, timed_out
+            if complete:
+                return await receive()
+            if deadline is None:
+                deadline = anyio.current_time() + self.timeout_s
+            try:
+                with anyio.fail_after(max(0.0, deadline - anyio.current_time())):
+                    message = await receive()
+            except TimeoutError:
+                timed_out = True
+                raise _BodyTimedOut from None
+            if message["type"] != "http.request" or not message.get("more_body", False):
+                complete = True
+            return message
+
+        async def guarded_send(message: Message) -> None:
+            nonlocal response_started
+            if timed_out:
+                return
+            if message["type"] == "http.response.start":
+                response_started = True
+            await send(message)
+
+        try:
+            await self.app(scope, timed_receive, guarded_send)
+        except _BodyTimedOut:
+            pass
+        if timed_out and not response_started:
+            await send_problem(
+                send,
+                problem(
+                    408,
+                    code="body_timeout",
+                    title="The request body came too slowly",
+                    detail=(
+                        f"The request body did not arrive within {self.timeout_s:g} s; "
+                        "send it again, whole."
+                    ),
+                    values={"timeout_s": self.timeout_s},
+                ),
+                instance=scope["path"],
+                request_id=scope.get("state", {}).get("request_id"),
+                headers={"Connection": "close"},
             )

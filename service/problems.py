@@ -478,11 +478,12 @@ def _on_unexpected(request: Request, exc: Exception) -> ProblemResponse:
     # The route's template, never the raw path: a client may put anything in a path.
     template = getattr(request.scope.get("route"), "path", None) or "(unmatched)"
     logger.error(
-        "unhandled %s on %s %s (request_id=%s)",
+        "unhandled %s on %s %s (request_id=%s, client_request_id=%s)",
         type(exc).__name__,
         request.method,
         template,
         request_id,
+        getattr(request.state, "client_request_id", None),
         exc_info=exc,
         extra={"request_id": request_id},
     )

@@ -17,6 +17,14 @@ Variables (the README's configuration table lists the same):
 - ``GSFIXATOR_AUTH``: ``on`` (default: every API call needs a key) or ``off`` (development only:
   refused with ``GSFIXATOR_ENV=production``)
 - ``GSFIXATOR_SESSION_HOURS``: how long a sign-in to the clinician's pages lasts; default 12
+- ``GSFIXATOR_AUDIT_SECRET``: the key of the audit log's request hashes (HMAC); set it in
+  production (docs/security.md)
+- ``GSFIXATOR_COOKIE_SECURE``: ``false`` lets a development server on plain HTTP set cookies
+  without ``Secure``
+- ``GSFIXATOR_AUTH_FAILURES_PER_MINUTE``, ``GSFIXATOR_PLANS_PER_MINUTE``,
+  ``GSFIXATOR_MAX_UNCERTAINTY_WORK``: the limits of docs/security.md
+- ``GSFIXATOR_BODY_READ_TIMEOUT_S``, ``GSFIXATOR_KEEP_ALIVE_TIMEOUT_S``: slow clients
+- ``GSFIXATOR_PDF_CACHE_SIZE``: rendered prescriptions kept in memory
 
 Every value is checked when the settings are read, so a misconfigured service refuses to
 start instead of failing on the first request.
@@ -28,7 +36,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Literal, Self
 
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import Field, SecretStr, ValidationInfo, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import ArgumentError
@@ -137,6 +145,68 @@ class Settings(BaseSettings):
         ),
     )
 
+    audit_secret: SecretStr | None = Field(
+        None,
+        min_length=32,
+        description=(
+            "The server's secret key of the audit log's request hashes (HMAC-SHA256, at least "
+            "32 characters; e.g. `python -c 'import secrets; print(secrets.token_urlsafe(32))'`). "
+            "Kept in the environment, never in the database, so that whoever holds the log "
+            "cannot test guesses of what a request held. Unset: a random key per process "
+            "(the hashes can then never be checked against a request): set it in production. "
+            "Rotation: docs/security.md."
+        ),
+    )
+    cookie_secure: bool = Field(
+        True,
+        description=(
+            "Whether the pages' cookies are Secure (sent over HTTPS only) while keys are on. "
+            "false only for a development server on plain HTTP (refused in production)."
+        ),
+    )
+    auth_failures_per_minute: int = Field(
+        10,
+        ge=1,
+        le=10_000,
+        description=(
+            "Failed sign-ins and invalid API keys one client address may send per minute; "
+            "more are answered 429 until the minute ends."
+        ),
+    )
+    plans_per_minute: int = Field(
+        30,
+        ge=1,
+        le=100_000,
+        description=(
+            "Plans and revisions (computed or previewed) one API key may ask for per minute; "
+            "more are answered 429 until the minute ends."
+        ),
+    )
+    max_uncertainty_work: int = Field(
+        2_000_000,
+        ge=1_000,
+        le=1_000_000_000,
+        description=(
+            "Largest uncertainty_trials x correction.steps of one plan (each trial replans "
+            "every step); a plan asking more is refused 422 before any work is done."
+        ),
+    )
+    body_read_timeout_s: float = Field(
+        30.0,
+        gt=0,
+        le=600,
+        description="Seconds a client may take to send a request body; slower ones get 408.",
+    )
+    keep_alive_timeout_s: int = Field(
+        5, ge=1, le=300, description="Seconds an idle connection is kept open between requests."
+    )
+    pdf_cache_size: int = Field(
+        64,
+        ge=0,
+        le=10_000,
+        description="Rendered prescriptions (PDF) kept in memory, by plan id (plans never change).",
+    )
+
     @field_validator("log_level", "env", "auth", mode="before")
     @classmethod
     def _lower(cls, value: object) -> object:
@@ -167,9 +237,20 @@ class Settings(BaseSettings):
                 "GSFIXATOR_AUTH=off is refused in production: it opens the API to anyone who can "
                 "reach it; create API keys with `gsfixator keys create` instead"
             )
+        if self.env == "production" and not self.cookie_secure:
+            raise ValueError(
+                "GSFIXATOR_COOKIE_SECURE=false is refused in production: the session cookie "
+                "would be sent over plain HTTP"
+            )
         if self.strut_catalogue is not None:
             check_catalogue_file(self.strut_catalogue)
         return self
+
+    @property
+    def secure_cookies(self) -> bool:
+        """Whether the pages' cookies are Secure: whenever keys are on, unless a development
+        server on plain HTTP opted out (``GSFIXATOR_COOKIE_SECURE=false``)."""
+        return self.cookie_secure and (self.auth == "on" or self.env == "production")
 
     @property
     def is_sqlite(self) -> bool:

@@ -202,6 +202,11 @@ def _serve(host: str, port: int, workers: int, settings: Settings) -> int:
         workers=workers,
         log_config=None,  # service.logging configured the handlers (JSON in production)
         access_log=False,  # its lines hold raw paths and queries; service.access replaces it
+        # idle connections are closed; a body sent too slowly is answered 408 by the app
+        # (service.middleware.BodyTimeoutMiddleware: h11 itself has no read timeout)
+        timeout_keep_alive=settings.keep_alive_timeout_s,
+        # headers sent too slowly: at most this many bytes buffered before they end
+        h11_max_incomplete_event_size=16 * 1024,
     )
     return 0
 

@@ -187,7 +187,8 @@ class AuditRow(Base):
     subject_key_id: Mapped[str | None] = mapped_column(sa.String(16))
     """The key created or revoked, for ``key.*`` actions."""
     request_sha256: Mapped[str] = mapped_column(sa.String(64), nullable=False)
-    """Hex SHA-256 of the canonical request (:func:`service.trust.canonical.canonical_request`)."""
+    """HMAC-SHA256 of the canonical request under the server's secret
+    (:func:`service.trust.canonical.canonical_request`); plain SHA-256 before revision 0006."""
     document_sha256: Mapped[str | None] = mapped_column(sa.String(64))
     """Hex SHA-256 of the plan document stored (plan creation) or served."""
     software_version: Mapped[str] = mapped_column(sa.String(64), nullable=False)
@@ -196,6 +197,11 @@ class AuditRow(Base):
     """``hash`` of the entry before (64 zeros for the first)."""
     hash: Mapped[str] = mapped_column(sa.String(64), nullable=False)
     """Hex SHA-256 of this entry in canonical JSON (prev_hash included)."""
+    refusals: Mapped[int | None] = mapped_column(sa.Integer)
+    """How many refused requests this entry stands for (refusals are written once a minute
+    per client address); ``None`` for every other entry."""
+    client_request_id: Mapped[str | None] = mapped_column(sa.String(128))
+    """The X-Request-ID the client sent, if any (``request_id`` is the server's own)."""
 
 
 class AuditHeadRow(Base):

@@ -19,6 +19,7 @@ from typing import Final
 from starlette.datastructures import Headers
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from service.body_checks import PARSED_BODY
 from service.fhir.bundle_in import plan_request_from_bundle
 from service.fhir.errors import FhirInputError
 from service.problems import problem
@@ -84,6 +85,9 @@ class FhirBodyMiddleware:
             )
             body = {}
         raw = json.dumps(body, ensure_ascii=False).encode("utf-8")
+        # the route validates (and the audit log hashes) the plan request, not the Bundle the
+        # JSON body check parsed: the document it would read from these bytes
+        scope.setdefault("state", {})[PARSED_BODY] = json.loads(raw)
         rewritten = [
             (k, v) for k, v in scope["headers"] if k not in (b"content-type", b"content-length")
         ]

@@ -6,6 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends
 
+from service.body_checks import ParsedBodyRoute
 from service.kinematics.documents import forward_response, inverse_response
 from service.problems import problem_responses
 from service.schemas import ForwardRequest, ForwardResponse, InverseRequest, InverseResponse
@@ -15,7 +16,8 @@ from service.trust.roles import USE_KINEMATICS
 
 __all__ = ["router"]
 
-router = APIRouter(prefix="/v1/kinematics", tags=["kinematics"])
+# JSON bodies are validated as the body check parsed them (not parsed twice)
+router = APIRouter(prefix="/v1/kinematics", tags=["kinematics"], route_class=ParsedBodyRoute)
 
 
 @router.post(

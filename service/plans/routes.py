@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
 from sqlalchemy.orm import Session
 
+from service.body_checks import ParsedBodyRoute
 from service.deps import RawBodyDep, SessionDep, SettingsDep
 from service.fhir import FHIR_JSON, FHIR_JSON_R4B, plan_bundle
 from service.fhir.edge import wants_fhir
@@ -37,7 +38,8 @@ from service.trust.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHE
 
 __all__ = ["PlanId", "not_found", "router", "visible_record"]
 
-router = APIRouter(prefix="/v1/plans", tags=["plans"])
+# JSON bodies are validated as the body check parsed them (not parsed twice)
+router = APIRouter(prefix="/v1/plans", tags=["plans"], route_class=ParsedBodyRoute)
 
 PlanId = Annotated[
     str, Path(max_length=64, pattern=r"^[!-~]+$", description="The plan's id (UUID4).")

@@ -34,8 +34,9 @@ class AuditEntry(OutputModel):
     request_sha256: str = Field(
         ...,
         description=(
-            "SHA-256 of the canonical request: JSON of {method, path, query, body} with sorted "
-            "keys and no spaces."
+            "HMAC-SHA256, under the server's secret (GSFIXATOR_AUDIT_SECRET), of the canonical "
+            "request: JSON of {method, path, query, body} with sorted keys and no spaces. "
+            "Without the secret it cannot be matched to a guess of what the request held."
         ),
     )
     document_sha256: str | None = Field(
@@ -44,7 +45,22 @@ class AuditEntry(OutputModel):
     software_version: str = Field(..., description="Version of gsfixator that appended it.")
     prev_hash: str = Field(..., description="hash of the entry before (64 zeros for the first).")
     hash: str = Field(
-        ..., description="SHA-256 of this entry in canonical JSON, prev_hash included."
+        ...,
+        description=(
+            "SHA-256 of this entry in canonical JSON, prev_hash included (refusals and "
+            "client_request_id only when set)."
+        ),
+    )
+    refusals: int | None = Field(
+        None,
+        ge=1,
+        description=(
+            "How many refused requests (401, 403, 429) of one client this entry stands for: "
+            "refusals are written once a minute per client address. Null on other entries."
+        ),
+    )
+    client_request_id: str | None = Field(
+        None, description="The X-Request-ID the client sent, if any (request_id is the server's)."
     )
 
 

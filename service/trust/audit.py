@@ -37,8 +37,10 @@ from service.trust.canonical import canonical_json, sha256_hex
 
 __all__ = [
     "CREATE_ACTIONS",
+    "COLUMNS",
     "GENESIS",
     "HASHED_FIELDS",
+    "OPTIONAL_HASHED_FIELDS",
     "Origin",
     "append",
     "entry_hash",
@@ -65,6 +67,11 @@ HASHED_FIELDS: Final = (
     "software_version",
     "prev_hash",
 )
+#: Columns an entry's hash covers only when they are set (added by revision 0006: every entry
+#: appended before has them unset and hashes as it did).
+OPTIONAL_HASHED_FIELDS: Final = ("refusals", "client_request_id")
+#: Every column of an entry, ``hash`` last.
+COLUMNS: Final = (*HASHED_FIELDS, *OPTIONAL_HASHED_FIELDS, "hash")
 
 
 def entry_hash(fields: Mapping[str, Any]) -> str:
@@ -73,6 +80,9 @@ def entry_hash(fields: Mapping[str, Any]) -> str:
     if not isinstance(created_at, datetime):
         raise TypeError("created_at must be a datetime")
     values = {name: fields[name] for name in HASHED_FIELDS}
+    values.update(
+        (name, fields[name]) for name in OPTIONAL_HASHED_FIELDS if fields.get(name) is not None
+    )
     values["created_at"] = created_at.astimezone(UTC).isoformat(timespec="microseconds")
     return sha256_hex(canonical_json(values))
 
@@ -84,6 +94,8 @@ class Origin:
     api_key_id: str | None
     request_id: str | None
     request_sha256: str
+    client_request_id: str | None = None
+    """The X-Request-ID the client sent (``request_id`` is the server's own)."""
 
     @classmethod
     def of_command(cls, command: Mapping[str, Any]) -> Origin:
@@ -128,6 +140,7 @@ def append(
     plan_id: str | None = None,
     subject_key_id: str | None = None,
     document_sha256: str | None = None,
+    refusals: int | None = None,
 ) -> int:
     """Append an entry inside the session's current write transaction; returns its ``seq``.
 
@@ -149,6 +162,8 @@ def append(
         "document_sha256": document_sha256,
         "software_version": __version__,
         "prev_hash": head.last_hash,
+        "refusals": refusals,
+        "client_request_id": origin.client_request_id,
     }
     digest = entry_hash(fields)
     session.execute(_INSERT_ENTRY, {**fields, "hash": digest})
@@ -165,6 +180,7 @@ def record(
     plan_id: str | None = None,
     subject_key_id: str | None = None,
     document_sha256: str | None = None,
+    refusals: int | None = None,
 ) -> int:
     """Append an entry in a transaction of its own (committed on return); returns its ``seq``.
 
@@ -180,13 +196,14 @@ def record(
             plan_id=plan_id,
             subject_key_id=subject_key_id,
             document_sha256=document_sha256,
+            refusals=refusals,
         )
 
 
 def page(session: Session, *, after: int, limit: int) -> tuple[list[dict[str, Any]], int | None]:
     """Entries with ``seq > after``, oldest first, at most ``limit``; and the ``after`` of the
     next page (``None`` on the last)."""
-    columns = [getattr(AuditRow, name) for name in (*HASHED_FIELDS, "hash")]
+    columns = [getattr(AuditRow, name) for name in COLUMNS]
     with session.begin():
         rows = session.execute(
             sa.select(*columns).where(AuditRow.seq > after).order_by(AuditRow.seq).limit(limit + 1)

@@ -4,14 +4,15 @@ Each route names the roles it admits (a role set of :mod:`service.trust.roles`):
 
     principal: Annotated[Principal, Depends(require_roles(*READ_SCHEDULES, action="schedule.read"))]
 
-The dependency answers 401 (problem+json, ``WWW-Authenticate: Bearer``) to a request without a
-key or with an unknown or revoked one, and 403 to a key whose role is not admitted; otherwise
-it returns the :class:`~service.trust.principal.Principal`. It runs before the request's
-parameters and body are validated, so nobody learns anything of the API's checks without a key
-(only a body that is not JSON at all is answered 400 first: FastAPI parses JSON before any
-dependency runs, and that answer tells nothing of the API). Whatever the outcome, it leaves in
-``request.state`` what the audit log and the access log need (:class:`AuditContext`,
-``key_id``); :func:`request_origin` turns it into the plain values an audit entry takes.
+The key itself is checked first, before the body is read, parsed or hashed, by
+:class:`service.trust.credentials.CredentialsMiddleware`: a request without a key, or with an
+unknown or revoked one, is answered 401 (problem+json, ``WWW-Authenticate: Bearer``) there, at
+the cost of one key lookup whatever the body. The dependency then answers 403 to a key whose
+role is not admitted, and otherwise returns the :class:`~service.trust.principal.Principal`; it
+runs before the request's parameters are validated, so nobody learns anything of the API's
+checks without a key. Whatever the outcome, it leaves in ``request.state`` what the audit log
+and the access log need (:class:`AuditContext`, ``key_id``); :func:`request_origin` turns it
+into the plain values an audit entry takes.
 
 With ``GSFIXATOR_AUTH=off`` (development only; production refuses it) every request is
 served as :data:`~service.trust.principal.DEVELOPMENT`, which has every role and owns nothing.
@@ -19,6 +20,7 @@ served as :data:`~service.trust.principal.DEVELOPMENT`, which has every role and
 
 from __future__ import annotations
 
+import secrets
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Annotated, Any, Final
@@ -28,15 +30,19 @@ from fastapi.routing import APIRoute, RouteContext, iter_route_contexts
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.routing import BaseRoute
 
-from service.deps import RawBodyDep, SessionDep, SettingsDep
+from service.body_checks import PARSED_BODY
+from service.deps import RawBodyDep, SettingsDep
 from service.problems import HTTPProblem
-from service.trust import keys
+from service.settings import Settings
 from service.trust.audit import Origin
-from service.trust.canonical import canonical_request
+from service.trust.canonical import NOT_PARSED, canonical_request
+from service.trust.keys import KeyRecord
 from service.trust.principal import DEVELOPMENT, Principal
 from service.trust.roles import Role
 
 __all__ = [
+    "ACTION_ATTRIBUTE",
+    "AUTHENTICATED_KEY",
     "PUBLIC_PATHS",
     "ROLES_ATTRIBUTE",
     "AuditContext",
@@ -45,8 +51,11 @@ __all__ = [
     "declared_roles",
     "deny_undeclared",
     "document_roles",
+    "request_digest",
+    "request_hash_key",
     "request_origin",
     "require_roles",
+    "unauthenticated_problem",
 ]
 
 #: The OpenAPI security scheme (``components.securitySchemes.bearerAuth``).
@@ -63,6 +72,12 @@ bearer_scheme: Final = HTTPBearer(
 )
 #: Attribute of a :func:`require_roles` dependency naming its roles (read by the OpenAPI hook).
 ROLES_ATTRIBUTE: Final = "gsfixator_roles"
+#: Attribute of a :func:`require_roles` dependency naming its audit action (``None``: the
+#: route's name), read by the credentials middleware to record a refusal under it.
+ACTION_ATTRIBUTE: Final = "gsfixator_action"
+#: Key of ``scope["state"]`` holding the :class:`~service.trust.keys.KeyRecord` of the key the
+#: credentials middleware found valid.
+AUTHENTICATED_KEY: Final = "api_key"
 
 
 @dataclass(slots=True)
@@ -76,23 +91,48 @@ class AuditContext:
     plan_id: str | None = None
 
 
+def request_hash_key(settings: Settings) -> bytes:
+    """The key of the audit log's request hashes: ``GSFIXATOR_AUDIT_SECRET``, or (unset) a
+    random key for this process, whose hashes no one can ever check against a request."""
+    if settings.audit_secret is not None:
+        return settings.audit_secret.get_secret_value().encode("utf-8")
+    return secrets.token_bytes(32)
+
+
+def request_digest(request: Request, body: bytes = b"") -> str:
+    """The audit hash of ``request`` with ``body`` (empty: a request refused before its body
+    was read), keyed with the application's :func:`request_hash_key`; the body's document is
+    taken as the JSON body check parsed it, when it did."""
+    return canonical_request(
+        request.method,
+        request.url.path,
+        request.query_params.multi_items(),
+        body,
+        key=request.app.state.request_hash_key,
+        document=request.scope.get("state", {}).get(PARSED_BODY, NOT_PARSED),
+    )
+
+
 def request_origin(request: Request, principal: Principal | None = None) -> Origin:
-    """The audit origin of an HTTP request: the caller's key id, the request id, and the
-    canonical request hash the authentication dependency took (with the body it read)."""
+    """The audit origin of an HTTP request: the caller's key id, the request ids (the server's
+    and the client's), and the canonical request hash the authentication dependency took (with
+    the body it read)."""
     context: AuditContext | None = getattr(request.state, "audit", None)
-    if context is not None:
-        digest = context.request_sha256
-    else:
-        digest = canonical_request(
-            request.method, request.url.path, request.query_params.multi_items(), b""
-        )
+    digest = context.request_sha256 if context is not None else request_digest(request)
     key_id = principal.key_id if principal is not None else None
     if key_id is None and context is not None:
         key_id = context.key_id
-    return Origin(key_id, getattr(request.state, "request_id", None), digest)
+    return Origin(
+        key_id,
+        getattr(request.state, "request_id", None),
+        digest,
+        client_request_id=getattr(request.state, "client_request_id", None),
+    )
 
 
-def _unauthenticated(detail: str, *, invalid: bool) -> HTTPProblem:
+def unauthenticated_problem(detail: str, *, invalid: bool) -> HTTPProblem:
+    """The 401 of a request without a valid key (``invalid``: a key was sent, but is unknown,
+    wrong or revoked), with its ``WWW-Authenticate`` challenge."""
     challenge = 'Bearer realm="gsfixator"' + (', error="invalid_token"' if invalid else "")
     return HTTPProblem(
         401,
@@ -129,38 +169,29 @@ def require_roles(*roles: Role, action: str | None = None) -> Callable[..., Prin
         raise ValueError("require_roles needs at least one role")
     allowed: frozenset[Role] = frozenset(roles)
 
+    # A plain def (run in the thread pool): the request hash of a large body is work the
+    # event loop should not do. The key was found by the credentials middleware already.
     def authenticated(
         request: Request,
         raw_body: RawBodyDep,
         settings: SettingsDep,
-        session: SessionDep,
         credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(bearer_scheme)],
     ) -> Principal:
         route = request.scope.get("route")
         context = AuditContext(
             action=action or f"http.{getattr(route, 'name', 'unknown')}",
-            request_sha256=canonical_request(
-                request.method, request.url.path, request.query_params.multi_items(), raw_body
-            ),
+            request_sha256=request_digest(request, raw_body),
             plan_id=_path_plan_id(request),
         )
         request.state.audit = context
-        request.state.key_id = None
         if settings.auth == "off":
+            request.state.key_id = None
             return DEVELOPMENT
-        if credentials is None:
-            raise _unauthenticated(
-                "The request has no API key: send Authorization: Bearer <key>.", invalid=False
-            )
-        record, matches = keys.authenticate(session, credentials.credentials)
-        if record is not None:
-            # a real key was named (its secret may be wrong): say which in the logs and audit
-            context.key_id = record.id
-            request.state.key_id = record.id
-        if record is None or not matches:
-            raise _unauthenticated("The API key is not valid.", invalid=True)
-        if record.revoked_at is not None:
-            raise _unauthenticated("The API key was revoked.", invalid=True)
+        record: KeyRecord | None = request.scope.get("state", {}).get(AUTHENTICATED_KEY)
+        if record is None or credentials is None:  # cannot be: the middleware answered 401
+            raise unauthenticated_problem("The API key is not valid.", invalid=True)
+        context.key_id = record.id
+        request.state.key_id = record.id
         if record.role not in allowed:
             raise _forbidden(record.role, allowed)
         return Principal(
@@ -168,6 +199,7 @@ def require_roles(*roles: Role, action: str | None = None) -> Callable[..., Prin
         )
 
     setattr(authenticated, ROLES_ATTRIBUTE, tuple(sorted(allowed)))
+    setattr(authenticated, ACTION_ATTRIBUTE, action)
     authenticated.__name__ = f"require_{'_or_'.join(sorted(allowed))}"
     return authenticated
 
@@ -211,16 +243,11 @@ async def deny_undeclared(request: Request, settings: SettingsDep) -> None:
         return
     request.state.audit = AuditContext(
         action=f"http.{route.name}",
-        request_sha256=canonical_request(
-            request.method,
-            request.url.path,
-            request.query_params.multi_items(),
-            await request.body(),
-        ),
+        request_sha256=request_digest(request, await request.body()),
         plan_id=_path_plan_id(request),
     )
     if not request.headers.get("authorization"):
-        raise _unauthenticated(
+        raise unauthenticated_problem(
             "The request has no API key: send Authorization: Bearer <key>.", invalid=False
         )
     raise HTTPProblem(

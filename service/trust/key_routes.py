@@ -6,6 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Path, Request
 
+from service.body_checks import ParsedBodyRoute
 from service.deps import SessionDep
 from service.problems import HTTPProblem, problem_responses
 from service.schemas.keys import KeyInfo, KeyList, KeyRequest, NewKeyInfo
@@ -16,7 +17,8 @@ from service.trust.roles import MANAGE_KEYS
 
 __all__ = ["router"]
 
-router = APIRouter(prefix="/v1/keys", tags=["keys"])
+# JSON bodies are validated as the body check parsed them (not parsed twice)
+router = APIRouter(prefix="/v1/keys", tags=["keys"], route_class=ParsedBodyRoute)
 
 KeyId = Annotated[str, Path(max_length=16, pattern=r"^[!-~]+$", description="The key's id.")]
 

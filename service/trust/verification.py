@@ -13,7 +13,7 @@ import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
 from service.db.models import AuditHeadRow, AuditRow, CheckupRow, PlanRow
-from service.trust.audit import CREATE_ACTIONS, GENESIS, HASHED_FIELDS, entry_hash
+from service.trust.audit import COLUMNS, CREATE_ACTIONS, GENESIS, entry_hash
 from service.trust.canonical import sha256_hex
 
 __all__ = ["Verification", "verify"]
@@ -46,7 +46,7 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
     there; every stored check-up's report hashes to a ``checkup.create`` entry of its plan,
     and every check-up those entries recorded is still there.
     """
-    columns = [getattr(AuditRow, name) for name in (*HASHED_FIELDS, "hash")]
+    columns = [getattr(AuditRow, name) for name in COLUMNS]
     expected_seq, prev_hash = 1, GENESIS
     created: dict[str, _Creation] = {}
     checkups: Counter[tuple[str, str]] = Counter()

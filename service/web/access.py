@@ -7,8 +7,10 @@ Each page declares the roles it admits (a set of :mod:`service.web.roles`) with
 the API's :func:`service.trust.auth.require_roles` it leaves in ``request.state`` what the
 audit log and the access log need, and it names its roles on the dependency, so that the
 app-wide rule that closes routes which declare none (:func:`service.trust.auth.deny_undeclared`)
-sees them. The sign-in pages declare an empty role set (:func:`visitor`): they are reached
-before any key is known, the key being what their form asks for.
+sees them. The session is looked up before the body is read: a post without a valid session
+is refused 401 without its form being read, parsed or hashed. The sign-in pages declare an
+empty role set (:func:`visitor`): they are reached before any key is known, the key being
+what their form asks for.
 
 With ``GSFIXATOR_AUTH=off`` (development only) every page is served to
 :data:`~service.trust.principal.DEVELOPMENT` without signing in; forms still carry a CSRF
@@ -26,12 +28,13 @@ from urllib.parse import parse_qsl
 from fastapi import Depends, Request
 
 from service.deps import RawBodyDep, SessionDep, SettingsDep
-from service.trust.auth import ROLES_ATTRIBUTE, AuditContext
-from service.trust.canonical import canonical_request
+from service.trust.auth import ROLES_ATTRIBUTE, AuditContext, request_digest
+from service.trust.credentials import SESSION_ATTRIBUTE
 from service.trust.principal import DEVELOPMENT, Principal
 from service.trust.roles import Role
 from service.web import csrf, sessions
 from service.web.roles import may
+from service.web.sessions import SignedIn
 
 __all__ = [
     "FORM_MEDIA_TYPE",
@@ -40,6 +43,7 @@ __all__ = [
     "FormDep",
     "PageRefusal",
     "page",
+    "presession",
     "read_form",
     "visitor",
 ]
@@ -125,28 +129,30 @@ async def read_form(request: Request) -> Form:
 FormDep = Annotated[Form, Depends(read_form)]
 
 
-def _audit_context(request: Request, action: str, raw_body: bytes) -> None:
+def _audit_context(request: Request, action: str) -> None:
+    """The audit context of a page request, its hash of the request as far as its headers
+    (:func:`_hash_body` adds the body once the session is known)."""
     plan_id = request.path_params.get("plan_id")
     request.state.audit = AuditContext(
         action=action,
-        request_sha256=canonical_request(
-            request.method,
-            request.url.path,
-            request.query_params.multi_items(),
-            raw_body,
-        ),
+        request_sha256=request_digest(request),
         plan_id=plan_id if isinstance(plan_id, str) and len(plan_id) <= 64 else None,
     )
     request.state.key_id = None
 
 
-def _presession(request: Request) -> tuple[str, str | None]:
-    """The pre-session secret of the request's cookie, or a new one (then also returned
-    second, to be set as the cookie)."""
-    secret = request.cookies.get(csrf.PRESESSION_COOKIE)
-    if secret and 20 <= len(secret) <= 128:
+def _hash_body(request: Request, raw_body: bytes) -> None:
+    request.state.audit.request_sha256 = request_digest(request, raw_body)
+
+
+def presession(request: Request) -> tuple[str, str | None]:
+    """The pre-session secret of the request's cookie if the server signed it, or a new one
+    (then also returned second, to be set as the cookie)."""
+    key: bytes = request.app.state.request_hash_key
+    secret = csrf.verified_secret(key, request.cookies.get(csrf.PRESESSION_COOKIE))
+    if secret is not None:
         return secret, None
-    fresh = csrf.new_secret()
+    fresh = csrf.new_secret(key)
     return fresh, fresh
 
 
@@ -160,32 +166,17 @@ def _check_csrf(request: Request, form: Form, secret: str | None) -> None:
         )
 
 
-def page(*roles: Role, action: str) -> Callable[..., object]:
-    """A dependency admitting signed-in keys of ``roles``; it gives the :class:`Caller`.
+def _session_of(action: str) -> Callable[..., SignedIn | None]:
+    """A dependency finding the request's session before anything reads its body: a 401
+    without a valid one (``None`` with GSFIXATOR_AUTH=off)."""
 
-    ``action`` names the request in the audit log (``plan.read``, ``plan.create``, ...); a
-    refusal is recorded under it, and the route records its success under it too."""
-    if not roles:
-        raise ValueError("page needs at least one role")
-    allowed: tuple[Role, ...] = tuple(sorted(set(roles)))
-
-    # A plain def, run in the thread pool (as the API's key lookup): the session lookup is a
-    # database query; the body and form were read by the async dependencies before.
-    def signed_in(
-        request: Request,
-        settings: SettingsDep,
-        session: SessionDep,
-        raw_body: RawBodyDep,
-        form: FormDep,
-    ) -> Caller:
-        _audit_context(request, action, raw_body)
+    def found(request: Request, settings: SettingsDep, session: SessionDep) -> SignedIn | None:
+        _audit_context(request, action)
         if settings.auth == "off":
-            secret, fresh = _presession(request)
-            _check_csrf(request, form, secret)
-            return Caller(DEVELOPMENT, csrf.token_for(secret), False, new_csrf_secret=fresh)
+            return None
         token = request.cookies.get(sessions.COOKIE, "")
-        found = sessions.find(session, token) if token else None
-        if found is None:
+        signed_in = sessions.find(session, token) if token else None
+        if signed_in is None:
             raise PageRefusal(
                 401,
                 "Please sign in",
@@ -194,9 +185,38 @@ def page(*roles: Role, action: str) -> Callable[..., object]:
                 else "Your session has ended (signed out, expired, or its key was revoked); "
                 "sign in again.",
             )
+        request.state.audit.key_id = signed_in.principal.key_id
+        request.state.key_id = signed_in.principal.key_id
+        return signed_in
+
+    return found
+
+
+def page(*roles: Role, action: str) -> Callable[..., object]:
+    """A dependency admitting signed-in keys of ``roles``; it gives the :class:`Caller`.
+
+    ``action`` names the request in the audit log (``plan.read``, ``plan.create``, ...); a
+    refusal is recorded under it, and the route records its success under it too. The
+    session is checked first (:func:`_session_of`), then the body is read."""
+    if not roles:
+        raise ValueError("page needs at least one role")
+    allowed: tuple[Role, ...] = tuple(sorted(set(roles)))
+    session_of = _session_of(action)
+
+    # A plain def, run in the thread pool (as the API's): the hash of a posted form is work.
+    def signed_in(
+        request: Request,
+        settings: SettingsDep,
+        found: Annotated[SignedIn | None, Depends(session_of)],
+        raw_body: RawBodyDep,
+        form: FormDep,
+    ) -> Caller:
+        _hash_body(request, raw_body)
+        if found is None:  # GSFIXATOR_AUTH=off
+            secret, fresh = presession(request)
+            _check_csrf(request, form, secret)
+            return Caller(DEVELOPMENT, csrf.token_for(secret), False, new_csrf_secret=fresh)
         principal = found.principal
-        request.state.audit.key_id = principal.key_id
-        request.state.key_id = principal.key_id
         if not may(principal.role, allowed):
             raise PageRefusal(
                 403,
@@ -204,10 +224,12 @@ def page(*roles: Role, action: str) -> Callable[..., object]:
                 f"A key of role {principal.role} may not open this page; it needs one of: "
                 f"{', '.join(allowed)}.",
             )
+        token = request.cookies.get(sessions.COOKIE, "")
         _check_csrf(request, form, token)
         return Caller(principal, csrf.token_for(token), True, found.expires_at)
 
     setattr(signed_in, ROLES_ATTRIBUTE, allowed)
+    setattr(signed_in, SESSION_ATTRIBUTE, True)
     signed_in.__name__ = f"page_{'_or_'.join(allowed)}"
     return signed_in
 
@@ -224,9 +246,10 @@ def visitor(*, action: str) -> Callable[..., object]:
         raw_body: RawBodyDep,
         form: FormDep,
     ) -> Caller:
-        _audit_context(request, action, raw_body)
+        _audit_context(request, action)
+        _hash_body(request, raw_body)
         if settings.auth == "off":
-            secret, fresh = _presession(request)
+            secret, fresh = presession(request)
             _check_csrf(request, form, secret)
             return Caller(DEVELOPMENT, csrf.token_for(secret), False, new_csrf_secret=fresh)
         token = request.cookies.get(sessions.COOKIE, "")
@@ -238,10 +261,11 @@ def visitor(*, action: str) -> Callable[..., object]:
                 return Caller(found.principal, csrf.token_for(token), True, found.expires_at)
             if request.method != "POST":
                 return Caller(found.principal, csrf.token_for(token), True, found.expires_at)
-        secret, fresh = _presession(request)
+        secret, fresh = presession(request)
         _check_csrf(request, form, secret)
         return Caller(_NOBODY, csrf.token_for(secret), False, new_csrf_secret=fresh)
 
     setattr(anyone, ROLES_ATTRIBUTE, ())
+    setattr(anyone, SESSION_ATTRIBUTE, True)
     anyone.__name__ = "page_sign_in"
     return anyone

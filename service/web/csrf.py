@@ -5,6 +5,10 @@ once signed in (so the token changes with every session and needs no storage), b
 random pre-session secret (the sign-in form's double-submit cookie). A page from another site
 can neither read the cookie nor the token, and a SameSite=Strict cookie is not even sent
 with its posts.
+
+The pre-session secret is signed by the server (:func:`new_secret`, :func:`verified_secret`):
+a cookie planted by someone else (from a sibling subdomain, say) is not one the server drew,
+so it is refused and replaced, and a forged sign-in form (login CSRF) cannot carry its token.
 """
 
 from __future__ import annotations
@@ -14,7 +18,14 @@ import hmac
 import secrets
 from typing import Final
 
-__all__ = ["FIELD", "PRESESSION_COOKIE", "matches", "new_secret", "token_for"]
+__all__ = [
+    "FIELD",
+    "PRESESSION_COOKIE",
+    "matches",
+    "new_secret",
+    "token_for",
+    "verified_secret",
+]
 
 #: Name of the hidden form field that carries the token.
 FIELD: Final = "csrf_token"
@@ -23,9 +34,29 @@ PRESESSION_COOKIE: Final = "gsfx_csrf"
 _PURPOSE: Final = b"gsfixator web form"
 
 
-def new_secret() -> str:
-    """A new pre-session secret (256 random bits)."""
-    return secrets.token_urlsafe(32)
+_SIGNING_PURPOSE: Final = b"gsfixator pre-session secret"
+
+
+def _signature(key: bytes, nonce: str) -> str:
+    signing_key = hmac.new(key, _SIGNING_PURPOSE, hashlib.sha256).digest()
+    return hmac.new(signing_key, nonce.encode("ascii"), hashlib.sha256).hexdigest()
+
+
+def new_secret(key: bytes) -> str:
+    """A new pre-session secret: 256 random bits and their signature under the server's
+    ``key`` (:func:`service.trust.auth.request_hash_key`)."""
+    nonce = secrets.token_urlsafe(32)
+    return f"{nonce}.{_signature(key, nonce)}"
+
+
+def verified_secret(key: bytes, cookie: str | None) -> str | None:
+    """``cookie`` if it is a pre-session secret this server signed, else ``None``."""
+    if not cookie or len(cookie) > 128 or not cookie.isascii():
+        return None
+    nonce, _, signature = cookie.partition(".")
+    if len(nonce) < 32 or not hmac.compare_digest(_signature(key, nonce), signature):
+        return None
+    return cookie
 
 
 def token_for(secret: str) -> str:

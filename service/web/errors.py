@@ -12,7 +12,7 @@ from fastapi.responses import HTMLResponse
 from service.trust.principal import Principal
 from service.trust.refusals import observe_problem
 from service.web import csrf, sessions
-from service.web.access import Caller, PageRefusal
+from service.web.access import Caller, PageRefusal, presession
 from service.web.pages import PREFIX, render
 
 __all__ = ["refused_page"]
@@ -25,10 +25,7 @@ def refused_page(request: Request, exc: Exception) -> HTMLResponse:
     assert isinstance(exc, PageRefusal)
     if exc.record:
         observe_problem(request, exc.status)
-    secret = request.cookies.get(csrf.PRESESSION_COOKIE)
-    fresh = None
-    if not secret or not 20 <= len(secret) <= 128:
-        secret = fresh = csrf.new_secret()
+    secret, fresh = presession(request)
     caller = Caller(_NOBODY, csrf.token_for(secret), False, new_csrf_secret=fresh)
     if exc.status == 401:
         target = request.url.path + (f"?{request.url.query}" if request.url.query else "")

@@ -121,7 +121,7 @@ def render(
             path=PREFIX,
             httponly=True,
             samesite="strict",
-            secure=settings.env != "development",
+            secure=settings.secure_cookies,
         )
     return response
 
@@ -129,8 +129,9 @@ def render(
 def set_session_cookie(
     response: HTMLResponse | Any, token: str, expires_at: datetime, settings: Settings
 ) -> None:
-    """The session cookie: HttpOnly, SameSite=Strict, Secure unless in development, for the
-    pages only, expiring with the session."""
+    """The session cookie: HttpOnly, SameSite=Strict, Secure whenever keys are on (unless a
+    plain-HTTP development server opted out: ``Settings.secure_cookies``), for the pages only,
+    expiring with the session."""
     response.set_cookie(
         sessions.COOKIE,
         token,
@@ -139,7 +140,7 @@ def set_session_cookie(
         path=PREFIX,
         httponly=True,
         samesite="strict",
-        secure=settings.env != "development",
+        secure=settings.secure_cookies,
     )
     response.delete_cookie(csrf.PRESESSION_COOKIE, path=PREFIX)
 
@@ -151,5 +152,5 @@ def clear_session_cookie(response: HTMLResponse | Any, settings: Settings) -> No
         path=PREFIX,
         httponly=True,
         samesite="strict",
-        secure=settings.env != "development",
+        secure=settings.secure_cookies,
     )

@@ -41,6 +41,8 @@ from service.settings import Settings
 from service.trust import audit, keys
 from service.trust.auth import request_origin
 from service.trust.canonical import sha256_hex
+from service.trust.limits import WindowCounter
+from service.trust.refusals import client_address, record_refusal
 from service.trust.roles import ROLES
 from service.web import forms, sessions, summaries, views
 from service.web.access import Caller, FormDep, PageRefusal, page, visitor
@@ -166,13 +168,32 @@ def sign_in(
     target = _safe_next(form.get("next"))
     if settings.auth == "off":
         return _redirect(target)
+    failures: WindowCounter = request.app.state.auth_failures
+    client = client_address(request.scope.get("client"))
+    if failures.reached(client):
+        wait_s = failures.retry_after_s()
+        _refused_sign_in(request, client, 429)
+        return render(
+            request,
+            "sign_in.html.j2",
+            caller,
+            {
+                "next": target,
+                "error": f"Too many failed sign-ins from this computer: wait {wait_s} s, then "
+                "sign in again.",
+                "signed_out": False,
+            },
+            status=429,
+            headers={"Retry-After": str(wait_s)},
+        )
     text = form.get("api_key", "").strip()
     record, matches = keys.authenticate(session, text) if text else (None, False)
     if record is not None:
         request.state.audit.key_id = record.id
         request.state.key_id = record.id
     if record is None or not matches or record.revoked_at is not None:
-        audit.record(session, request_origin(request), action="web.sign_in", status=401)
+        failures.add(client)
+        _refused_sign_in(request, client, 401)
         error = (
             "This API key was revoked."
             if record is not None and matches
@@ -191,6 +212,18 @@ def sign_in(
     response = _redirect(target)
     set_session_cookie(response, token, expires_at, settings)
     return response
+
+
+def _refused_sign_in(request: Request, client: str, status: int) -> None:
+    """Record a refused sign-in (aggregated per client address, as the API's bad keys)."""
+    record_refusal(
+        request.app.state.database,
+        request.app.state.refusals,
+        client,
+        request_origin(request),
+        action="web.sign_in",
+        status=status,
+    )
 
 
 @router.post("/sign-out", name="web_sign_out")

@@ -126,7 +126,8 @@ def make_client(
         if not real:
             chosen = planner if planner is not None else fake_planner
             app.dependency_overrides[get_planner] = lambda: chosen
-        client = TestClient(app, raise_server_exceptions=False)
+        # over HTTPS, as a hospital serves it: the pages' cookies are Secure whenever keys are on
+        client = TestClient(app, raise_server_exceptions=False, base_url="https://testserver")
         client.__enter__()
         clients.append(client)
         return client

@@ -153,7 +153,8 @@ def test_an_exception_is_logged_without_its_message(
     )
     assert response.status_code == 500
     text = stream.getvalue()
-    assert "builtins.RuntimeError at" in text and "[r-9]" in text
+    server_id = response.headers["x-request-id"]
+    assert "builtins.RuntimeError at" in text and f"[{server_id} client=r-9]" in text
     assert patient_ref not in text
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import uuid
 from typing import Any
 
 from starlette.types import Message, Receive, Scope, Send
@@ -74,5 +75,7 @@ def test_declared_length_over_the_limit_is_refused_before_reading() -> None:
 def test_request_id_wraps_the_413() -> None:
     app = RequestIdMiddleware(BodyLimitMiddleware(Echo(), max_body_bytes=10))
     sent = run(app, [b"x" * 11], [(b"x-request-id", b"rid-7")])
-    assert (b"x-request-id", b"rid-7") in sent[0]["headers"]
-    assert json.loads(sent[1]["body"])["request_id"] == "rid-7"
+    (given,) = [value for name, value in sent[0]["headers"] if name == b"x-request-id"]
+    # the server's own id (a UUID4 in hex), never the client's in its place
+    assert given != b"rid-7" and uuid.UUID(hex=given.decode()).version == 4
+    assert json.loads(sent[1]["body"])["request_id"] == given.decode()

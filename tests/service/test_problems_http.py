@@ -311,8 +311,12 @@ def test_unexpected_failure_is_500_without_internals(
     )
     body = assert_problem(response, 500, "internal_error")
     assert "secret" not in response.text and "RuntimeError" not in response.text
-    assert body["request_id"] == "r-1"
-    assert any("r-1" in record.getMessage() for record in caplog.records)
+    assert body["request_id"] == response.headers["x-request-id"] != "r-1"
+    # the client's id is kept beside the server's in the log
+    assert any(
+        body["request_id"] in record.getMessage() and "client_request_id=r-1" in record.getMessage()
+        for record in caplog.records
+    )
 
 
 def test_planner_output_with_nan_is_500_never_a_nan_or_null(
@@ -332,9 +336,10 @@ def test_planner_output_with_nan_is_500_never_a_nan_or_null(
     assert "NaN" not in response.text and "null" not in response.text
 
 
-def test_request_id_is_echoed_or_made(client: TestClient) -> None:
+def test_request_id_is_made_by_the_server(client: TestClient) -> None:
     given = client.get("/livez", headers={"X-Request-ID": "abc-123"})
-    assert given.headers["x-request-id"] == "abc-123"
+    assert given.headers["x-request-id"] != "abc-123"
+    assert len(given.headers["x-request-id"]) == 32
     made = client.get("/livez", headers={"X-Request-ID": "bad id with spaces"})
     assert made.headers["x-request-id"] != "bad id with spaces"
     assert len(made.headers["x-request-id"]) == 32

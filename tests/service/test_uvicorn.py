@@ -96,7 +96,8 @@ def test_live_ready_and_a_404_problem(server: Server) -> None:
     assert status == 404
     assert headers["content-type"] == "application/problem+json"
     problem: dict[str, Any] = json.loads(body)
-    assert (problem["code"], problem["request_id"]) == ("plan_not_found", "t-404")
+    assert problem["code"] == "plan_not_found"
+    assert problem["request_id"] == headers["x-request-id"] != "t-404"  # the server's own
 
 
 def test_a_chunked_body_over_the_limit_is_413(server: Server) -> None:

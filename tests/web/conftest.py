@@ -96,6 +96,7 @@ def live(
         database_url=database_url,
         data_dir=tmp_path_factory.mktemp("live"),
         auth="on",
+        cookie_secure=False,  # the live server is plain HTTP on a loopback port
     )
     server = LiveServer(create_app(settings))
     yield server

@@ -159,7 +159,7 @@ def test_the_session_cookie_is_httponly_strict_and_expires(
     flags = [part.strip().lower() for part in cookie.split(";")]
     assert "httponly" in flags and "samesite=strict" in flags and "path=/app" in flags
     assert "max-age=10800" in flags
-    assert "secure" not in flags  # GSFIXATOR_ENV=development
+    assert "secure" in flags  # keys are on, so HTTPS only, even in development
     # only the token's hash is stored
     token = cookie.split(";")[0].split("=", 1)[1]
     engine = sa.create_engine(database_url)
@@ -170,6 +170,27 @@ def test_the_session_cookie_is_httponly_strict_and_expires(
         engine.dispose()
     assert hashlib.sha256(token.encode()).hexdigest() in {row.token_sha256 for row in rows}
     assert not [row for row in rows if token in json.dumps([str(v) for v in row])]
+
+
+def test_a_plain_http_development_server_may_opt_out_of_secure_cookies(
+    page_client: Callable[..., TestClient], database_url: str, tmp_path: Any, make_key: KeyMaker
+) -> None:
+    settings = Settings(
+        database_url=database_url, data_dir=tmp_path, auth="on", cookie_secure=False
+    )
+    client = page_client(settings=settings)
+    client.base_url = "http://testserver"
+    page = client.get("/app/")
+    assert "secure" not in page.headers["set-cookie"].lower()
+    answer = client.post(
+        "/app/sign-in",
+        data={"csrf_token": csrf_of(page.text), "api_key": make_key("clinician")},
+        follow_redirects=False,
+    )
+    cookie = next(c for c in answer.headers.get_list("set-cookie") if c.startswith("gsfx_session="))
+    assert "secure" not in [part.strip().lower() for part in cookie.split(";")]
+    with pytest.raises(ValueError, match="GSFIXATOR_COOKIE_SECURE=false is refused"):
+        Settings(database_url=database_url, env="production", cookie_secure=False)
 
 
 def test_the_session_cookie_is_secure_in_production(

@@ -4,6 +4,8 @@ back (triggers dropped), and ``GET /v1/audit``."""
 
 from __future__ import annotations
 
+import hashlib
+import hmac
 import json
 import os
 import subprocess
@@ -137,23 +139,37 @@ def test_creations_reads_listings_and_refusals_are_recorded(
     assert verify(fresh) == verification.Verification(entries=8, plans=1)
 
 
-def test_the_request_hash_is_of_the_canonical_request() -> None:
+_KEY = b"k" * 32
+
+
+def test_the_request_hash_is_a_keyed_hash_of_the_canonical_request() -> None:
     body = {"b": [1, 2.5, "ü"], "a": {"y": None, "x": True}}
     compact = json.dumps(body, separators=(",", ":")).encode()
     spaced = json.dumps(body, indent=4, sort_keys=True).encode()
-    digest = canonical_request("post", "/v1/plans", [("z", "1"), ("a", "2")], compact)
-    assert digest == canonical_request("POST", "/v1/plans", [("a", "2"), ("z", "1")], spaced)
-    expected = sha256_hex(
+    digest = canonical_request("post", "/v1/plans", [("z", "1"), ("a", "2")], compact, key=_KEY)
+    assert digest == canonical_request(
+        "POST", "/v1/plans", [("a", "2"), ("z", "1")], spaced, key=_KEY
+    )
+    canonical = (
         '{"body":{"a":{"x":true,"y":null},"b":[1,2.5,"ü"]},"method":"POST",'
         '"path":"/v1/plans","query":[["a","2"],["z","1"]]}'
+    ).encode()
+    # RFC 2104 HMAC-SHA256 of the canonical JSON, computed here by the standard library
+    assert digest == hmac.new(_KEY, canonical, hashlib.sha256).hexdigest()
+    # without the key, hashing the canonical form of a guess confirms nothing
+    assert digest != sha256_hex(canonical)
+    assert digest != canonical_request(
+        "POST", "/v1/plans", [("a", "2"), ("z", "1")], compact, key=b"another key" * 3
     )
-    assert digest == expected
-    assert digest != canonical_request("POST", "/v1/plans", [], compact)
+    assert digest != canonical_request("POST", "/v1/plans", [], compact, key=_KEY)
+    # a body parsed already is hashed as the same document
+    assert digest == canonical_request(
+        "POST", "/v1/plans", [("a", "2"), ("z", "1")], compact, key=_KEY, document=body
+    )
     # a body that is not JSON is hashed as bytes, not dropped
-    assert canonical_request("GET", "/x", [], b"NaN") != canonical_request("GET", "/x", [], b"")
-    assert canonical_request("GET", "/x", [], b"NaN") != canonical_request(
-        "GET", "/x", [], b"Infinity"
-    )
+    nan = canonical_request("GET", "/x", [], b"NaN", key=_KEY)
+    assert nan != canonical_request("GET", "/x", [], b"", key=_KEY)
+    assert nan != canonical_request("GET", "/x", [], b"Infinity", key=_KEY)
 
 
 def test_each_hash_covers_its_entry_and_the_one_before(fresh: Database) -> None:
