@@ -34,9 +34,11 @@ from service.middleware import (
     BodyLimitMiddleware,
     BodyTimeoutMiddleware,
     RequestIdMiddleware,
+    SecurityHeadersMiddleware,
 )
 from service.plans import routes as plan_routes
 from service.plans import schedule_routes
+from service.plans.rendered import RenderedCache
 from service.settings import Settings, check_production_catalogue
 from service.trust import audit_routes, auth, key_routes, refusals
 from service.trust.credentials import CredentialsMiddleware
@@ -108,6 +110,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # bad keys and failed sign-ins, per client address (the API's and the pages' together)
     app.state.auth_failures = WindowCounter(limit=settings.auth_failures_per_minute, window_s=60)
     app.state.plan_requests = WindowCounter(limit=settings.plans_per_minute, window_s=60)
+    app.state.rendered = RenderedCache(settings.pdf_cache_size)
     problems.install(app, observe=refusals.observe_problem)
     docs_assets.install(app)
     # The last added is the outermost: request ids wrap the access log, which wraps the body
@@ -123,6 +126,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.add_middleware(BodyTimeoutMiddleware, timeout_s=settings.body_read_timeout_s)
     app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
+    app.add_middleware(SecurityHeadersMiddleware)
     app.add_middleware(AccessLogMiddleware)
     app.add_middleware(RequestIdMiddleware)
     app.include_router(health.router)

@@ -253,3 +253,51 @@ class BodyTimeoutMiddleware:
                 request_id=scope.get("state", {}).get("request_id"),
                 headers={"Connection": "close"},
             )
+
+
+#: Path prefixes whose answers carry patient data (or key text): no cache may keep them.
+_NO_STORE_PREFIXES: Final = ("/v1/", "/app/")
+#: Except the pages' own static files (stylesheet, scripts), which are the same for everyone.
+_CACHEABLE_PREFIXES: Final = ("/app/static/",)
+_FRAME_ANCESTORS: Final = "frame-ancestors 'none'"
+
+
+class SecurityHeadersMiddleware:
+    """The headers every answer of its kind carries, whichever route (or refusal) made it:
+
+    - ``X-Content-Type-Options: nosniff`` on every answer;
+    - ``Cache-Control: private, no-store`` on every answer of ``/v1/`` and ``/app/`` (patient
+      data, plans, check-ups, audit entries, key text) but the pages' static files;
+    - on every HTML answer, ``X-Frame-Options: DENY`` and ``frame-ancestors 'none'`` in its
+      ``Content-Security-Policy`` (added to the page's own policy), so that no other site can
+      frame a page or a printable prescription to trick a click.
+
+    A header a route set itself is kept.
+    """
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        path = str(scope.get("path", ""))
+        no_store = path.startswith(_NO_STORE_PREFIXES) and not path.startswith(_CACHEABLE_PREFIXES)
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                headers = MutableHeaders(scope=message)
+                headers.setdefault("X-Content-Type-Options", "nosniff")
+                if no_store:
+                    headers.setdefault("Cache-Control", "private, no-store")
+                if headers.get("content-type", "").lower().startswith("text/html"):
+                    headers.setdefault("X-Frame-Options", "DENY")
+                    policy = headers.get("content-security-policy")
+                    if policy is None:
+                        headers["Content-Security-Policy"] = _FRAME_ANCESTORS
+                    elif "frame-ancestors" not in policy:
+                        headers["Content-Security-Policy"] = f"{policy}; {_FRAME_ANCESTORS}"
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)

@@ -543,6 +543,10 @@ _DESCRIPTIONS: Final = {
         "Invalid input (the errors name each field), a correction the model refuses, or an "
         "Idempotency-Key already used for another request."
     ),
+    429: (
+        "Too many plans asked with this API key this minute (GSFIXATOR_PLANS_PER_MINUTE), or "
+        "too many invalid keys from this address; retry after Retry-After."
+    ),
     500: "Unexpected failure (logged with the request id).",
     503: "The database is unreachable, overloaded or not migrated; retry after Retry-After.",
 }

@@ -36,7 +36,7 @@ def run(args: argparse.Namespace, settings: Settings) -> int:
         if args.keys_command == "list":
             return _list(database)
         if args.keys_command == "rotate":
-            return _rotate(database, args.key_id)
+            return _rotate(database, args.key_id, even_if_revoked=args.even_if_revoked)
         return _revoke(database, args.key_id)
     except SQLAlchemyError as exc:
         reason = (str(getattr(exc, "orig", None) or exc).splitlines() or [""])[0]
@@ -81,10 +81,18 @@ def _list(database: Database) -> int:
     return 0
 
 
-def _rotate(database: Database, key_id: str) -> int:
+def _rotate(database: Database, key_id: str, *, even_if_revoked: bool) -> int:
     origin = audit.Origin.of_command({"command": "keys rotate", "key_id": key_id})
     with database.sessions() as session:
-        new = keys.rotate(session, key_id, origin=origin)
+        try:
+            new = keys.rotate(session, key_id, origin=origin, even_if_revoked=even_if_revoked)
+        except keys.RevokedKeyError:
+            print(
+                f"gsfixator keys rotate: API key {key_id} is revoked; its successor would read "
+                "its owner's plans: pass --even-if-revoked to make one all the same",
+                file=sys.stderr,
+            )
+            return EXIT_FAILURE
     if new is None:
         print(f"gsfixator keys rotate: there is no API key with id {key_id!r}", file=sys.stderr)
         return EXIT_FAILURE

@@ -119,6 +119,12 @@ def _parser() -> argparse.ArgumentParser:
         "the last line); the old key stays valid until revoked",
     )
     rotate.add_argument("key_id", help="the key's id (as `keys list` shows it)")
+    rotate.add_argument(
+        "--even-if-revoked",
+        action="store_true",
+        help="rotate a revoked key too (an owner's plans reached again after an emergency "
+        "revocation; the API and the pages refuse it)",
+    )
     revoke = key_commands.add_parser("revoke", help="revoke a key, at once and for good")
     revoke.add_argument("key_id", help="the key's id (as `keys list` shows it)")
     audit = commands.add_parser("audit", help="check the audit log")

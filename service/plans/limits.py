@@ -1,4 +1,5 @@
-"""What the schema allows but this service's settings refuse: too many steps, too late a start."""
+"""What the schema allows but this service's settings refuse: too many steps, too late a start,
+too many plans a minute from one key."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ from gsfixator_core.errors import InvalidInputError
 from service.problems import StepLimitError
 from service.schemas import Plan, PlanRequest
 from service.settings import Settings
+from service.trust.credentials import too_many_problem
+from service.trust.limits import WindowCounter
 
-__all__ = ["DateRangeError", "StepLimitError", "check_limits"]
+__all__ = ["DateRangeError", "StepLimitError", "check_limits", "spend_plan_budget"]
 
 
 class DateRangeError(InvalidInputError):
@@ -48,4 +51,15 @@ def check_limits(request: PlanRequest, settings: Settings, parent: Plan | None =
             f"latest first day is {latest.isoformat()} (up to {settings.max_steps} days)",
             field="correction.start_date",
             values={"max_days": settings.max_steps},
+        )
+
+
+def spend_plan_budget(budget: WindowCounter, caller: str) -> None:
+    """Count a plan (or revision, or preview) asked by ``caller`` (its API key id, or its
+    address with GSFIXATOR_AUTH=off): 429 past ``GSFIXATOR_PLANS_PER_MINUTE``, before any of
+    the work (planning is the costly request of this service)."""
+    if not budget.add(caller):
+        raise too_many_problem(
+            f"This API key asked for more than {budget.limit} plans this minute.",
+            budget.retry_after_s(),
         )

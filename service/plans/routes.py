@@ -25,6 +25,7 @@ from service.plans.checkups import checkup_document, checkup_revision_start, sto
 from service.plans.cursor import cursor_of, key_of
 from service.plans.deps import PlannerDep
 from service.plans.idempotency import HEADER, KEY_PATTERN
+from service.plans.limits import spend_plan_budget
 from service.plans.planning import checked_plan_content
 from service.plans.repository import PlanRecord
 from service.problems import HTTPProblem, problem_responses
@@ -34,6 +35,7 @@ from service.trust import audit
 from service.trust.auth import request_origin, require_roles
 from service.trust.canonical import sha256_hex
 from service.trust.principal import Principal
+from service.trust.refusals import client_address
 from service.trust.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHECKUPS
 
 __all__ = ["PlanId", "not_found", "router", "visible_record"]
@@ -75,7 +77,7 @@ _CREATED = "The plan as stored; Location names it."
     summary="Compute a correction plan and store it",
     response_model=Plan,
     response_description=_CREATED,
-    responses=problem_responses(400, 409, 413, 422, 500, 503),
+    responses=problem_responses(400, 409, 413, 422, 429, 500, 503),
 )
 def create_plan(
     principal: Creator,
@@ -88,6 +90,7 @@ def create_plan(
     idempotency_key: IdempotencyKey = None,
 ) -> Response:
     """Validate the request, compute the plan, store it (insert only) and return it."""
+    spend_plan_budget(request.app.state.plan_requests, _caller_name(request, principal))
     stored = store.store(
         session,
         request_origin(request, principal),
@@ -108,7 +111,7 @@ def create_plan(
     summary="Compute a revision of a plan (e.g. after a check-up X-ray) and store it",
     response_model=Plan,
     response_description=_CREATED,
-    responses=problem_responses(400, 404, 409, 413, 422, 500, 503),
+    responses=problem_responses(400, 404, 409, 413, 422, 429, 500, 503),
 )
 def create_revision(
     principal: Reviser,
@@ -136,6 +139,7 @@ def create_revision(
 
     The parent is never changed (plans are insert-only); it must be for the same patient.
     """
+    spend_plan_budget(request.app.state.plan_requests, _caller_name(request, principal))
     origin = request_origin(request, principal)
     record = visible_record(principal, origin, session, plan_id, action="plan.revise")
     if record.summary.patient_ref != body.patient_ref:
@@ -329,6 +333,12 @@ def visible_record(
     if record is None:
         raise not_found(plan_id)
     return record
+
+
+def _caller_name(request: Request, principal: Principal) -> str:
+    """Whose budget of plans a request spends: its key's, or (GSFIXATOR_AUTH=off) its
+    address's."""
+    return principal.key_id or client_address(request.scope.get("client"))
 
 
 def _created(request: Request, stored: store.Stored) -> Response:

@@ -18,6 +18,7 @@ from sqlalchemy.orm import Session
 from service.deps import SessionDep
 from service.plans import access
 from service.plans.negotiation import negotiate
+from service.plans.rendered import RenderedCache, rendered_key
 from service.plans.routes import PlanId, visible_record
 from service.problems import HTTPProblem, Problem, problem_responses
 from service.render import csv as csv_render
@@ -111,9 +112,13 @@ def _html(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
 
 
 def _pdf(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
-    name = _filename(plan.id, "prescription.pdf")
+    return _pdf_response(plan.id, pdf_render.render_pdf(plan, checkups))
+
+
+def _pdf_response(plan_id: str, pdf: bytes) -> Response:
+    name = _filename(plan_id, "prescription.pdf")
     return Response(
-        pdf_render.render_pdf(plan, checkups),
+        pdf,
         media_type=pdf_render.MEDIA_TYPE,
         headers={"Content-Disposition": f'inline; filename="{name}"'},
     )
@@ -176,7 +181,16 @@ def _schedule_response(
     # Recorded before anything is served, so no schedule leaves unrecorded.
     audit.record(session, origin, action="schedule.read", plan_id=plan_id)
     checkups = access.checkups_of(session, plan_id) if media_type in (HTML, PDF) else []
-    response = _RENDERERS[media_type](Plan.model_validate_json(record.plan_json), checkups)
+    if media_type == PDF:
+        # plans never change: the PDF of a plan with these check-ups is rendered once
+        cache: RenderedCache = request.app.state.rendered
+        pdf = cache.get_or_render(
+            rendered_key(PDF, plan_id, checkups),
+            lambda: pdf_render.render_pdf(Plan.model_validate_json(record.plan_json), checkups),
+        )
+        response = _pdf_response(plan_id, pdf)
+    else:
+        response = _RENDERERS[media_type](Plan.model_validate_json(record.plan_json), checkups)
     response.headers["Vary"] = "Accept"
     response.headers["X-Content-Type-Options"] = "nosniff"
     # Patient data: no shared cache may keep it.

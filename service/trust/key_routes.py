@@ -73,7 +73,7 @@ def create_key(
     status_code=201,
     summary="Make a successor of an API key (same role, name and plans; shown once)",
     response_model=NewKeyInfo,
-    responses=problem_responses(404, 422, 500, 503),
+    responses=problem_responses(404, 409, 422, 500, 503),
 )
 def rotate_key(
     principal: Annotated[Principal, Depends(require_roles(*MANAGE_KEYS, action="key.rotate"))],
@@ -84,7 +84,16 @@ def rotate_key(
     """A new key with the role and name of ``key_id`` that reads the same plans (an
     integration key reads the plans of every key of its owner). ``key_id`` stays valid until
     it is revoked, so the holder can switch without a gap: rotate, deploy, then revoke."""
-    new = keys.rotate(session, key_id, origin=request_origin(request, principal), status=201)
+    try:
+        new = keys.rotate(session, key_id, origin=request_origin(request, principal), status=201)
+    except keys.RevokedKeyError:
+        raise HTTPProblem(
+            409,
+            "key_revoked",
+            f"API key {key_id} is revoked, so it gets no successor (its successor would read "
+            "its owner's plans); rotate a key before revoking it, or create a new key.",
+            title="Revoked key",
+        ) from None
     if new is None:
         raise _no_such_key(key_id)
     return NewKeyInfo.model_validate({**new.record._asdict(), "key": new.text})

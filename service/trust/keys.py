@@ -6,10 +6,11 @@ SHA-256 of the whole text is stored: with 256 random bits a fast hash is enough 
 password to guess), and the comparison is constant-time. Keys are never deleted; revoking one
 sets ``revoked_at`` once (a trigger refuses anything else).
 
-Rotation: :func:`rotate` makes a successor of a key, with its role and name and its *owner*
-(a key created on its own owns itself). An integration key reads the plans created by any key
-of its owner, so replacing a key (rotate, deploy the new one, revoke the old one) keeps the
-hospital system's access to the plans it made; it never reaches the plans of another owner.
+Rotation: :func:`rotate` makes a successor of a key that is not revoked, with its role and
+name and its *owner* (a key created on its own owns itself). An integration key reads the
+plans created by any key of its owner, so replacing a key (rotate, deploy the new one, revoke
+the old one) keeps the hospital system's access to the plans it made; it never reaches the
+plans of another owner.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ __all__ = [
     "PREFIX",
     "KeyRecord",
     "NewKey",
+    "RevokedKeyError",
     "authenticate",
     "check_name",
     "create",
@@ -171,19 +173,33 @@ def create(
     raise RuntimeError("could not draw an unused key id")
 
 
+class RevokedKeyError(ValueError):
+    """A revoked key was asked for a successor: a revoked key is one that may be in the
+    wrong hands, and its successor would read every plan of its owner."""
+
+
 def rotate(
-    session: Session, key_id: str, *, origin: audit.Origin, status: int | None = None
+    session: Session,
+    key_id: str,
+    *,
+    origin: audit.Origin,
+    status: int | None = None,
+    even_if_revoked: bool = False,
 ) -> NewKey | None:
     """A successor of key ``key_id``: same role, name and owner (``key.rotate`` in the audit
     log, naming the new key); ``None`` if there is no such key.
 
-    The old key stays valid until it is revoked, so a system can switch without a gap; a
-    revoked key can be rotated too (its owner's plans stay reachable by the successor)."""
+    The old key stays valid until it is revoked, so a system can switch without a gap. A
+    revoked key raises :class:`RevokedKeyError` (rotate first, then revoke), unless
+    ``even_if_revoked`` (``gsfixator keys rotate --even-if-revoked``, on the server itself:
+    an owner's access to its plans restored after an emergency revocation)."""
     with session.begin():
         row = session.execute(_KEY_BY_ID, {"key_id": key_id}).first()
     if row is None:
         return None
     old = _record(row)
+    if old.revoked_at is not None and not even_if_revoked:
+        raise RevokedKeyError(f"key {key_id} is revoked")
     return create(
         session,
         role=old.role,

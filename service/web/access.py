@@ -27,7 +27,7 @@ from urllib.parse import parse_qsl
 
 from fastapi import Depends, Request
 
-from service.deps import RawBodyDep, SessionDep, SettingsDep
+from service.deps import RawBodyDep, SessionDep, SettingsDep, get_raw_body
 from service.trust.auth import ROLES_ATTRIBUTE, AuditContext, request_digest
 from service.trust.credentials import SESSION_ATTRIBUTE
 from service.trust.principal import DEVELOPMENT, Principal
@@ -204,12 +204,14 @@ def page(*roles: Role, action: str) -> Callable[..., object]:
     session_of = _session_of(action)
 
     # A plain def, run in the thread pool (as the API's): the hash of a posted form is work.
+    # Defaults, not Annotated aliases: ``session_of`` is local, which an annotation cannot name
+    # (they are evaluated in the module's namespace); the order is the order they run in.
     def signed_in(
         request: Request,
         settings: SettingsDep,
-        found: Annotated[SignedIn | None, Depends(session_of)],
-        raw_body: RawBodyDep,
-        form: FormDep,
+        found: SignedIn | None = Depends(session_of),  # noqa: B008
+        raw_body: bytes = Depends(get_raw_body),  # noqa: B008
+        form: Form = Depends(read_form),  # noqa: B008
     ) -> Caller:
         _hash_body(request, raw_body)
         if found is None:  # GSFIXATOR_AUTH=off

@@ -29,7 +29,9 @@ from service.plans import access, store
 from service.plans.checkups import checkup_revision_start
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
+from service.plans.limits import spend_plan_budget
 from service.plans.planning import Planner, checked_plan_content
+from service.plans.rendered import RenderedCache, rendered_key
 from service.problems import HTTPProblem
 from service.render import html as html_render
 from service.render import pdf as pdf_render
@@ -458,6 +460,10 @@ def _post_plan_form(
             return checked_plan_content(planner, checked, settings, parent, start=start)
 
         try:
+            spend_plan_budget(
+                request.app.state.plan_requests,
+                caller.principal.key_id or client_address(request.scope.get("client")),
+            )
             if not creating:
                 preview = store.stamped(compute(), parent)
             else:
@@ -475,7 +481,9 @@ def _post_plan_form(
         except FixatorError as exc:
             errors = forms.fixator_errors(exc)
         except HTTPProblem as exc:
-            if exc.body.get("code") == "idempotency_key_in_flight":
+            if exc.body.get("code") == "too_many_requests":
+                detail = str(exc.body["detail"])
+            elif exc.body.get("code") == "idempotency_key_in_flight":
                 detail = "This plan is still being computed: reload the page in a moment."
             elif exc.body.get("code") == "idempotency_key_reused":
                 detail = (
@@ -552,8 +560,12 @@ def prescription_pdf(
 ) -> Response:
     """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``)."""
     plan = _prescription_plan(request, caller, session, plan_id)
+    cache: RenderedCache = request.app.state.rendered
+    pdf = cache.get_or_render(
+        rendered_key(pdf_render.MEDIA_TYPE, plan.id, ()), lambda: pdf_render.render_pdf(plan)
+    )
     return Response(
-        pdf_render.render_pdf(plan),
+        pdf,
         media_type=pdf_render.MEDIA_TYPE,
         headers={
             "Content-Disposition": f'inline; filename="{_filename(plan.id, "prescription.pdf")}"',
@@ -619,7 +631,8 @@ def _keys_page(
         "keys": keys.list_keys(session),
         "new_key": new_key,
         "error": error,
-        "roles": ROLES,
+        # not "roles": that is the templates' global of who may use what (base.html.j2)
+        "key_roles": ROLES,
     }
     return render(request, "keys.html.j2", caller, context, status=status)
 
@@ -668,11 +681,20 @@ def revoke_key(request: Request, caller: KeyRevoker, key_id: str, session: Sessi
 @router.post("/keys/{key_id}/rotate", name="web_rotate_key")
 def rotate_key(request: Request, caller: KeyRotator, key_id: str, session: SessionDep) -> Response:
     """A successor of a key (same role, name and plans), shown once."""
-    new = (
-        keys.rotate(session, key_id, origin=request_origin(request, caller.principal), status=200)
-        if _KEY_ID.match(key_id)
-        else None
-    )
+    try:
+        new = (
+            keys.rotate(
+                session, key_id, origin=request_origin(request, caller.principal), status=200
+            )
+            if _KEY_ID.match(key_id)
+            else None
+        )
+    except keys.RevokedKeyError:
+        error = (
+            f"Key {key_id} is revoked, so it gets no successor (the successor would read its "
+            "owner's plans). Rotate a key before revoking it, or create a new key."
+        )
+        return _keys_page(request, caller, session, error=error, status=409)
     if new is None:
         return _keys_page(request, caller, session, error="There is no such key.", status=404)
     return _keys_page(request, caller, session, new_key=new)

@@ -190,7 +190,7 @@ def test_a_plain_http_development_server_may_opt_out_of_secure_cookies(
     cookie = next(c for c in answer.headers.get_list("set-cookie") if c.startswith("gsfx_session="))
     assert "secure" not in [part.strip().lower() for part in cookie.split(";")]
     with pytest.raises(ValueError, match="GSFIXATOR_COOKIE_SECURE=false is refused"):
-        Settings(database_url=database_url, env="production", cookie_secure=False)
+        Settings(database_url=database_url, env="production", auth="on", cookie_secure=False)
 
 
 def test_the_session_cookie_is_secure_in_production(

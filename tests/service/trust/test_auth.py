@@ -512,7 +512,10 @@ def test_keys_create_list_revoke_from_the_command_line(
     bad_role = run_cli("keys", "create", "--role", "root", "--name", "x", env=env, cwd=tmp_path)
     assert bad_role.returncode == 2
 
-    rotated = run_cli("keys", "rotate", key_id, env=env, cwd=tmp_path)  # a revoked key too
+    refused = run_cli("keys", "rotate", key_id, env=env, cwd=tmp_path)
+    assert refused.returncode == 1 and "is revoked" in refused.stderr
+    # on the server itself, an owner's plans can be reached again after an emergency revocation
+    rotated = run_cli("keys", "rotate", key_id, "--even-if-revoked", env=env, cwd=tmp_path)
     assert rotated.returncode == 0, rotated.stderr
     successor = rotated.stdout.strip().splitlines()[-1]
     successor_id = keys.key_id_of(successor)
@@ -545,3 +548,13 @@ def test_create_app_refuses_auth_off_in_production(monkeypatch: pytest.MonkeyPat
     monkeypatch.setenv("GSFIXATOR_AUTH", "off")
     with pytest.raises(ValueError, match="GSFIXATOR_AUTH=off is refused in production"):
         create_app()
+
+
+def test_a_revoked_key_gets_no_successor(keyed: TestClient, make_key: KeyMaker) -> None:
+    admin = bearer(make_key("admin"))
+    key_id = keys.key_id_of(make_key("integration"))
+    assert keyed.post(f"/v1/keys/{key_id}/revoke", headers=admin).status_code == 200
+    refused = keyed.post(f"/v1/keys/{key_id}/rotate", headers=admin)
+    assert refused.status_code == 409 and refused.json()["code"] == "key_revoked"
+    listed = keyed.get("/v1/keys", headers=admin).json()["items"]
+    assert not [item for item in listed if item["owner_id"] == key_id and item["id"] != key_id]
