@@ -15,9 +15,9 @@ from datetime import datetime
 from sqlalchemy.exc import SQLAlchemyError
 
 from service.db.engine import Database
+from service.roles import Role
 from service.settings import Settings
 from service.trust import audit, keys, verification
-from service.trust.roles import Role
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILURE", "run"]
 

@@ -31,9 +31,9 @@ from service import __version__
 from service import logging as service_logging
 from service.body_checks import BodyProblem, parse_json
 from service.problems import fixator_problem, internal_problem, validation_problem
+from service.roles import ROLES
 from service.schemas import PlanDraft, plan_request
 from service.settings import Settings, check_production_catalogue
-from service.trust.roles import ROLES
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILURE", "main", "plan_from_bytes"]
 

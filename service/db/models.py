@@ -22,7 +22,7 @@ import sqlalchemy as sa
 from sqlalchemy.engine import Dialect
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
 
-from service.trust.roles import ROLES
+from service.roles import ROLES
 
 __all__ = [
     "NAMING_CONVENTION",
@@ -125,7 +125,7 @@ class ApiKeyRow(Base):
     name: Mapped[str] = mapped_column(sa.String(128), nullable=False)
     """Who or what holds it, as the administrator named it."""
     role: Mapped[str] = mapped_column(sa.String(16), nullable=False)
-    """One of :data:`service.trust.roles.ROLES`."""
+    """One of :data:`service.roles.ROLES`."""
     hash: Mapped[str] = mapped_column(sa.String(64), nullable=False)
     """Hex SHA-256 of the whole key text."""
     created_at: Mapped[datetime] = mapped_column(UTCDateTime(), nullable=False)

@@ -9,10 +9,10 @@ from fastapi import APIRouter, Depends
 from service.body_checks import ParsedBodyRoute
 from service.kinematics.documents import forward_response, inverse_response
 from service.problems import problem_responses
+from service.roles import USE_KINEMATICS
 from service.schemas import ForwardRequest, ForwardResponse, InverseRequest, InverseResponse
 from service.trust.auth import require_roles
 from service.trust.principal import Principal
-from service.trust.roles import USE_KINEMATICS
 
 __all__ = ["router"]
 

@@ -8,7 +8,7 @@ not exist: :func:`plan_for` answers ``None`` for both (the caller answers its ow
 records the hidden one in the audit log; :func:`plans_of_patient` leaves it out of listings.
 A check-up is seen through its plan: :func:`checkup_of` is asked only of a plan already seen.
 
-Which roles may open a route at all is the route's own declaration (:mod:`service.trust.roles`);
+Which roles may open a route at all is the route's own declaration (:mod:`service.roles`);
 this module answers *which* plans, once a role is admitted.
 """
 

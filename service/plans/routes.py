@@ -29,6 +29,7 @@ from service.plans.limits import spend_plan_budget
 from service.plans.planning import checked_plan_content
 from service.plans.repository import PlanRecord
 from service.problems import HTTPProblem, problem_responses
+from service.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHECKUPS
 from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
 from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
 from service.trust import audit
@@ -36,7 +37,6 @@ from service.trust.auth import request_origin, require_roles
 from service.trust.canonical import sha256_hex
 from service.trust.principal import Principal
 from service.trust.refusals import client_address
-from service.trust.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHECKUPS
 
 __all__ = ["PlanId", "not_found", "router", "visible_record"]
 

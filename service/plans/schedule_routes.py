@@ -24,13 +24,13 @@ from service.problems import HTTPProblem, Problem, problem_responses
 from service.render import csv as csv_render
 from service.render import html as html_render
 from service.render import pdf as pdf_render
+from service.roles import READ_SCHEDULES
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
 from service.schemas.schedule import PlanSchedule
 from service.trust import audit
 from service.trust.auth import request_origin, require_roles
 from service.trust.principal import Principal
-from service.trust.roles import READ_SCHEDULES
 
 __all__ = ["OFFERED", "router"]
 

@@ -7,8 +7,8 @@ from typing import Annotated
 
 from pydantic import Field, StringConstraints
 
+from service.roles import Role
 from service.schemas.base import InputModel, OutputModel
-from service.trust.roles import Role
 
 __all__ = [
     "KeyInfo",

@@ -9,11 +9,11 @@ from fastapi import APIRouter, Depends, Query
 from service.deps import SessionDep, SettingsDep
 from service.paging import Limit, not_a_cursor, page_size
 from service.problems import problem_responses
+from service.roles import READ_AUDIT
 from service.schemas.audit import AuditEntry, AuditPage
 from service.trust import audit
 from service.trust.auth import require_roles
 from service.trust.principal import Principal
-from service.trust.roles import READ_AUDIT
 
 __all__ = ["router"]
 

@@ -1,6 +1,6 @@
 """Who is asking: API keys (``Authorization: Bearer <key>``) and roles, as FastAPI dependencies.
 
-Each route names the roles it admits (a role set of :mod:`service.trust.roles`)::
+Each route names the roles it admits (a role set of :mod:`service.roles`)::
 
     principal: Annotated[Principal, Depends(require_roles(*READ_SCHEDULES, action="schedule.read"))]
 
@@ -33,12 +33,12 @@ from starlette.routing import BaseRoute
 from service.body_checks import PARSED_BODY
 from service.deps import RawBodyDep, SettingsDep
 from service.problems import HTTPProblem
+from service.roles import Role
 from service.settings import Settings
 from service.trust.audit import Origin
 from service.trust.canonical import NOT_PARSED, canonical_request
 from service.trust.keys import KeyRecord
 from service.trust.principal import DEVELOPMENT, Principal
-from service.trust.roles import Role
 
 __all__ = [
     "ACTION_ATTRIBUTE",

@@ -9,11 +9,11 @@ from fastapi import APIRouter, Depends, Path, Request
 from service.body_checks import ParsedBodyRoute
 from service.deps import SessionDep
 from service.problems import HTTPProblem, problem_responses
+from service.roles import MANAGE_KEYS
 from service.schemas.keys import KeyInfo, KeyList, KeyRequest, NewKeyInfo
 from service.trust import keys
 from service.trust.auth import request_origin, require_roles
 from service.trust.principal import Principal
-from service.trust.roles import MANAGE_KEYS
 
 __all__ = ["router"]
 

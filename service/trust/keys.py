@@ -28,8 +28,8 @@ from sqlalchemy.orm import Session
 
 from service.db.engine import WRITE
 from service.db.models import ApiKeyRow
+from service.roles import ROLES, Role
 from service.trust import audit
-from service.trust.roles import ROLES, Role
 
 __all__ = [
     "MAX_NAME_LENGTH",

@@ -6,7 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Final
 
-from service.trust.roles import Role
+from service.roles import Role
 
 __all__ = ["DEVELOPMENT", "Principal"]
 

@@ -28,10 +28,10 @@ from urllib.parse import parse_qsl
 from fastapi import Depends, Request
 
 from service.deps import RawBodyDep, SessionDep, SettingsDep, get_raw_body
+from service.roles import Role
 from service.trust.auth import ROLES_ATTRIBUTE, AuditContext, request_digest
 from service.trust.credentials import SESSION_ATTRIBUTE
 from service.trust.principal import DEVELOPMENT, Principal
-from service.trust.roles import Role
 from service.web import csrf, sessions
 from service.web.roles import may
 from service.web.sessions import SignedIn

@@ -1,4 +1,4 @@
-"""Who may open which page: the API's role sets (:mod:`service.trust.roles`), page by page.
+"""Who may open which page: the API's role sets (:mod:`service.roles`), page by page.
 
 A page that shows what an API route serves admits the roles of that route: a plan page those
 of ``GET /v1/plans/{id}`` (an integration key, only its owner's plans), the patient search
@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Final
 
-from service.trust.roles import (
+from service.roles import (
     CREATE_PLANS,
     LIST_PLANS,
     MANAGE_KEYS,

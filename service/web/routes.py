@@ -37,6 +37,7 @@ from service.render import html as html_render
 from service.render import pdf as pdf_render
 from service.render import plot
 from service.render.view import prescription
+from service.roles import ROLES
 from service.schemas import Plan, PlanContent, PlanRequest
 from service.schemas.checkup import CheckupOut
 from service.settings import Settings
@@ -45,7 +46,6 @@ from service.trust.auth import request_origin
 from service.trust.canonical import sha256_hex
 from service.trust.limits import WindowCounter
 from service.trust.refusals import client_address, record_refusal
-from service.trust.roles import ROLES
 from service.web import forms, sessions, summaries, views
 from service.web.access import Caller, FormDep, PageRefusal, page, visitor
 from service.web.pages import PREFIX, clear_session_cookie, render, set_session_cookie

@@ -21,9 +21,9 @@ from sqlalchemy.orm import Session
 
 from service.db.engine import WRITE
 from service.db.models import ApiKeyRow, WebSessionRow
+from service.roles import Role
 from service.trust.keys import KeyRecord
 from service.trust.principal import Principal
-from service.trust.roles import Role
 
 __all__ = ["COOKIE", "MAX_TOKEN_LENGTH", "SignedIn", "begin", "end", "find", "token_sha256"]
 

@@ -1,9 +1,13 @@
 """The roles of API keys, and the roles each kind of operation admits: written once, here.
 
-``integration`` (a hospital system) creates plans and revisions, and reads, lists by patient
-and reads the schedules of the plans of its owner's keys; ``clinician`` reads, lists and reads
-the schedules of every plan; both use the stateless kinematics. ``auditor`` reads the audit
-log; ``admin`` manages keys.
+``integration`` (a hospital system) creates plans and revisions, and reads, lists by patient,
+reads the schedules and check-ups of, and records check-ups of the plans of its owner's keys;
+``clinician`` does the same for every plan but create them through the API (it plans in the
+pages); both use the stateless kinematics. ``auditor`` reads the audit log; ``admin`` manages
+keys.
+
+A leaf: it imports nothing of the service, so the storage models, the schemas and the trust
+package may all name the roles without importing each other.
 """
 
 from __future__ import annotations
