@@ -21,8 +21,8 @@ Variables (the README's configuration table lists the same):
   production (docs/security.md)
 - ``GSFIXATOR_COOKIE_SECURE``: ``false`` lets a development server on plain HTTP set cookies
   without ``Secure``
-- ``GSFIXATOR_AUTH_FAILURES_PER_MINUTE``, ``GSFIXATOR_PLANS_PER_MINUTE``,
-  ``GSFIXATOR_MAX_UNCERTAINTY_WORK``: the limits of docs/security.md
+- ``GSFIXATOR_AUTH_FAILURES_PER_MINUTE``, ``GSFIXATOR_PLANS_PER_MINUTE``: the limits of
+  docs/security.md
 - ``GSFIXATOR_BODY_READ_TIMEOUT_S``, ``GSFIXATOR_KEEP_ALIVE_TIMEOUT_S``: slow clients
 - ``GSFIXATOR_PDF_CACHE_SIZE``: rendered prescriptions kept in memory
 
@@ -180,15 +180,6 @@ class Settings(BaseSettings):
         description=(
             "Plans and revisions (computed or previewed) one API key may ask for per minute; "
             "more are answered 429 until the minute ends."
-        ),
-    )
-    max_uncertainty_work: int = Field(
-        2_000_000,
-        ge=1_000,
-        le=1_000_000_000,
-        description=(
-            "Largest uncertainty_trials x correction.steps of one plan (each trial replans "
-            "every step); a plan asking more is refused 422 before any work is done."
         ),
     )
     body_read_timeout_s: float = Field(
