@@ -7,7 +7,7 @@ import logging
 import re
 import time
 import uuid
-from typing import Final
+from typing import Any, Final
 
 import anyio
 from starlette.datastructures import Headers, MutableHeaders
@@ -116,10 +116,6 @@ class AccessLogMiddleware:
             )
 
 
-class _BodyTooLarge(Exception):
-    pass
-
-
 class BodyLimitMiddleware:
     """Answer 413 (problem+json) to a request body over ``max_body_bytes``.
 
@@ -148,42 +144,63 @@ class BodyLimitMiddleware:
             return
 
         received = 0
-        exceeded = False
-        response_started = False
 
         async def counting_receive() -> Message:
-            nonlocal received, exceeded
+            nonlocal received
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > self.max_body_bytes:
-                    exceeded = True
-                    raise _BodyTooLarge
+                    raise _AbortedRead(body_too_large_problem(self.max_body_bytes))
             return message
 
-        async def guarded_send(message: Message) -> None:
-            nonlocal response_started
-            if exceeded:
-                return  # whatever the app answers to the aborted read, the answer is 413
-            if message["type"] == "http.response.start":
-                response_started = True
-            await send(message)
+        await _refusing_aborted_reads(self.app, scope, counting_receive, send)
 
+
+class _AbortedRead(Exception):
+    """A body read given up on by a middleware; ``problem`` is its answer."""
+
+    def __init__(self, problem: dict[str, Any], headers: dict[str, str] | None = None) -> None:
+        super().__init__(problem["detail"])
+        self.problem = problem
+        self.headers = headers or {}
+
+
+async def _refusing_aborted_reads(app: ASGIApp, scope: Scope, receive: Receive, send: Send) -> None:
+    """Run ``app`` reading through ``receive``, which may raise :class:`_AbortedRead`: then
+    whatever the app answers to the aborted read is dropped, and the read's problem is the
+    answer (unless the app had begun answering before)."""
+    aborted: _AbortedRead | None = None
+    response_started = False
+
+    async def guarded_receive() -> Message:
+        nonlocal aborted
         try:
-            await self.app(scope, counting_receive, guarded_send)
-        except _BodyTooLarge:
-            pass
-        if exceeded and not response_started:
-            await send_problem(
-                send,
-                body_too_large_problem(self.max_body_bytes),
-                instance=scope["path"],
-                request_id=request_id,
-            )
+            return await receive()
+        except _AbortedRead as exc:
+            aborted = exc
+            raise
 
+    async def guarded_send(message: Message) -> None:
+        nonlocal response_started
+        if aborted is not None:
+            return
+        if message["type"] == "http.response.start":
+            response_started = True
+        await send(message)
 
-class _BodyTimedOut(Exception):
-    pass
+    try:
+        await app(scope, guarded_receive, guarded_send)
+    except _AbortedRead:
+        pass
+    if aborted is not None and not response_started:
+        await send_problem(
+            send,
+            aborted.problem,
+            instance=scope["path"],
+            request_id=scope.get("state", {}).get("request_id"),
+            headers=aborted.headers,
+        )
 
 
 class BodyTimeoutMiddleware:
@@ -205,11 +222,9 @@ class BodyTimeoutMiddleware:
             return
         deadline: float | None = None
         complete = False
-        timed_out = False
-        response_started = False
 
         async def timed_receive() -> Message:
-            nonlocal deadline, complete, timed_out
+            nonlocal deadline, complete
             if complete:
                 return await receive()
             if deadline is None:
@@ -218,41 +233,24 @@ class BodyTimeoutMiddleware:
                 with anyio.fail_after(max(0.0, deadline - anyio.current_time())):
                     message = await receive()
             except TimeoutError:
-                timed_out = True
-                raise _BodyTimedOut from None
+                raise _AbortedRead(self._problem(), {"Connection": "close"}) from None
             if message["type"] != "http.request" or not message.get("more_body", False):
                 complete = True
             return message
 
-        async def guarded_send(message: Message) -> None:
-            nonlocal response_started
-            if timed_out:
-                return
-            if message["type"] == "http.response.start":
-                response_started = True
-            await send(message)
+        await _refusing_aborted_reads(self.app, scope, timed_receive, send)
 
-        try:
-            await self.app(scope, timed_receive, guarded_send)
-        except _BodyTimedOut:
-            pass
-        if timed_out and not response_started:
-            await send_problem(
-                send,
-                problem(
-                    408,
-                    code="body_timeout",
-                    title="The request body came too slowly",
-                    detail=(
-                        f"The request body did not arrive within {self.timeout_s:g} s; "
-                        "send it again, whole."
-                    ),
-                    values={"timeout_s": self.timeout_s},
-                ),
-                instance=scope["path"],
-                request_id=scope.get("state", {}).get("request_id"),
-                headers={"Connection": "close"},
-            )
+    def _problem(self) -> dict[str, Any]:
+        return problem(
+            408,
+            code="body_timeout",
+            title="The request body came too slowly",
+            detail=(
+                f"The request body did not arrive within {self.timeout_s:g} s; send it again, "
+                "whole."
+            ),
+            values={"timeout_s": self.timeout_s},
+        )
 
 
 #: Path prefixes whose answers carry patient data (or key text): no cache may keep them.

@@ -21,6 +21,8 @@ a connection that another thread of the same process holds idle, and
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Final
@@ -36,6 +38,7 @@ __all__ = [
     "WRITE",
     "Database",
     "create_engine",
+    "write_transaction",
 ]
 
 #: Execution option naming how an SQLite transaction begins.
@@ -46,6 +49,16 @@ WRITE: Final[dict[str, Any]] = {SQLITE_BEGIN_OPTION: "IMMEDIATE"}
 SQLITE_BUSY_TIMEOUT_MS: Final = 30_000
 
 _BEGIN_MODES: Final = frozenset({"DEFERRED", "IMMEDIATE", "EXCLUSIVE"})
+
+
+@contextmanager
+def write_transaction(session: Session) -> Iterator[Session]:
+    """A transaction of ``session`` that will write: begun with :data:`WRITE` (``BEGIN
+    IMMEDIATE`` on SQLite, so it holds the write lock from its start), committed when the
+    block ends, rolled back if it raises. Every write of the service goes through here."""
+    with session.begin():
+        session.connection(execution_options=WRITE)
+        yield session
 
 
 def create_engine(database_url: str, *, pool_size: int = 40) -> Engine:

@@ -25,7 +25,7 @@ from gsfixator_core.anatomy import (
 from gsfixator_core.checkups import StrutFinding, checkup_report, strut_findings
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.options import RevisionStart
-from service.db.engine import WRITE
+from service.db.engine import write_transaction
 from service.kinematics.inputs import core_frame
 from service.plans.checkup_repository import CheckupRepository
 from service.plans.planning import plan_measurements, strut_catalogue
@@ -198,8 +198,7 @@ def store_checkup(
     entry holds the SHA-256 of the stored report); the report's stored text.
 
     ``origin`` names the caller, whose key id the check-up is recorded as created by."""
-    with session.begin():
-        session.connection(execution_options=WRITE)
+    with write_transaction(session):
         text = CheckupRepository(session).insert(
             checkup, request_json=request_json, created_by=origin.api_key_id
         )

@@ -28,7 +28,7 @@ import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from service.db.engine import WRITE
+from service.db.engine import write_transaction
 from service.db.models import IdempotencyRow
 from service.problems import HTTPProblem
 
@@ -148,8 +148,7 @@ def begin(
     for _ in range(5):
         now = datetime.now(UTC)
         try:
-            with session.begin():
-                session.connection(execution_options=WRITE)
+            with write_transaction(session):
                 row = session.execute(
                     _CLAIM_OF, {"claim_api_key_id": api_key_id, "claim_key": key}
                 ).first()
@@ -211,8 +210,7 @@ def complete(session: Session, claim: Claim, plan_id: str) -> None:
 def release(session: Session, claim: Claim) -> None:
     """Give the key up after a failed request, so that it may be retried; never raises."""
     try:
-        with session.begin():
-            session.connection(execution_options=WRITE)
+        with write_transaction(session):
             session.execute(
                 sa.delete(IdempotencyRow).where(
                     _where(claim.api_key_id, claim.key),

@@ -3,7 +3,7 @@
 Every method runs its own short transaction, so a session is never left holding a read
 snapshot between calls, except :meth:`PlanRepository.insert`, which joins the caller's write
 transaction (the store's, which also appends the audit entry); :meth:`PlanRepository.add`
-begins with ``BEGIN IMMEDIATE`` on SQLite (:data:`service.db.engine.WRITE`).
+begins with ``BEGIN IMMEDIATE`` on SQLite (:func:`service.db.engine.write_transaction`).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import Any, Final, NamedTuple, cast
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
-from service.db.engine import WRITE
+from service.db.engine import write_transaction
 from service.db.models import ApiKeyRow, PlanRow
 
 __all__ = [
@@ -108,8 +108,7 @@ class PlanRepository:
         request_text = (
             request_json if request_json is not None else dump_document(plan_document["request"])
         )
-        with self._session.begin():
-            self._session.connection(execution_options=WRITE)
+        with write_transaction(self._session):
             self.insert(
                 _summary_of(plan_document),
                 plan_json=plan_text,

@@ -24,7 +24,7 @@ from datetime import UTC, datetime
 from sqlalchemy.orm import Session
 
 from service import __version__
-from service.db.engine import WRITE
+from service.db.engine import write_transaction
 from service.plans import idempotency
 from service.plans.repository import PlanRepository, PlanSummaryRow
 from service.schemas import Plan, PlanContent
@@ -69,8 +69,7 @@ def store(
     try:
         plan = stamped(compute(), parent)
         text = plan_text(plan)
-        with session.begin():
-            session.connection(execution_options=WRITE)
+        with write_transaction(session):
             PlanRepository(session).insert(
                 plan_columns(plan),
                 plan_json=text,

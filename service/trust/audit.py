@@ -31,7 +31,7 @@ import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
 from service import __version__
-from service.db.engine import SQLITE_BEGIN_OPTION, WRITE
+from service.db.engine import SQLITE_BEGIN_OPTION, write_transaction
 from service.db.models import AuditHeadRow, AuditRow
 from service.trust.canonical import canonical_json, sha256_hex
 
@@ -126,7 +126,7 @@ def _require_write_transaction(session: Session) -> None:
     begin = connection.get_execution_options().get(SQLITE_BEGIN_OPTION)
     if begin not in ("IMMEDIATE", "EXCLUSIVE"):
         raise RuntimeError(
-            "audit.append needs a write transaction (session.connection(execution_options=WRITE) "
+            "audit.append needs a write transaction (service.db.engine.write_transaction) "
             "first): a deferred one may fail to upgrade its lock"
         )
 
@@ -186,8 +186,7 @@ def record(
 
     Call it before sending what was read, so nothing is served unrecorded.
     """
-    with session.begin():
-        session.connection(execution_options=WRITE)
+    with write_transaction(session):
         return append(
             session,
             origin,

@@ -26,7 +26,7 @@ import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from service.db.engine import WRITE
+from service.db.engine import write_transaction
 from service.db.models import ApiKeyRow
 from service.roles import ROLES, Role
 from service.trust import audit
@@ -153,8 +153,7 @@ def create(
         owner = owner_id if owner_id is not None else key_id
         record = KeyRecord(key_id, name, role, datetime.now(UTC), None, owner)
         try:
-            with session.begin():
-                session.connection(execution_options=WRITE)
+            with write_transaction(session):
                 session.execute(
                     sa.insert(ApiKeyRow).values(
                         id=key_id,
@@ -236,8 +235,7 @@ def revoke(
 
     Revoking a revoked key changes nothing and records nothing. ``status`` is the HTTP
     status recorded (``None`` from the command line)."""
-    with session.begin():
-        session.connection(execution_options=WRITE)
+    with write_transaction(session):
         row = session.execute(sa.select(*_columns()).where(ApiKeyRow.id == key_id)).first()
         if row is None:
             return None

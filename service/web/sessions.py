@@ -19,7 +19,7 @@ from typing import Final, cast
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
-from service.db.engine import WRITE
+from service.db.engine import write_transaction
 from service.db.models import ApiKeyRow, WebSessionRow
 from service.roles import Role
 from service.trust.keys import KeyRecord
@@ -72,8 +72,7 @@ def begin(session: Session, key: KeyRecord, *, hours: int) -> tuple[str, datetim
     token = secrets.token_urlsafe(32)
     now = datetime.now(UTC)
     expires_at = now + timedelta(hours=hours)
-    with session.begin():
-        session.connection(execution_options=WRITE)
+    with write_transaction(session):
         session.execute(sa.delete(_SESSIONS).where(_SESSIONS.c.expires_at <= now))
         session.execute(
             sa.insert(_SESSIONS).values(
@@ -107,8 +106,7 @@ def end(session: Session, token: str) -> bool:
     """End the session of ``token`` (sign-out); whether there was one to end."""
     if not token or len(token) > MAX_TOKEN_LENGTH:
         return False
-    with session.begin():
-        session.connection(execution_options=WRITE)
+    with write_transaction(session):
         done = session.execute(
             sa.update(_SESSIONS)
             .where(
