@@ -894,7 +894,11 @@ def measure(args: argparse.Namespace, wanted: list[str], directory: Path) -> int
     integration = procs.create_key(url, "integration", cwd=directory, name="bench/load.py")
     clinician = procs.create_key(url, "clinician", cwd=directory, name="bench/load.py reader")
     server = procs.ServiceProcess(
-        url, log_path=directory / "server.log", workers=args.workers, GSFIXATOR_LOG_LEVEL="warning"
+        url,
+        log_path=directory / "server.log",
+        workers=args.workers,
+        GSFIXATOR_LOG_LEVEL="warning",
+        GSFIXATOR_PLANS_PER_MINUTE="1000000",  # measures throughput, not the per-key limit
     )
     with server:
         plan_ids = seed_plans(server, integration, 20, args.steps)

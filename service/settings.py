@@ -174,12 +174,12 @@ class Settings(BaseSettings):
         ),
     )
     plans_per_minute: int = Field(
-        30,
+        3000,
         ge=1,
-        le=100_000,
+        le=10_000_000,
         description=(
             "Plans and revisions (computed or previewed) one API key may ask for per minute; "
-            "more are answered 429 until the minute ends."
+            "more are answered 429 until the minute ends (none with GSFIXATOR_AUTH=off)."
         ),
     )
     body_read_timeout_s: float = Field(

@@ -54,11 +54,11 @@ def check_limits(request: PlanRequest, settings: Settings, parent: Plan | None =
         )
 
 
-def spend_plan_budget(budget: WindowCounter, caller: str) -> None:
-    """Count a plan (or revision, or preview) asked by ``caller`` (its API key id, or its
-    address with GSFIXATOR_AUTH=off): 429 past ``GSFIXATOR_PLANS_PER_MINUTE``, before any of
-    the work (planning is the costly request of this service)."""
-    if not budget.add(caller):
+def spend_plan_budget(budget: WindowCounter, key_id: str | None) -> None:
+    """Count a plan (or revision, or preview) asked with API key ``key_id``: 429 past
+    ``GSFIXATOR_PLANS_PER_MINUTE``, before any of the work (planning is the costly request of
+    this service). ``None`` (GSFIXATOR_AUTH=off, development) counts nothing."""
+    if key_id is not None and not budget.add(key_id):
         raise too_many_problem(
             f"This API key asked for more than {budget.limit} plans this minute.",
             budget.retry_after_s(),

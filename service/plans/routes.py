@@ -36,7 +36,6 @@ from service.trust import audit
 from service.trust.auth import request_origin, require_roles
 from service.trust.canonical import sha256_hex
 from service.trust.principal import Principal
-from service.trust.refusals import client_address
 
 __all__ = ["PlanId", "not_found", "router", "visible_record"]
 
@@ -90,7 +89,7 @@ def create_plan(
     idempotency_key: IdempotencyKey = None,
 ) -> Response:
     """Validate the request, compute the plan, store it (insert only) and return it."""
-    spend_plan_budget(request.app.state.plan_requests, _caller_name(request, principal))
+    spend_plan_budget(request.app.state.plan_requests, principal.key_id)
     stored = store.store(
         session,
         request_origin(request, principal),
@@ -139,7 +138,7 @@ def create_revision(
 
     The parent is never changed (plans are insert-only); it must be for the same patient.
     """
-    spend_plan_budget(request.app.state.plan_requests, _caller_name(request, principal))
+    spend_plan_budget(request.app.state.plan_requests, principal.key_id)
     origin = request_origin(request, principal)
     record = visible_record(principal, origin, session, plan_id, action="plan.revise")
     if record.summary.patient_ref != body.patient_ref:
@@ -333,12 +332,6 @@ def visible_record(
     if record is None:
         raise not_found(plan_id)
     return record
-
-
-def _caller_name(request: Request, principal: Principal) -> str:
-    """Whose budget of plans a request spends: its key's, or (GSFIXATOR_AUTH=off) its
-    address's."""
-    return principal.key_id or client_address(request.scope.get("client"))
 
 
 def _created(request: Request, stored: store.Stored) -> Response:

@@ -460,10 +460,7 @@ def _post_plan_form(
             return checked_plan_content(planner, checked, settings, parent, start=start)
 
         try:
-            spend_plan_budget(
-                request.app.state.plan_requests,
-                caller.principal.key_id or client_address(request.scope.get("client")),
-            )
+            spend_plan_budget(request.app.state.plan_requests, caller.principal.key_id)
             if not creating:
                 preview = store.stamped(compute(), parent)
             else:

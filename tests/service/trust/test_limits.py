@@ -17,6 +17,7 @@ from service.middleware import BodyTimeoutMiddleware
 from service.render import pdf as pdf_render
 from service.settings import Settings
 from service.trust.limits import WindowCounter
+from tests.service.conftest import KeyMaker, bearer
 from tests.service.fakes import example_request
 
 
@@ -32,16 +33,26 @@ def test_the_window_counter_allows_its_limit_per_name_and_window() -> None:
 
 
 def test_plans_past_the_keys_budget_are_refused_before_any_work(
-    make_client: Callable[..., TestClient], database_url: str, tmp_path: Path, fake_planner: Any
+    make_client: Callable[..., TestClient],
+    database_url: str,
+    tmp_path: Path,
+    fake_planner: Any,
+    make_key: KeyMaker,
 ) -> None:
-    settings = Settings(database_url=database_url, data_dir=tmp_path, plans_per_minute=2)
+    settings = Settings(database_url=database_url, data_dir=tmp_path, auth="on", plans_per_minute=2)
     client = make_client(settings)
-    answers = [client.post("/v1/plans", json=example_request()) for _ in range(3)]
+    key = bearer(make_key("integration"))
+    answers = [client.post("/v1/plans", json=example_request(), headers=key) for _ in range(3)]
     assert [a.status_code for a in answers] == [201, 201, 429]
     refused = answers[-1].json()
     assert refused["code"] == "too_many_requests" and "2 plans" in refused["detail"]
     assert int(answers[-1].headers["retry-after"]) >= 1
     assert len(fake_planner.calls) == 2  # the third was never planned
+    # another key has its own budget
+    other = client.post(
+        "/v1/plans", json=example_request(), headers=bearer(make_key("integration"))
+    )
+    assert other.status_code == 201
 
 
 async def _slow_sender(chunks: list[bytes], delay_s: float) -> Any:
