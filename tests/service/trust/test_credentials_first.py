@@ -19,10 +19,9 @@ import sqlalchemy as sa
 from fastapi.testclient import TestClient
 
 from service import body_checks
-from service.db.engine import Database
 from service.db.models import AuditRow
 from service.settings import Settings
-from service.trust import verification
+from service.trust import audit
 from service.trust.canonical import canonical_json, sha256_hex
 from tests.service.conftest import KeyMaker, bearer
 from tests.service.fakes import example_request
@@ -141,12 +140,12 @@ def test_bad_keys_are_limited_per_address_and_their_refusals_aggregated(
     entries = [e for e in _entries_after(database_url, before) if e.action == "plan.list"]
     assert sum(e.refusals for e in entries if e.status == 401) == 3
     assert sum(e.refusals for e in entries if e.status == 429) == 4
-    database = Database.connect(database_url, pool_size=1)
-    try:
-        with database.sessions() as session:
-            assert verification.verify(session).problem is None
-    finally:
-        database.dispose()
+    # each entry's hash covers its count (the database is shared: only these are checked)
+    for entry in _entries_after(database_url, before):
+        fields = dict(entry._mapping)
+        assert audit.entry_hash(fields) == entry.hash, entry.seq
+        if entry.refusals is not None:
+            assert audit.entry_hash({**fields, "refusals": entry.refusals + 1}) != entry.hash
 
 
 def test_the_log_cannot_confirm_a_patient_but_the_secret_can(
