@@ -2,8 +2,9 @@
 the check-ups it shows) is rendered once and served again from here.
 
 A :class:`RenderedCache` is a bounded LRU (``GSFIXATOR_PDF_CACHE_SIZE`` entries, per process)
-keyed by the plan id, the check-ups shown (their ids: recording one makes a new entry) and the
-form rendered. It lives in ``app.state``; it is safe to use from the worker threads.
+keyed by the plan id, the check-ups shown (their ids: recording one makes a new entry), what
+else the printed document shows (the newer revision that supersedes it, the part printed) and
+the form rendered. It lives in ``app.state``; it is safe to use from the worker threads.
 """
 
 from __future__ import annotations
@@ -16,12 +17,15 @@ from service.schemas.checkup import CheckupOut
 
 __all__ = ["RenderedCache", "rendered_key"]
 
-RenderedKey = tuple[str, str, tuple[str, ...]]
+RenderedKey = tuple[str, str, tuple[str, ...], tuple[str, ...]]
 
 
-def rendered_key(form: str, plan_id: str, checkups: Sequence[CheckupOut]) -> RenderedKey:
-    """The key of ``plan_id`` rendered as ``form`` (a media type) with ``checkups``."""
-    return (form, plan_id, tuple(checkup.id for checkup in checkups))
+def rendered_key(
+    form: str, plan_id: str, checkups: Sequence[CheckupOut], printing: tuple[str, ...] = ()
+) -> RenderedKey:
+    """The key of ``plan_id`` rendered as ``form`` (a media type) with ``checkups`` and the
+    ``printing`` choices that change the document (the revision superseding it, the part)."""
+    return (form, plan_id, tuple(checkup.id for checkup in checkups), printing)
 
 
 class RenderedCache:

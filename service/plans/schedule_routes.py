@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Annotated, Any, Final, Literal
 
 from fastapi import APIRouter, Depends, Query, Request, Response
@@ -19,11 +20,13 @@ from service.deps import SessionDep
 from service.plans import access
 from service.plans.negotiation import negotiate
 from service.plans.rendered import RenderedCache, rendered_key
+from service.plans.repository import PlanRepository
 from service.plans.routes import PlanId, visible_record
 from service.problems import HTTPProblem, Problem, problem_responses
 from service.render import csv as csv_render
 from service.render import html as html_render
 from service.render import pdf as pdf_render
+from service.render.parts import Part
 from service.roles import READ_SCHEDULES
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
@@ -52,6 +55,18 @@ Format = Annotated[
             "The media type to answer with, whatever `Accept` says: json (application/json), "
             "csv (text/csv), html (text/html) or pdf (application/pdf). Without it, `Accept` "
             "chooses."
+        )
+    ),
+]
+
+PartQuery = Annotated[
+    Part,
+    Query(
+        description=(
+            "Which part of the printed prescription (HTML and PDF): both (the default: the "
+            "patient's sheet, then the clinician's report from a new page), patient (the "
+            "patient's sheet alone, to hand over) or clinician (the clinician's report alone). "
+            "JSON and CSV ignore it."
         )
     ),
 ]
@@ -90,11 +105,20 @@ def _filename(plan_id: str, suffix: str) -> str:
     return f"plan-{safe}-{suffix}"
 
 
-def _json(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
+@dataclass(frozen=True)
+class Printing:
+    """How a printed format is rendered: the revision that supersedes the plan (read when
+    the plan is read: plans are never updated) and the part printed."""
+
+    superseded_by: int | None
+    part: Part
+
+
+def _json(plan: Plan, checkups: Sequence[CheckupOut], _: Printing) -> Response:
     return Response(PlanSchedule.from_plan(plan).model_dump_json(), media_type=JSON)
 
 
-def _csv(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
+def _csv(plan: Plan, checkups: Sequence[CheckupOut], _: Printing) -> Response:
     name = _filename(plan.id, "schedule.csv")
     return Response(
         csv_render.render_csv(plan),
@@ -103,20 +127,29 @@ def _csv(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
     )
 
 
-def _html(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
+def _html(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Response:
     return Response(
-        html_render.render_html(plan, checkups),
+        html_render.render_html(
+            plan, checkups, superseded_by=printing.superseded_by, part=printing.part
+        ),
         media_type=html_render.MEDIA_TYPE,
         headers={"Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY},
     )
 
 
-def _pdf(plan: Plan, checkups: Sequence[CheckupOut]) -> Response:
-    return _pdf_response(plan.id, pdf_render.render_pdf(plan, checkups))
+def _pdf(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Response:
+    return _pdf_response(plan.id, printing, _pdf_bytes(plan, checkups, printing))
 
 
-def _pdf_response(plan_id: str, pdf: bytes) -> Response:
-    name = _filename(plan_id, "prescription.pdf")
+def _pdf_bytes(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> bytes:
+    return pdf_render.render_pdf(
+        plan, checkups, superseded_by=printing.superseded_by, part=printing.part
+    )
+
+
+def _pdf_response(plan_id: str, printing: Printing, pdf: bytes) -> Response:
+    suffix = "prescription.pdf" if printing.part == "both" else f"{printing.part}.pdf"
+    name = _filename(plan_id, suffix)
     return Response(
         pdf,
         media_type=pdf_render.MEDIA_TYPE,
@@ -124,7 +157,8 @@ def _pdf_response(plan_id: str, pdf: bytes) -> Response:
     )
 
 
-_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut]], Response]]] = {
+#: Each format's renderer: the plan, its check-ups, and how it is printed.
+_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut], Printing], Response]]] = {
     JSON: _json,
     CSV: _csv,
     HTML: _html,
@@ -148,6 +182,7 @@ def get_schedule(
     plan_id: PlanId,
     session: SessionDep,
     format: Format = None,
+    part: PartQuery = "both",
 ) -> Response:
     """The stored plan's schedule, one row per step (step 0: the struts as set at mounting),
     with each strut's reading, change since the previous step and size, and the strut changes.
@@ -168,11 +203,16 @@ def get_schedule(
             "The schedule is available as " + ", ".join(OFFERED) + "; Accept names none of them.",
             title="Not acceptable",
         )
-    return _schedule_response(principal, request, plan_id, session, media_type)
+    return _schedule_response(principal, request, plan_id, session, media_type, part)
 
 
 def _schedule_response(
-    principal: Principal, request: Request, plan_id: str, session: Session, media_type: str
+    principal: Principal,
+    request: Request,
+    plan_id: str,
+    session: Session,
+    media_type: str,
+    part: Part = "both",
 ) -> Response:
     """The stored plan's schedule as ``media_type``, once the read is admitted and audited."""
     origin = request_origin(request, principal)
@@ -180,17 +220,26 @@ def _schedule_response(
     record = visible_record(principal, origin, session, plan_id, action="schedule.read")
     # Recorded before anything is served, so no schedule leaves unrecorded.
     audit.record(session, origin, action="schedule.read", plan_id=plan_id)
-    checkups = access.checkups_of(session, plan_id) if media_type in (HTML, PDF) else []
+    printed = media_type in (HTML, PDF)
+    checkups = access.checkups_of(session, plan_id) if printed else []
+    newer = PlanRepository(session).newest_revision_of(plan_id) if printed else None
+    printing = Printing(None if newer is None else newer.revision, part)
     if media_type == PDF:
-        # plans never change: the PDF of a plan with these check-ups is rendered once
+        # a stored plan never changes: its PDF, with these check-ups, this banner and this
+        # part, is rendered once
         cache: RenderedCache = request.app.state.rendered
-        pdf = cache.get_or_render(
-            rendered_key(PDF, plan_id, checkups),
-            lambda: pdf_render.render_pdf(Plan.model_validate_json(record.plan_json), checkups),
+        key = rendered_key(
+            PDF, plan_id, checkups, (str(printing.superseded_by), str(printing.part))
         )
-        response = _pdf_response(plan_id, pdf)
+        pdf = cache.get_or_render(
+            key,
+            lambda: _pdf_bytes(Plan.model_validate_json(record.plan_json), checkups, printing),
+        )
+        response = _pdf_response(plan_id, printing, pdf)
     else:
-        response = _RENDERERS[media_type](Plan.model_validate_json(record.plan_json), checkups)
+        response = _RENDERERS[media_type](
+            Plan.model_validate_json(record.plan_json), checkups, printing
+        )
     response.headers["Vary"] = "Accept"
     response.headers["X-Content-Type-Options"] = "nosniff"
     # Patient data: no shared cache may keep it.
@@ -237,10 +286,11 @@ def _fixed_route(suffix: str, operation_id: str, types: tuple[str, ...], what: s
         request: Request,
         plan_id: PlanId,
         session: SessionDep,
+        part: PartQuery = "both",
     ) -> Response:
         media_type = negotiate(request.headers.get("accept"), types) or types[0]
         rendered = PDF if media_type == OCTET_STREAM else media_type
-        response = _schedule_response(principal, request, plan_id, session, rendered)
+        response = _schedule_response(principal, request, plan_id, session, rendered, part)
         if media_type != rendered:
             response.headers["Content-Type"] = media_type
         return response

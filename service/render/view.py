@@ -165,8 +165,10 @@ def fmt_number(value: float) -> str:
 
 
 def fmt_fixed(value: float, decimals: int = 2) -> str:
-    """A diagnostic figure to ``decimals`` decimals (rounding errors, speeds)."""
-    return f"{value:.{decimals}f}"
+    """A diagnostic figure to ``decimals`` decimals (rounding errors, speeds); a value that
+    rounds to zero is unsigned (never ``-0.0``)."""
+    text = f"{value:.{decimals}f}"
+    return text.lstrip("-") if float(text) == 0 else text
 
 
 def ordinal(number: int) -> str:
@@ -324,6 +326,27 @@ class Prescription:
     checkups: tuple[str, ...] = ()
     schedule_facts: tuple[tuple[str, str], ...] = ()
     """The calendar's facts alone (the pages show the uncertainty in a section of its own)."""
+    superseded_by: int | None = None
+    """The revision that replaces this plan, as the reader found it when reading (plans are
+    never updated, so it is not part of the plan); ``None`` while none does."""
+
+    @property
+    def checkup_dates(self) -> str:
+        """The check-up visits in one line ("Check-ups: Mon 8 Mar 2027 (day 7), ..."), or
+        ``""`` for a plan without any."""
+        visits = [
+            f"{row.plain_date} (day {row.day})" if row.plain_date else f"day {row.day}"
+            for row in self.rows
+            if row.checkup
+        ]
+        return "Check-ups at the clinic: " + ", ".join(visits) + "." if visits else ""
+
+    @property
+    def superseded_banner(self) -> str:
+        """The warning every page of a superseded prescription carries (``""`` if current)."""
+        if self.superseded_by is None:
+            return ""
+        return f"Superseded by revision {self.superseded_by} - do not use"
 
     @property
     def running_header(self) -> str:
