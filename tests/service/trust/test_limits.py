@@ -103,9 +103,9 @@ def test_a_prescription_pdf_is_rendered_once_per_plan_and_checkups(
     rendered: list[str] = []
     real = pdf_render.render_pdf
 
-    def counted(plan: Any, checkups: Any = ()) -> bytes:
+    def counted(plan: Any, checkups: Any = (), **printing: Any) -> bytes:
         rendered.append(plan.id)
-        return real(plan, checkups)
+        return real(plan, checkups, **printing)
 
     monkeypatch.setattr(pdf_render, "render_pdf", counted)
     request = safe_request(patient_ref="MRN-PDF-CACHE", uncertainty_trials=0)
