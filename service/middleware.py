@@ -1,5 +1,5 @@
-"""Pure ASGI middleware (no ``BaseHTTPMiddleware``): request ids, the access log and the body
-size limit."""
+"""Pure ASGI middleware (no ``BaseHTTPMiddleware``): request ids, the access log, the body
+size limit and the body read timeout."""
 
 from __future__ import annotations
 
@@ -7,13 +7,14 @@ import logging
 import re
 import time
 import uuid
-from typing import Final
+from typing import Any, Final
 
+import anyio
 from starlette.datastructures import Headers, MutableHeaders
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from service.logging import REQUEST_ID
-from service.problems import REQUEST_ID_HEADER, body_too_large_problem, send_problem
+from service.logging import CLIENT_REQUEST_ID, REQUEST_ID
+from service.problems import REQUEST_ID_HEADER, body_too_large_problem, problem, send_problem
 
 access_logger = logging.getLogger("service.access")
 
@@ -22,10 +23,14 @@ _PROBES: Final = frozenset({"/livez", "/readyz"})
 
 
 class RequestIdMiddleware:
-    """Echo a well-formed ``X-Request-ID`` (or make one, a UUID4 hex) on every response.
+    """Give every request an id drawn by the server (a UUID4 hex), sent back as
+    ``X-Request-ID``.
 
-    The id is kept in ``request.state.request_id`` for problem bodies and in
+    The id is kept in ``request.state.request_id`` for problem bodies and the audit log, and in
     :data:`service.logging.REQUEST_ID` for every log line written while the request is served.
+    A well-formed ``X-Request-ID`` the client sent is kept beside it
+    (``request.state.client_request_id``, the audit entry's ``client_request_id``), never in
+    its place: two clients may send one id, and the audit log must tell their requests apart.
     """
 
     def __init__(self, app: ASGIApp) -> None:
@@ -36,8 +41,11 @@ class RequestIdMiddleware:
             await self.app(scope, receive, send)
             return
         given = Headers(scope=scope).get(REQUEST_ID_HEADER)
-        request_id = given if given and _VALID_REQUEST_ID.match(given) else uuid.uuid4().hex
-        scope.setdefault("state", {})["request_id"] = request_id
+        request_id = uuid.uuid4().hex
+        state = scope.setdefault("state", {})
+        state["request_id"] = request_id
+        client_request_id = given if given and _VALID_REQUEST_ID.match(given) else None
+        state["client_request_id"] = client_request_id
 
         async def send_with_id(message: Message) -> None:
             if message["type"] == "http.response.start":
@@ -47,9 +55,11 @@ class RequestIdMiddleware:
             await send(message)
 
         token = REQUEST_ID.set(request_id)
+        client_token = CLIENT_REQUEST_ID.set(client_request_id)
         try:
             await self.app(scope, receive, send_with_id)
         finally:
+            CLIENT_REQUEST_ID.reset(client_token)
             REQUEST_ID.reset(token)
 
 
@@ -106,10 +116,6 @@ class AccessLogMiddleware:
             )
 
 
-class _BodyTooLarge(Exception):
-    pass
-
-
 class BodyLimitMiddleware:
     """Answer 413 (problem+json) to a request body over ``max_body_bytes``.
 
@@ -138,35 +144,158 @@ class BodyLimitMiddleware:
             return
 
         received = 0
-        exceeded = False
-        response_started = False
 
         async def counting_receive() -> Message:
-            nonlocal received, exceeded
+            nonlocal received
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
                 if received > self.max_body_bytes:
-                    exceeded = True
-                    raise _BodyTooLarge
+                    raise _AbortedRead(body_too_large_problem(self.max_body_bytes))
             return message
 
-        async def guarded_send(message: Message) -> None:
-            nonlocal response_started
-            if exceeded:
-                return  # whatever the app answers to the aborted read, the answer is 413
+        await _refusing_aborted_reads(self.app, scope, counting_receive, send)
+
+
+class _AbortedRead(Exception):
+    """A body read given up on by a middleware; ``problem`` is its answer."""
+
+    def __init__(self, problem: dict[str, Any], headers: dict[str, str] | None = None) -> None:
+        super().__init__(problem["detail"])
+        self.problem = problem
+        self.headers = headers or {}
+
+
+async def _refusing_aborted_reads(app: ASGIApp, scope: Scope, receive: Receive, send: Send) -> None:
+    """Run ``app`` reading through ``receive``, which may raise :class:`_AbortedRead`: then
+    whatever the app answers to the aborted read is dropped, and the read's problem is the
+    answer (unless the app had begun answering before)."""
+    aborted: _AbortedRead | None = None
+    response_started = False
+
+    async def guarded_receive() -> Message:
+        nonlocal aborted
+        try:
+            return await receive()
+        except _AbortedRead as exc:
+            aborted = exc
+            raise
+
+    async def guarded_send(message: Message) -> None:
+        nonlocal response_started
+        if aborted is not None:
+            return
+        if message["type"] == "http.response.start":
+            response_started = True
+        await send(message)
+
+    try:
+        await app(scope, guarded_receive, guarded_send)
+    except _AbortedRead:
+        pass
+    if aborted is not None and not response_started:
+        await send_problem(
+            send,
+            aborted.problem,
+            instance=scope["path"],
+            request_id=scope.get("state", {}).get("request_id"),
+            headers=aborted.headers,
+        )
+
+
+class BodyTimeoutMiddleware:
+    """Answer 408 (problem+json) to a request whose body takes longer than ``timeout_s`` to
+    arrive: uvicorn's h11 protocol has no read timeout of its own, so a client sending a byte
+    a minute would hold a connection and a request slot for ever.
+
+    Only the body's arrival is timed (from the first read of it to its last part); waiting for
+    a disconnect after the body, as streaming responses do, is not.
+    """
+
+    def __init__(self, app: ASGIApp, *, timeout_s: float) -> None:
+        self.app = app
+        self.timeout_s = timeout_s
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        deadline: float | None = None
+        complete = False
+
+        async def timed_receive() -> Message:
+            nonlocal deadline, complete
+            if complete:
+                return await receive()
+            if deadline is None:
+                deadline = anyio.current_time() + self.timeout_s
+            try:
+                with anyio.fail_after(max(0.0, deadline - anyio.current_time())):
+                    message = await receive()
+            except TimeoutError:
+                raise _AbortedRead(self._problem(), {"Connection": "close"}) from None
+            if message["type"] != "http.request" or not message.get("more_body", False):
+                complete = True
+            return message
+
+        await _refusing_aborted_reads(self.app, scope, timed_receive, send)
+
+    def _problem(self) -> dict[str, Any]:
+        return problem(
+            408,
+            code="body_timeout",
+            title="The request body came too slowly",
+            detail=(
+                f"The request body did not arrive within {self.timeout_s:g} s; send it again, "
+                "whole."
+            ),
+            values={"timeout_s": self.timeout_s},
+        )
+
+
+#: Path prefixes whose answers carry patient data (or key text): no cache may keep them.
+_NO_STORE_PREFIXES: Final = ("/v1/", "/app/")
+#: Except the pages' own static files (stylesheet, scripts), which are the same for everyone.
+_CACHEABLE_PREFIXES: Final = ("/app/static/",)
+_FRAME_ANCESTORS: Final = "frame-ancestors 'none'"
+
+
+class SecurityHeadersMiddleware:
+    """The headers every answer of its kind carries, whichever route (or refusal) made it:
+
+    - ``X-Content-Type-Options: nosniff`` on every answer;
+    - ``Cache-Control: private, no-store`` on every answer of ``/v1/`` and ``/app/`` (patient
+      data, plans, check-ups, audit entries, key text) but the pages' static files;
+    - on every HTML answer, ``X-Frame-Options: DENY`` and ``frame-ancestors 'none'`` in its
+      ``Content-Security-Policy`` (added to the page's own policy), so that no other site can
+      frame a page or a printable prescription to trick a click.
+
+    A header a route set itself is kept.
+    """
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        path = str(scope.get("path", ""))
+        no_store = path.startswith(_NO_STORE_PREFIXES) and not path.startswith(_CACHEABLE_PREFIXES)
+
+        async def send_with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":
-                response_started = True
+                headers = MutableHeaders(scope=message)
+                headers.setdefault("X-Content-Type-Options", "nosniff")
+                if no_store:
+                    headers.setdefault("Cache-Control", "private, no-store")
+                if headers.get("content-type", "").lower().startswith("text/html"):
+                    headers.setdefault("X-Frame-Options", "DENY")
+                    policy = headers.get("content-security-policy")
+                    if policy is None:
+                        headers["Content-Security-Policy"] = _FRAME_ANCESTORS
+                    elif "frame-ancestors" not in policy:
+                        headers["Content-Security-Policy"] = f"{policy}; {_FRAME_ANCESTORS}"
             await send(message)
 
-        try:
-            await self.app(scope, counting_receive, guarded_send)
-        except _BodyTooLarge:
-            pass
-        if exceeded and not response_started:
-            await send_problem(
-                send,
-                body_too_large_problem(self.max_body_bytes),
-                instance=scope["path"],
-                request_id=request_id,
-            )
+        await self.app(scope, receive, send_with_headers)

@@ -478,11 +478,12 @@ def _on_unexpected(request: Request, exc: Exception) -> ProblemResponse:
     # The route's template, never the raw path: a client may put anything in a path.
     template = getattr(request.scope.get("route"), "path", None) or "(unmatched)"
     logger.error(
-        "unhandled %s on %s %s (request_id=%s)",
+        "unhandled %s on %s %s (request_id=%s, client_request_id=%s)",
         type(exc).__name__,
         request.method,
         template,
         request_id,
+        getattr(request.state, "client_request_id", None),
         exc_info=exc,
         extra={"request_id": request_id},
     )
@@ -541,6 +542,10 @@ _DESCRIPTIONS: Final = {
     422: (
         "Invalid input (the errors name each field), a correction the model refuses, or an "
         "Idempotency-Key already used for another request."
+    ),
+    429: (
+        "Too many plans asked with this API key this minute (GSFIXATOR_PLANS_PER_MINUTE), or "
+        "too many invalid keys from this address; retry after Retry-After."
     ),
     500: "Unexpected failure (logged with the request id).",
     503: "The database is unreachable, overloaded or not migrated; retry after Retry-After.",

@@ -31,9 +31,9 @@ from service import __version__
 from service import logging as service_logging
 from service.body_checks import BodyProblem, parse_json
 from service.problems import fixator_problem, internal_problem, validation_problem
+from service.roles import ROLES
 from service.schemas import PlanDraft, plan_request
 from service.settings import Settings, check_production_catalogue
-from service.trust.roles import ROLES
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILURE", "main", "plan_from_bytes"]
 
@@ -119,6 +119,12 @@ def _parser() -> argparse.ArgumentParser:
         "the last line); the old key stays valid until revoked",
     )
     rotate.add_argument("key_id", help="the key's id (as `keys list` shows it)")
+    rotate.add_argument(
+        "--even-if-revoked",
+        action="store_true",
+        help="rotate a revoked key too (an owner's plans reached again after an emergency "
+        "revocation; the API and the pages refuse it)",
+    )
     revoke = key_commands.add_parser("revoke", help="revoke a key, at once and for good")
     revoke.add_argument("key_id", help="the key's id (as `keys list` shows it)")
     audit = commands.add_parser("audit", help="check the audit log")
@@ -202,6 +208,11 @@ def _serve(host: str, port: int, workers: int, settings: Settings) -> int:
         workers=workers,
         log_config=None,  # service.logging configured the handlers (JSON in production)
         access_log=False,  # its lines hold raw paths and queries; service.access replaces it
+        # idle connections are closed; a body sent too slowly is answered 408 by the app
+        # (service.middleware.BodyTimeoutMiddleware: h11 itself has no read timeout)
+        timeout_keep_alive=settings.keep_alive_timeout_s,
+        # headers sent too slowly: at most this many bytes buffered before they end
+        h11_max_incomplete_event_size=16 * 1024,
     )
     return 0
 

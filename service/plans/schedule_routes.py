@@ -28,12 +28,12 @@ from service.prescriptions import (
 )
 from service.problems import HTTPProblem, Problem, problem_responses
 from service.render.parts import Part
+from service.roles import READ_SCHEDULES
 from service.schemas import Plan
 from service.schemas.schedule import PlanSchedule
 from service.trust import audit
 from service.trust.auth import request_origin, require_roles
 from service.trust.principal import Principal
-from service.trust.roles import READ_SCHEDULES
 
 __all__ = ["OFFERED", "router"]
 
@@ -154,6 +154,7 @@ def _schedule_response(
         plan_checkups(session, plan_id, media_type),
         media_type,
         plan_printing(session, plan_id, media_type, part),
+        request.app.state.rendered,
     )
     response.headers["Vary"] = "Accept"
     return response

@@ -12,8 +12,9 @@ from typing import Final
 from fastapi import Response
 from sqlalchemy.orm import Session
 
-from service.plans.checkup_repository import CheckupRepository
+from service.plans import access
 from service.plans.repository import PlanRepository
+from service.prescriptions.cache import RenderedCache, rendered_key
 from service.render import csv as csv_render
 from service.render import html as html_render
 from service.render import pdf as pdf_render
@@ -81,12 +82,20 @@ def _html(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Res
 
 
 def _pdf(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Response:
+    return _pdf_response(plan.id, printing, _pdf_bytes(plan, checkups, printing))
+
+
+def _pdf_bytes(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> bytes:
+    return pdf_render.render_pdf(
+        plan, checkups, superseded_by=printing.superseded_by, part=printing.part
+    )
+
+
+def _pdf_response(plan_id: str, printing: Printing, pdf: bytes) -> Response:
     suffix = "prescription.pdf" if printing.part == "both" else f"{printing.part}.pdf"
-    name = _filename(plan.id, suffix)
+    name = _filename(plan_id, suffix)
     return Response(
-        pdf_render.render_pdf(
-            plan, checkups, superseded_by=printing.superseded_by, part=printing.part
-        ),
+        pdf,
         media_type=pdf_render.MEDIA_TYPE,
         headers={"Content-Disposition": f'inline; filename="{name}"'},
     )
@@ -106,7 +115,7 @@ def plan_checkups(session: Session, plan_id: str, media_type: str) -> list[Check
     list them; JSON and CSV are the schedule alone), oldest first."""
     if media_type not in (HTML, PDF):
         return []
-    return CheckupRepository(session).of_plan(plan_id)
+    return access.checkups_of(session, plan_id)
 
 
 def plan_printing(session: Session, plan_id: str, media_type: str, part: Part) -> Printing:
@@ -119,14 +128,24 @@ def plan_printing(session: Session, plan_id: str, media_type: str, part: Part) -
 
 
 def prescription_response(
-    plan: Plan, checkups: Sequence[CheckupOut], media_type: str, printing: Printing
+    plan: Plan,
+    checkups: Sequence[CheckupOut],
+    media_type: str,
+    printing: Printing,
+    cache: RenderedCache,
 ) -> Response:
     """``plan``'s prescription as ``media_type`` (one of :data:`FORMATS`' values), with
     ``checkups``, printed as ``printing`` says: patient data, so no shared cache may keep it
-    and no browser may sniff it.
+    and no browser may sniff it. A PDF is rendered once into ``cache`` (a stored plan never
+    changes; its key holds the check-ups shown, the banner and the part).
 
     ``plan`` is one the caller may read (the route has authorised and audited the read)."""
-    response = _RENDERERS[media_type](plan, checkups, printing)
+    if media_type == PDF:
+        key = rendered_key(PDF, plan.id, checkups, (str(printing.superseded_by), printing.part))
+        pdf = cache.get_or_render(key, lambda: _pdf_bytes(plan, checkups, printing))
+        response = _pdf_response(plan.id, printing, pdf)
+    else:
+        response = _RENDERERS[media_type](plan, checkups, printing)
     response.headers["X-Content-Type-Options"] = "nosniff"
     response.headers["Cache-Control"] = "private, no-store"
     return response

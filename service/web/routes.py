@@ -25,11 +25,11 @@ from sqlalchemy.orm import Session
 from gsfixator_core.errors import FixatorError
 from service.db.models import AuditHeadRow
 from service.deps import SessionDep, SettingsDep
-from service.plans import store
-from service.plans.checkup_repository import CheckupRepository
+from service.plans import access, store
 from service.plans.checkups import checkup_revision_start, revision_request
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
+from service.plans.limits import spend_plan_budget
 from service.plans.planning import Planner, checked_plan_content, strut_catalogue
 from service.plans.repository import PlanRepository
 from service.prescriptions import HTML, PDF, plan_checkups, plan_printing, prescription_response
@@ -37,13 +37,15 @@ from service.problems import HTTPProblem
 from service.render import plot
 from service.render.parts import Part
 from service.render.view import prescription
+from service.roles import ROLES
 from service.schemas import Plan, PlanContent, PlanRequest
 from service.schemas.checkup import CheckupOut
 from service.settings import Settings
 from service.trust import audit, keys
 from service.trust.auth import request_origin
 from service.trust.canonical import sha256_hex
-from service.trust.roles import ROLES
+from service.trust.limits import WindowCounter
+from service.trust.refusals import client_address, record_refusal
 from service.web import forms, sessions, summaries, views
 from service.web.access import Caller, FormDep, PageRefusal, page, visitor
 from service.web.pages import PREFIX, clear_session_cookie, render, set_session_cookie
@@ -65,7 +67,6 @@ router = APIRouter(prefix=PREFIX, include_in_schema=False)
 TIMELINE_LIMIT: Final = 100
 #: Audit entries per page.
 AUDIT_PAGE_SIZE: Final = 50
-_PLAN_ID: Final = re.compile(r"^[!-~]{1,64}$")
 _KEY_ID: Final = re.compile(r"^[0-9a-f]{12}$")
 _IDEMPOTENCY: Final = re.compile(KEY_PATTERN)
 #: The API's patient_ref (:data:`service.schemas.plan.PatientRef`).
@@ -145,7 +146,7 @@ def home(
         if not ref or len(ref) > 128 or not _PATIENT.match(ref):
             context["error"] = "A patient reference is 1-128 printable characters."
         else:
-            rows, _ = repository.list(ref, limit=TIMELINE_LIMIT)
+            rows, _ = access.plans_of_patient(caller.principal, session, ref, limit=TIMELINE_LIMIT)
             plans = []
             for row in rows:
                 text = repository.get_json(row.id)
@@ -169,13 +170,32 @@ def sign_in(
     target = _safe_next(form.get("next"))
     if settings.auth == "off":
         return _redirect(target)
+    failures: WindowCounter = request.app.state.auth_failures
+    client = client_address(request.scope.get("client"))
+    if failures.reached(client):
+        wait_s = failures.retry_after_s()
+        _refused_sign_in(request, client, 429)
+        return render(
+            request,
+            "sign_in.html.j2",
+            caller,
+            {
+                "next": target,
+                "error": f"Too many failed sign-ins from this computer: wait {wait_s} s, then "
+                "sign in again.",
+                "signed_out": False,
+            },
+            status=429,
+            headers={"Retry-After": str(wait_s)},
+        )
     text = form.get("api_key", "").strip()
     record, matches = keys.authenticate(session, text) if text else (None, False)
     if record is not None:
         request.state.audit.key_id = record.id
         request.state.key_id = record.id
     if record is None or not matches or record.revoked_at is not None:
-        audit.record(session, request_origin(request), action="web.sign_in", status=401)
+        failures.add(client)
+        _refused_sign_in(request, client, 401)
         error = (
             "This API key was revoked."
             if record is not None and matches
@@ -194,6 +214,18 @@ def sign_in(
     response = _redirect(target)
     set_session_cookie(response, token, expires_at, settings)
     return response
+
+
+def _refused_sign_in(request: Request, client: str, status: int) -> None:
+    """Record a refused sign-in (aggregated per client address, as the API's bad keys)."""
+    record_refusal(
+        request.app.state.database,
+        request.app.state.refusals,
+        client,
+        request_origin(request),
+        action="web.sign_in",
+        status=status,
+    )
 
 
 @router.post("/sign-out", name="web_sign_out")
@@ -223,21 +255,9 @@ def visible_plan(
 ) -> tuple[Plan, str]:
     """The plan and its stored text, if it exists and the caller may read it; else a 404
     (the same either way, as in the API; a plan hidden from its caller is recorded)."""
-    if not _PLAN_ID.match(plan_id):
-        raise _not_found(plan_id)
-    record = PlanRepository(session).get_record(plan_id)
+    origin = request_origin(request, caller.principal)
+    record = access.plan_for(caller.principal, session, plan_id, origin=origin, action=action)
     if record is None:
-        raise _not_found(plan_id)
-    if not caller.principal.may_read(
-        record.created_by, lambda key_id: keys.owner_of(session, key_id)
-    ):
-        audit.record(
-            session,
-            request_origin(request, caller.principal),
-            action=action,
-            status=404,
-            plan_id=plan_id,
-        )
         raise _not_found(plan_id)
     return Plan.model_validate_json(record.plan_json), record.plan_json
 
@@ -326,7 +346,7 @@ def _listed_checkups(
 ) -> list[CheckupOut]:
     """The plan's check-ups in the order recorded; a page that shows some records their
     listing as ``GET /v1/plans/{id}/checkups`` does (``checkup.list``)."""
-    checkups = CheckupRepository(session).of_plan(plan_id)
+    checkups = access.checkups_of(session, plan_id)
     if checkups:
         audit.record(
             session,
@@ -337,14 +357,11 @@ def _listed_checkups(
     return checkups
 
 
-_CHECKUP_ID: Final = re.compile(r"^[!-~]{1,64}$")
-
-
 def plan_checkup(session: Session, plan_id: str, checkup_id: str) -> CheckupOut:
     """The check-up ``checkup_id`` of the plan ``plan_id`` (already found visible); a 404 page
     if the plan has no such check-up (as the API's ``checkup_not_found``)."""
-    found = CheckupRepository(session).get(checkup_id) if _CHECKUP_ID.match(checkup_id) else None
-    if found is None or found.plan_id != plan_id:
+    found = access.checkup_of(session, plan_id, checkup_id)
+    if found is None:
         raise PageRefusal(
             404, "No such check-up", "This plan has no check-up with this id.", record=False
         )
@@ -467,6 +484,7 @@ def _post_plan_form(
             return checked_plan_content(planner, checked, settings, parent, start=start)
 
         try:
+            spend_plan_budget(request.app.state.plan_requests, caller.principal.key_id)
             if not creating:
                 preview = store.stamped(compute(), parent)
             else:
@@ -484,7 +502,9 @@ def _post_plan_form(
         except FixatorError as exc:
             errors = forms.fixator_errors(exc)
         except HTTPProblem as exc:
-            if exc.body.get("code") == "idempotency_key_in_flight":
+            if exc.body.get("code") == "too_many_requests":
+                detail = str(exc.body["detail"])
+            elif exc.body.get("code") == "idempotency_key_in_flight":
                 detail = "This plan is still being computed: reload the page in a moment."
             elif exc.body.get("code") == "idempotency_key_reused":
                 detail = (
@@ -566,7 +586,11 @@ def prescription_pdf(
     both)."""
     plan = _prescription_plan(request, caller, session, plan_id)
     return prescription_response(
-        plan, plan_checkups(session, plan_id, PDF), PDF, plan_printing(session, plan_id, PDF, part)
+        plan,
+        plan_checkups(session, plan_id, PDF),
+        PDF,
+        plan_printing(session, plan_id, PDF, part),
+        request.app.state.rendered,
     )
 
 
@@ -586,6 +610,7 @@ def prescription_html(
         plan_checkups(session, plan_id, HTML),
         HTML,
         plan_printing(session, plan_id, HTML, part),
+        request.app.state.rendered,
     )
 
 
@@ -628,7 +653,8 @@ def _keys_page(
         "keys": keys.list_keys(session),
         "new_key": new_key,
         "error": error,
-        "roles": ROLES,
+        # not "roles": that is the templates' global of who may use what (base.html.j2)
+        "key_roles": ROLES,
     }
     return render(request, "keys.html.j2", caller, context, status=status)
 
@@ -677,11 +703,20 @@ def revoke_key(request: Request, caller: KeyRevoker, key_id: str, session: Sessi
 @router.post("/keys/{key_id}/rotate", name="web_rotate_key")
 def rotate_key(request: Request, caller: KeyRotator, key_id: str, session: SessionDep) -> Response:
     """A successor of a key (same role, name and plans), shown once."""
-    new = (
-        keys.rotate(session, key_id, origin=request_origin(request, caller.principal), status=200)
-        if _KEY_ID.match(key_id)
-        else None
-    )
+    try:
+        new = (
+            keys.rotate(
+                session, key_id, origin=request_origin(request, caller.principal), status=200
+            )
+            if _KEY_ID.match(key_id)
+            else None
+        )
+    except keys.RevokedKeyError:
+        error = (
+            f"Key {key_id} is revoked, so it gets no successor (the successor would read its "
+            "owner's plans). Rotate a key before revoking it, or create a new key."
+        )
+        return _keys_page(request, caller, session, error=error, status=409)
     if new is None:
         return _keys_page(request, caller, session, error="There is no such key.", status=404)
     return _keys_page(request, caller, session, new_key=new)
