@@ -306,8 +306,10 @@ def bench_forward(args: argparse.Namespace) -> None:
     fd, an = FsolveBaseline(frame, False), FsolveBaseline(frame, True)
     print("\ndirect kinematics, us a pose: median (min) of the repeats; the same poses and")
     print("guesses for every solver; worst joint error of ours against the true poses")
-    print("| poses | solve_pose (loop) | solve_poses (batch) | fsolve finite-diff | "
-          "fsolve analytic | fsolve / solve_pose | worst error mm |")
+    print(
+        "| poses | solve_pose (loop) | solve_poses (batch) | fsolve finite-diff | "
+        "fsolve analytic | fsolve / solve_pose | worst error mm |"
+    )
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for n in (1, 30, 1000):
         sl = slice(0, n)

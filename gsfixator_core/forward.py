@@ -17,9 +17,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gsfixator_core import kernels
 from gsfixator_core.errors import UnreachableLengthsError
 from gsfixator_core.frame import Frame
-from gsfixator_core.rotation import FloatArray, cross, exp_so3, exp_so3_one
+from gsfixator_core.kernels import poses_of
+from gsfixator_core.rotation import FloatArray
 
 __all__ = [
     "MAX_ITERATIONS",
@@ -59,16 +61,6 @@ class Poses:
     iterations: np.ndarray
 
 
-def _jacobian_of(arm: FloatArray, v: FloatArray, length: FloatArray) -> FloatArray:
-    """The Jacobian of :func:`jacobian` from the arms, strut vectors and lengths at a pose
-    (:meth:`Frame.struts`)."""
-    n = v / length[..., None]
-    out = np.empty(n.shape[:-1] + (6,))
-    out[..., :3] = n
-    out[..., 3:] = cross(arm, n)
-    return out
-
-
 def jacobian(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
     """Derivative of the six strut lengths by ``(p, w)``, shape (..., 6, 6).
 
@@ -84,7 +76,9 @@ def jacobian(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> Float
     rotation : array_like, shape (..., 3, 3)
         ``[e_u e_v e_w]``.
     """
-    return _jacobian_of(*frame.struts(position_mm, rotation))
+    p, r, batch = poses_of(position_mm, rotation)
+    j = kernels.jacobians(p, r, frame.strut_proximal_mm, frame.strut_distal_mm)
+    return j.reshape(batch + j.shape[1:])
 
 
 def dimensionless_jacobian(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
@@ -96,14 +90,10 @@ def dimensionless_jacobian(frame: Frame, position_mm: ArrayLike, rotation: Array
 
 
 def condition_numbers_of(j: FloatArray) -> FloatArray:
-    """2-norm condition numbers of (dimensionless) Jacobians, shape (...)."""
-    # Eigenvalues of J^T J are the squared singular values; batched eigvalsh is several times
-    # faster than batched svd on 6x6 matrices and exact enough for condition numbers < 1e6.
-    ev = np.linalg.eigvalsh(np.swapaxes(j, -1, -2) @ j)
-    lo, hi = ev[..., 0], ev[..., -1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        cond = np.sqrt(hi / lo)
-    return np.asarray(np.where(lo > hi * 1e-24, cond, np.inf), dtype=np.float64)
+    """2-norm condition numbers of (dimensionless) Jacobians (..., 6, 6), shape (...)
+    (:func:`gsfixator_core.kernels.condition_numbers`)."""
+    flat = kernels.plain(j, j.shape).reshape((-1,) + j.shape[-2:])
+    return kernels.condition_numbers(flat).reshape(j.shape[:-2])
 
 
 def condition_number(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
@@ -121,61 +111,6 @@ def jacobian_determinant(frame: Frame, position_mm: ArrayLike, rotation: ArrayLi
     singularity (NOTES.md, "Where the paper's premise fails")."""
     j = dimensionless_jacobian(frame, position_mm, rotation)
     return np.asarray(np.linalg.det(j), dtype=np.float64)
-
-
-def _newton_steps(j: FloatArray, residual: FloatArray) -> FloatArray:
-    """Newton steps ``-J^-1 r`` of a batch, shape (..., 6)."""
-    try:
-        step: FloatArray = np.asarray(
-            -np.linalg.solve(j, residual[..., None])[..., 0], dtype=np.float64
-        )
-        return step
-    except np.linalg.LinAlgError:
-        # One singular system in the batch: least squares for all keeps the others exact.
-        ls: FloatArray = -np.einsum("...ij,...j->...i", np.linalg.pinv(j), residual)
-        return ls
-
-
-def _solve_one(
-    frame: Frame,
-    target: FloatArray,
-    p: FloatArray,
-    r: FloatArray,
-    polish_mm: float,
-    max_iterations: int,
-) -> tuple[FloatArray, FloatArray, int, float]:
-    """The same damped Newton as ``solve_poses`` for one pose, without the batch bookkeeping
-    (which costs more than the arithmetic when there is one pose)."""
-    arm, v, length = frame.struts(p, r)
-    res = length - target
-    err = float(np.abs(res).max())
-    iterations = 0
-    j = np.empty((6, 6))
-    while err >= polish_mm and iterations < max_iterations:
-        if length.min() <= 0.0:
-            break  # a strut of zero length has no direction: no step is defined from here
-        n = v / length[:, None]
-        j[:, :3] = n
-        j[:, 3:] = cross(arm, n)
-        try:
-            step = np.linalg.solve(j, -res)
-        except np.linalg.LinAlgError:
-            step = -np.linalg.pinv(j) @ res
-        scale = 1.0
-        for _halving in range(12):
-            pn = p + scale * step[:3]
-            rn = exp_so3_one(scale * step[3:]) @ r
-            armn, vn, ln = frame.struts(pn, rn)
-            resn = ln - target
-            errn = float(np.abs(resn).max())
-            if errn < err:
-                break
-            scale /= 2.0
-        else:
-            break  # rounding floor: no step lowers the residual any more
-        p, r, arm, v, length, res, err = pn, rn, armn, vn, ln, resn, errn
-        iterations += 1
-    return p, r, iterations, err
 
 
 def solve_poses(
@@ -212,85 +147,17 @@ def solve_poses(
         When Newton does not reach the tolerance for some length set (lengths no pose
         satisfies, or a start too far from any pose).
     """
-    target = np.atleast_2d(np.asarray(lengths_mm, dtype=np.float64))
-    p = np.array(np.broadcast_to(position_guess_mm, (target.shape[0], 3)), dtype=np.float64)
-    r = np.array(np.broadcast_to(rotation_guess, (target.shape[0], 3, 3)), dtype=np.float64)
+    target = np.asarray(lengths_mm, dtype=np.float64)
+    n = 1 if target.ndim == 1 else target.shape[0]
+    target = kernels.plain(target, (n, 6))
+    p = kernels.plain(position_guess_mm, (n, 3))
+    r = kernels.plain(rotation_guess, (n, 3, 3))
     # Iterate past the tolerance until rounding stalls the residual: one more quadratic step
     # takes the pose error from cond(J) * tolerance down to rounding.
     polish_mm = tolerance_mm * 1e-3
-    if target.shape[0] == 1:
-        p1, r1, its, e1 = _solve_one(frame, target[0], p[0], r[0], polish_mm, max_iterations)
-        if e1 >= tolerance_mm:
-            raise _unreachable(e1, 0, field)
-        return Poses(p1[None], r1[None], np.array([its]))
-    n = target.shape[0]
-    iterations = np.zeros(n, dtype=np.int64)
-    # The arms, strut vectors and lengths at the accepted poses are kept: the Jacobian there
-    # is built from them instead of recomputing them.
-    arm, v, length = frame.struts(p, r)
-    residual = length - target
-    err = np.abs(residual).max(axis=-1)
-    # A pose with a strut of zero length has no Jacobian (the strut has no direction): it is
-    # left where it is, and its residual is reported.
-    active = (err >= polish_mm) & (length.min(axis=-1) > 0.0)
-    for _ in range(max_iterations):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        everyone = idx.size == n  # no gather or scatter needed (the common case)
-        if everyone:
-            pa, ra, arm_a, v_a, length_a = p, r, arm, v, length
-            res, err_a, target_a = residual, err, target
-        else:
-            pa, ra, arm_a, v_a, length_a = p[idx], r[idx], arm[idx], v[idx], length[idx]
-            res, err_a, target_a = residual[idx], err[idx], target[idx]
-        step = _newton_steps(_jacobian_of(arm_a, v_a, length_a), res)
-        # Backtracking: halve the step of any pose whose residual would grow.
-        scale = np.ones(idx.size)
-        best: tuple[FloatArray, ...] = (pa, ra, arm_a, v_a, length_a, res)
-        best_err = err_a
-        pending = np.ones(idx.size, dtype=bool)
-        for halving in range(12):
-            if halving == 0:
-                sp = pa + step[:, :3]  # scale 1: the same numbers as scale * step
-                sr = exp_so3(step[:, 3:]) @ ra
-            else:
-                sp = pa + scale[:, None] * step[:, :3]
-                sr = exp_so3(scale[:, None] * step[:, 3:]) @ ra
-            s_arm, s_v, s_length = frame.struts(sp, sr)
-            sres = s_length - target_a
-            serr = np.abs(sres).max(axis=-1)
-            good = pending & (serr < best_err)
-            if good.all():
-                # Every pose still pending takes this step: nothing to merge.
-                best, best_err = (sp, sr, s_arm, s_v, s_length, sres), serr
-                pending = ~good
-                break
-            trial = (sp, sr, s_arm, s_v, s_length, sres)
-            best = tuple(
-                np.where(good.reshape(good.shape + (1,) * (x.ndim - 1)), x, b)
-                for x, b in zip(trial, best, strict=True)
-            )
-            best_err = np.where(good, serr, best_err)
-            pending &= ~good
-            if not pending.any():
-                break
-            scale = np.where(pending, scale / 2.0, scale)
-        if everyone:
-            p, r, arm, v, length, residual = best
-            err = best_err
-            iterations += 1
-        else:
-            p[idx], r[idx], arm[idx], v[idx], length[idx], residual[idx] = best
-            err[idx] = best_err
-            iterations[idx] += 1
-        if pending.any():
-            stalled = np.zeros(n, dtype=bool)
-            stalled[idx] = pending
-            active = (err >= polish_mm) & ~stalled
-        else:
-            active = err >= polish_mm
-        active &= length.min(axis=-1) > 0.0
+    p, r, iterations, err = kernels.newton_poses(
+        target, p, r, frame.strut_proximal_mm, frame.strut_distal_mm, polish_mm, max_iterations
+    )
     failed = err >= tolerance_mm
     if failed.any():
         k = int(np.nonzero(failed)[0][0])

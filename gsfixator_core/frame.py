@@ -19,7 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike
 
+from gsfixator_core import kernels
 from gsfixator_core.errors import ImpossibleTriangleError, InvalidInputError
+from gsfixator_core.kernels import poses_of
 from gsfixator_core.rotation import FloatArray
 
 __all__ = [
@@ -146,10 +148,14 @@ class Frame:
 
     def __post_init__(self) -> None:
         object.__setattr__(
-            self, "strut_proximal_mm", self.proximal_joints_mm[list(self.strut_proximal_index)]
+            self,
+            "strut_proximal_mm",
+            np.ascontiguousarray(self.proximal_joints_mm[list(self.strut_proximal_index)], float),
         )
         object.__setattr__(
-            self, "strut_distal_mm", self.distal_joints_mm[list(self.strut_distal_index)]
+            self,
+            "strut_distal_mm",
+            np.ascontiguousarray(self.distal_joints_mm[list(self.strut_distal_index)], float),
         )
         # computed once: every condition number and continuation step asks for it
         radius = float(np.max(np.linalg.norm(self.distal_joints_mm, axis=-1)))
@@ -241,13 +247,10 @@ class Frame:
         lengths : ndarray, shape (..., 6)
             Joint to joint, mm.
         """
-        p = np.asarray(position_mm, dtype=np.float64)
-        r = np.asarray(rotation, dtype=np.float64)
-        # One matrix product beats einsum here by a factor of three on batches of poses.
-        arm: FloatArray = np.swapaxes(r @ self.strut_distal_mm.T, -1, -2)
-        v: FloatArray = p[..., None, :] + arm - self.strut_proximal_mm
-        length: FloatArray = np.sqrt((v * v).sum(axis=-1))
-        return arm, v, length
+        p, r, batch = poses_of(position_mm, rotation)
+        arm, v, length = kernels.struts(p, r, self.strut_proximal_mm, self.strut_distal_mm)
+        m = length.shape[-1]
+        return arm.reshape(batch + (m, 3)), v.reshape(batch + (m, 3)), length.reshape(batch + (m,))
 
     def strut_vectors_mm(self, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
         """Vectors from each strut's proximal to its distal joint, shape (..., 6, 3), mm."""

@@ -9,18 +9,16 @@ frame expressed in the fixed frame (eq 6).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from gsfixator_core import kernels
 
 FloatArray = NDArray[np.float64]
 
 __all__ = [
     "FloatArray",
-    "cross",
     "exp_so3",
-    "exp_so3_one",
     "relative_rotation_vectors",
     "rot_angles_rad",
     "rot_matrix",
@@ -123,30 +121,13 @@ def rotation_from_axis(axis: ArrayLike, alpha_rad: ArrayLike) -> FloatArray:
     return rot_matrix(gamma, eta, alpha)
 
 
-# Index pairs of the cross product: component i is a[j] b[k] - a[k] b[j] with (j, k) the
-# columns of rows 0 and 1.
-_CROSS_INDEX = np.array([[1, 2, 0], [2, 0, 1]])
-
-
-def cross(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Cross products ``a x b`` of vectors, broadcast, shape (..., 3).
-
-    Component ``i`` is ``a[j] b[k] - a[k] b[j]``, ``(i, j, k)`` cyclic: the arithmetic of
-    ``np.cross``. np.cross moves axes around on every call, and nine component-wise products
-    cost more than the arithmetic on small batches; two takes give both products of every
-    component at once.
-    """
-    prod = a.take(_CROSS_INDEX, axis=-1) * b.take(_CROSS_INDEX[::-1], axis=-1)
-    out: FloatArray = prod[..., 0, :] - prod[..., 1, :]
-    return out
-
-
 def exp_so3(rotation_vector: ArrayLike) -> FloatArray:
     """Rotation matrices of rotation vectors (Rodrigues' formula), batched.
 
     ``R = I + a [w]x + b [w]x^2`` with ``a = sin(t) / t``, ``b = (1 - cos t) / t^2``,
     ``t = |w|``; below ``t = 1e-6`` rad the Taylor series ``a = 1 - t^2 / 6``,
-    ``b = 1/2 - t^2 / 24`` keeps the full precision that ``sin(t) / t`` loses.
+    ``b = 1/2 - t^2 / 24`` keeps the full precision that ``sin(t) / t`` loses
+    (:func:`gsfixator_core.kernels.rotation_matrices`).
 
     Parameters
     ----------
@@ -158,75 +139,9 @@ def exp_so3(rotation_vector: ArrayLike) -> FloatArray:
     ndarray, shape (..., 3, 3)
     """
     w = np.asarray(rotation_vector, dtype=np.float64)
-    ww = w * w
-    theta2 = ww.sum(axis=-1)  # x x + y y + z z, in that order
-    small = theta2 < 1e-12
-    # A batch is mostly all large (a Newton step) or all small (the last, polishing one): the
-    # masks are needed for a mixed one only.
-    if not small.any():
-        theta = np.sqrt(theta2)
-        a = np.sin(theta) / theta
-        b = (1.0 - np.cos(theta)) / (theta * theta)
-    elif small.all():
-        a = 1.0 - theta2 / 6.0
-        b = 0.5 - theta2 / 24.0
-    else:
-        theta = np.sqrt(np.where(small, 1.0, theta2))
-        a = np.where(small, 1.0 - theta2 / 6.0, np.sin(theta) / theta)
-        b = np.where(small, 0.5 - theta2 / 24.0, (1.0 - np.cos(theta)) / (theta * theta))
-    # [w]x^2 = w w^T - |w|^2 I: the diagonal, then (b w_i) w_j (i < j, for both entries of a
-    # pair) -+ a w_k above and below it, in a flat (..., 9) buffer put in place by one take
-    # (per-entry assignments cost more than the arithmetic).
-    flat = np.empty(w.shape[:-1] + (9,))
-    np.add(1.0, b[..., None] * (ww - theta2[..., None]), out=flat[..., :3])
-    pair = (b[..., None] * w).take(_PAIR_I, axis=-1) * w.take(_PAIR_J, axis=-1)
-    cross_part = a[..., None] * (w.take(_PAIR_K, axis=-1) * _PAIR_SIGN)
-    np.add(pair, cross_part, out=flat[..., 3:6])
-    np.subtract(pair, cross_part, out=flat[..., 6:])
-    out: FloatArray = flat.take(_FLAT_ORDER, axis=-1).reshape(w.shape[:-1] + (3, 3))
+    w = kernels.plain(w, w.shape)
+    out: FloatArray = kernels.rotation_matrices(w.reshape(-1, 3)).reshape(w.shape[:-1] + (3, 3))
     return out
-
-
-def exp_so3_one(rotation_vector: ArrayLike) -> FloatArray:
-    """:func:`exp_so3` of one rotation vector, in scalar arithmetic, shape (3, 3).
-
-    For one vector the batch machinery of :func:`exp_so3` costs several times the
-    arithmetic; single-pose Newton (:func:`gsfixator_core.forward.solve_pose`) takes this
-    instead. The formula is the same, but ``b`` is rounded as ``(1 - cos t) / t^2`` from the
-    squared norm itself, where :func:`exp_so3` divides by ``t * t``: the two differ in the
-    last bit for some vectors, and the poses Newton polishes to rounding carry that
-    difference, so each caller keeps the rounding its results were published with.
-
-    Parameters
-    ----------
-    rotation_vector : ndarray, shape (3,)
-        Axis times angle, rad.
-    """
-    w = np.asarray(rotation_vector, dtype=np.float64)
-    x, y, z = float(w[0]), float(w[1]), float(w[2])
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-12:
-        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
-    else:
-        t = math.sqrt(t2)
-        a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
-    return np.array(
-        [
-            [1.0 + b * (x * x - t2), b * x * y - a * z, b * x * z + a * y],
-            [b * x * y + a * z, 1.0 + b * (y * y - t2), b * y * z - a * x],
-            [b * x * z - a * y, b * y * z + a * x, 1.0 + b * (z * z - t2)],
-        ]
-    )
-
-
-#: Entries (i, j), i < j, of the pairs (0, 1), (0, 2), (1, 2) of ``exp_so3``; the component
-#: ``k`` of ``a [w]x`` in each and its sign above the diagonal; where each of the nine entries
-#: sits in the flat buffer [diagonal, above, below].
-_PAIR_I = np.array([0, 0, 1])
-_PAIR_J = np.array([1, 2, 2])
-_PAIR_K = np.array([2, 1, 0])
-_PAIR_SIGN = np.array([-1.0, 1.0, -1.0])
-_FLAT_ORDER = np.array([0, 3, 4, 6, 1, 5, 7, 8, 2])
 
 
 def relative_rotation_vectors(rotation_from: ArrayLike, rotation_to: ArrayLike) -> FloatArray:
