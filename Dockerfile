@@ -25,12 +25,17 @@ ENV PATH=/opt/venv/bin:$PATH \
     PYTHONDONTWRITEBYTECODE=1 \
     PYTHONUNBUFFERED=1 \
     GSFIXATOR_DATA_DIR=/data \
-    GSFIXATOR_ENV=production
+    GSFIXATOR_ENV=production \
+    NUMBA_CACHE_DIR=/var/cache/gsfixator-numba
 RUN groupadd --system --gid 10001 gsfixator \
     && useradd --system --uid 10001 --gid gsfixator --home-dir /app --shell /usr/sbin/nologin gsfixator \
-    && mkdir -p /data \
+    && mkdir -p /data /var/cache/gsfixator-numba \
     && chown gsfixator:gsfixator /data
 COPY --from=build /opt/venv /opt/venv
+# The core's numba kernels compiled into the image; the cache stays writable by the service's
+# user, which recompiles (once, at start-up) on a CPU the image was not built on.
+RUN python -c "from gsfixator_core.kernels import warm_up; warm_up()" \
+    && chown -R gsfixator:gsfixator /var/cache/gsfixator-numba
 WORKDIR /app
 USER 10001:10001
 VOLUME ["/data"]

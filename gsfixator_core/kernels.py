@@ -339,16 +339,16 @@ def condition_numbers(j: np.ndarray) -> np.ndarray:
 
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel for the types the core calls them with,
-    so that no request pays for it."""
-    frame_a = np.array(
-        [[100.0, 0.0, 0.0], [100.0, 0.0, 0.0], [-50.0, 86.6, 0.0]] * 2, dtype=np.float64
-    )
-    frame_b = np.array(
-        [[50.0, 86.6, 0.0], [-100.0, 0.0, 0.0], [-100.0, 0.0, 0.0]] * 2, dtype=np.float64
-    )
+    so that no request pays for it: poses, lengths and Jacobians are always C-ordered writable
+    float64 (:func:`plain`); a frame's joints may also be read-only (the service shares its
+    frames between requests)."""
+    joints_a = np.array([[100.0, 0.0, 0.0], [100.0, 0.0, 0.0], [-50.0, 86.6, 0.0]] * 2)
+    joints_b = np.array([[50.0, 86.6, 0.0], [-100.0, 0.0, 0.0], [-100.0, 0.0, 0.0]] * 2)
+    frozen_a, frozen_b = joints_a.copy(), joints_b.copy()
+    frozen_a.flags.writeable = frozen_b.flags.writeable = False
     p = np.array([[0.0, 0.0, 200.0]])
     r = rotation_matrices(np.array([[0.0, 0.0, 0.5]]))
-    arm, v, length = struts(p, r, frame_a, frame_b)
-    j = jacobians(p, r, frame_a, frame_b)
-    condition_numbers(np.ascontiguousarray(j[:, :6, :]))
-    newton_poses(length, p, r, frame_a, frame_b, 1e-13, 2)
+    for a, b in ((joints_a, joints_b), (frozen_a, frozen_b)):
+        _, _, length = struts(p, r, a, b)
+        condition_numbers(jacobians(p, r, a, b))
+        newton_poses(length, p, r, a, b, 1e-13, 2)

@@ -21,6 +21,7 @@ import anyio.to_thread
 from fastapi import Depends, FastAPI
 from fastapi.openapi.utils import get_openapi
 
+from gsfixator_core import kernels
 from service import __version__, docs_assets, health, problems
 from service.body_checks import JsonBodyMiddleware
 from service.db.engine import Database
@@ -31,6 +32,7 @@ from service.logging import configure_once, quiet_uvicorn_access
 from service.middleware import AccessLogMiddleware, BodyLimitMiddleware, RequestIdMiddleware
 from service.plans import routes as plan_routes
 from service.plans import schedule_routes
+from service.plans.capacity import PlanningSlots
 from service.settings import Settings, check_production_catalogue
 from service.trust import audit_routes, auth, key_routes, refusals
 from service.web import install as install_pages
@@ -55,6 +57,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         configure_once(settings)
+        # The core's compiled kernels, loaded (or compiled) now rather than on a patient's
+        # first request.
+        kernels.warm_up()
         database = Database.connect(settings.database_url, pool_size=settings.db_pool_size)
         app.state.database = database
         app.state.schema_head = script_head()
@@ -89,6 +94,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         dependencies=[Depends(auth.deny_undeclared)],
     )
     app.state.settings = settings
+    app.state.planning_slots = PlanningSlots(settings.max_plans_in_flight)
     problems.install(app, observe=refusals.observe_problem)
     docs_assets.install(app)
     # The last added is the outermost: request ids wrap the access log, which wraps the body

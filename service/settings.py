@@ -103,6 +103,17 @@ class Settings(BaseSettings):
             "raise it when a remote database makes requests wait on the network."
         ),
     )
+    max_plans_in_flight: int = Field(
+        8,
+        ge=1,
+        le=1000,
+        description=(
+            "Planning requests one process holds at once (computing or waiting for its "
+            "thread); beyond it a plan request is answered 503 overloaded with Retry-After at "
+            "once instead of queueing. A plan waits for at most this many before it: the "
+            "bound of its latency under overload (docs/performance.md)."
+        ),
+    )
     workers: int = Field(
         1,
         ge=1,

@@ -193,6 +193,10 @@ def plan_from_bytes(raw: bytes, settings: Settings) -> tuple[int, dict[str, Any]
 def _serve(host: str, port: int, workers: int, settings: Settings) -> int:
     import uvicorn
 
+    from gsfixator_core.kernels import warm_up
+
+    warm_up()  # compiled once here, so the workers load the kernels from the disk cache
+
     uvicorn.run(
         "service.app:create_app",
         factory=True,
@@ -216,5 +220,8 @@ def _migrate(settings: Settings) -> int:
     except SQLAlchemyError as exc:
         print(f"gsfixator migrate: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    from gsfixator_core.kernels import warm_up
+
+    warm_up()  # the install's first start compiles the core's kernels here, not in a request
     print("gsfixator migrate: the database is at the newest schema", file=sys.stderr)
     return 0

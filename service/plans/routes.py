@@ -20,6 +20,7 @@ from service.fhir import FHIR_JSON, FHIR_JSON_R4B, plan_bundle
 from service.fhir.edge import wants_fhir
 from service.paging import Limit, page_size
 from service.plans import store
+from service.plans.capacity import planning_slot
 from service.plans.checkup_repository import CheckupRepository
 from service.plans.checkups import checkup_document, checkup_revision_start, store_checkup
 from service.plans.cursor import cursor_of, key_of
@@ -70,6 +71,7 @@ _CREATED = "The plan as stored; Location names it."
 @router.post(
     "",
     operation_id="create_plan",
+    dependencies=[Depends(planning_slot)],
     status_code=201,
     summary="Compute a correction plan and store it",
     response_model=Plan,
@@ -103,6 +105,7 @@ def create_plan(
 @router.post(
     "/{plan_id}/revisions",
     operation_id="create_revision",
+    dependencies=[Depends(planning_slot)],
     status_code=201,
     summary="Compute a revision of a plan (e.g. after a check-up X-ray) and store it",
     response_model=Plan,
