@@ -90,10 +90,14 @@ def dimensionless_jacobian(frame: Frame, position_mm: ArrayLike, rotation: Array
 
 
 def condition_numbers_of(j: FloatArray) -> FloatArray:
-    """2-norm condition numbers of (dimensionless) Jacobians (..., 6, 6), shape (...)
-    (:func:`gsfixator_core.kernels.condition_numbers`)."""
-    flat = kernels.plain(j, j.shape).reshape((-1,) + j.shape[-2:])
-    return kernels.condition_numbers(flat).reshape(j.shape[:-2])
+    """2-norm condition numbers of (dimensionless) Jacobians, shape (...)."""
+    # Eigenvalues of J^T J are the squared singular values; batched eigvalsh is several times
+    # faster than batched svd on 6x6 matrices and exact enough for condition numbers < 1e6.
+    ev = np.linalg.eigvalsh(np.swapaxes(j, -1, -2) @ j)
+    lo, hi = ev[..., 0], ev[..., -1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cond = np.sqrt(hi / lo)
+    return np.asarray(np.where(lo > hi * 1e-24, cond, np.inf), dtype=np.float64)
 
 
 def condition_number(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:

@@ -4,15 +4,17 @@ A plan evaluates the struts (eq 29), the Jacobian and Rodrigues' formula on batc
 a few hundred poses, many times over: as numpy calls, the time went to the calls, not the
 arithmetic. These are the only implementations of those equations; the public functions
 (:meth:`gsfixator_core.frame.Frame.struts`, :func:`gsfixator_core.rotation.exp_so3`,
-:func:`gsfixator_core.forward.jacobian`, :func:`gsfixator_core.forward.solve_poses`,
-:func:`gsfixator_core.forward.condition_numbers_of`) shape their arguments and call them.
+:func:`gsfixator_core.forward.jacobian`, :func:`gsfixator_core.forward.solve_poses`) shape
+their arguments and call them. The condition numbers stay numpy's batched ``eigvalsh``: a
+6 x 6 eigenvalue problem costs more arithmetic than call overhead, and a compiled Jacobi
+sweep measured no faster.
 
 They are compiled by numba (``@njit(cache=True)``) once per machine and kept on disk; a
 process loads them from there. :func:`warm_up` compiles or loads every kernel, and the
 service calls it when a worker starts (``gsfixator serve``, ``gsfixator migrate`` and the
-app's start-up), never on a patient's request. The cache lives next to this file when that is
-writable, else in ``NUMBA_CACHE_DIR`` (set it, e.g. in a container, to a writable directory),
-else in the user's cache directory (numba's rules).
+app's start-up), never on a patient's request. The cache lives in ``NUMBA_CACHE_DIR`` when
+set (e.g. in a container), else next to this file when that is writable, else in the user's
+cache directory, else in the temporary directory.
 
 Every kernel is sequential and IEEE exact (no ``fastmath``, no threads): the results differ
 from the earlier numpy expressions only in the order of a few additions, in the last bits.
@@ -28,7 +30,6 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
-    "condition_numbers",
     "poses_of",
     "jacobians",
     "newton_poses",
@@ -45,8 +46,11 @@ def _cache_directory() -> None:
     installed wheel in a read-only site-packages, a container without a home)."""
     if os.environ.get("NUMBA_CACHE_DIR") or os.access(Path(__file__).parent, os.W_OK):
         return
-    home_cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
-    if home_cache.is_dir() and os.access(home_cache, os.W_OK):
+    try:
+        home_cache = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    except RuntimeError:  # no home directory to be found
+        home_cache = None
+    if home_cache is not None and home_cache.is_dir() and os.access(home_cache, os.W_OK):
         return  # numba's own fallback, the user-wide cache, works
     os.environ["NUMBA_CACHE_DIR"] = str(Path(tempfile.gettempdir()) / "gsfixator-numba")
 
@@ -322,21 +326,6 @@ def newton_poses(
     return p_out, r_out, iterations, err
 
 
-@njit(cache=True)
-def condition_numbers(j: np.ndarray) -> np.ndarray:
-    """2-norm condition numbers (N,) of the (dimensionless) Jacobians ``j`` (N, 6, 6): the
-    square root of the extreme eigenvalues of ``J^T J`` (its eigenvalues are the squared
-    singular values; exact enough for condition numbers below 1e6); infinite when the smallest
-    is below 1e-24 times the largest."""
-    out = np.empty(j.shape[0])
-    for q in range(j.shape[0]):
-        jq = j[q]
-        ev = np.linalg.eigvalsh(jq.T @ jq)
-        lo, hi = ev[0], ev[-1]
-        out[q] = math.sqrt(hi / lo) if lo > hi * 1e-24 else np.inf
-    return out
-
-
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel for the types the core calls them with,
     so that no request pays for it: poses, lengths and Jacobians are always C-ordered writable
@@ -350,5 +339,5 @@ def warm_up() -> None:
     r = rotation_matrices(np.array([[0.0, 0.0, 0.5]]))
     for a, b in ((joints_a, joints_b), (frozen_a, frozen_b)):
         _, _, length = struts(p, r, a, b)
-        condition_numbers(jacobians(p, r, a, b))
+        jacobians(p, r, a, b)
         newton_poses(length, p, r, a, b, 1e-13, 2)
