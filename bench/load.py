@@ -202,6 +202,8 @@ class Result:
     connections: int = 0
     waited: int = 0
     unanswered: int = 0
+    #: Open loop only: p50, p99, max latency (ms) of the answers of each status.
+    by_status_ms: dict[str, tuple[float, float, float]] = field(default_factory=dict)
 
     @property
     def rps(self) -> float:
@@ -419,6 +421,7 @@ def run_open(scenario: Scenario, port: int, args: argparse.Namespace) -> Result:
     latencies: list[float] = []
     lags: list[float] = []
     statuses: Counter[str] = Counter()
+    of_status: dict[str, list[float]] = {}
     errors = [0]
     # Idle connections, the longest idle first: taking turns spreads the requests over every
     # connection, so over every worker (the most recent one alone would mostly reach one).
@@ -460,6 +463,7 @@ def run_open(scenario: Scenario, port: int, args: argparse.Namespace) -> Result:
                         errors[0] += 1
                     continue
                 latencies.append(loop.time() - scheduled)
+                of_status.setdefault(status, []).append(latencies[-1])
                 statuses[status] += 1
                 idle.append((reader, writer))
                 return
@@ -495,6 +499,7 @@ def run_open(scenario: Scenario, port: int, args: argparse.Namespace) -> Result:
         connections=opened[1],
         waited=waited[0],
         unanswered=unanswered,
+        by_status_ms={status: _percentiles(values) for status, values in of_status.items()},
     )
 
 
@@ -619,6 +624,8 @@ def report(results: list[Result]) -> None:
             f"{r.p50_ms:>8.1f} {r.p99_ms:>8.1f} {r.max_ms:>8.1f}  {lag}; {r.connections}; "
             f"{cpu}; {statuses}"
         )
+        for status, (p50, p99, worst) in sorted(r.by_status_ms.items()):
+            print(f"  answered {status}: p50 {p50:.1f} ms, p99 {p99:.1f} ms, max {worst:.1f} ms")
     if opened:
         print("  (latency from each request's scheduled time to the end of its answer)")
     # Throughput is judged closed loop, latency open loop below saturation (a closed loop's

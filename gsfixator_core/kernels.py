@@ -18,6 +18,8 @@ cache directory, else in the temporary directory.
 
 Every kernel is sequential and IEEE exact (no ``fastmath``, no threads): the results differ
 from the earlier numpy expressions only in the order of a few additions, in the last bits.
+They release the GIL (``nogil``), so that while a plan's batch is being solved the process's
+event loop can still answer (e.g. refuse a request it has no room for).
 """
 
 from __future__ import annotations
@@ -92,7 +94,7 @@ def poses_of(
 _HALVINGS = 12
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _struts_into(
     p: np.ndarray,
     r: np.ndarray,
@@ -114,7 +116,7 @@ def _struts_into(
         length[k] = math.sqrt(s)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def struts(
     p: np.ndarray, r: np.ndarray, proximal: np.ndarray, distal: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -129,7 +131,7 @@ def struts(
     return arm, v, length
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rotation_into(x: float, y: float, z: float, out: np.ndarray) -> None:
     """Rodrigues' formula ``R = I + a [w]x + b [w]x^2``, ``a = sin(t) / t``,
     ``b = (1 - cos t) / t^2``, ``t = |w|``; below ``t = 1e-6`` rad the Taylor series
@@ -153,7 +155,7 @@ def _rotation_into(x: float, y: float, z: float, out: np.ndarray) -> None:
     out[2, 2] = 1.0 + b * (z * z - t2)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rotation_matrices(w: np.ndarray) -> np.ndarray:
     """Rotation matrices (N, 3, 3) of rotation vectors ``w`` (N, 3), rad (Rodrigues)."""
     out = np.empty((w.shape[0], 3, 3))
@@ -162,7 +164,7 @@ def rotation_matrices(w: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jacobian_into(arm: np.ndarray, v: np.ndarray, length: np.ndarray, j: np.ndarray) -> None:
     """Row k ``[n_k, (R b_k) x n_k]`` of the Jacobian, ``n_k = v_k / L_k`` the unit strut."""
     for k in range(arm.shape[0]):
@@ -177,7 +179,7 @@ def _jacobian_into(arm: np.ndarray, v: np.ndarray, length: np.ndarray, j: np.nda
         j[k, 5] = arm[k, 0] * n1 - arm[k, 1] * n0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def jacobians(p: np.ndarray, r: np.ndarray, proximal: np.ndarray, distal: np.ndarray) -> np.ndarray:
     """Jacobians (N, m, 6) of the strut lengths by ``(p, w)`` at N poses (see
     :func:`gsfixator_core.forward.jacobian`)."""
@@ -192,7 +194,7 @@ def jacobians(p: np.ndarray, r: np.ndarray, proximal: np.ndarray, distal: np.nda
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _newton_step(j: np.ndarray, residual: np.ndarray, a: np.ndarray, x: np.ndarray) -> None:
     """``x = -J^-1 r`` by Gaussian elimination with partial pivoting (what LAPACK's gesv
     does), ``a`` a scratch copy of ``J``; for a singular ``J``, the least-squares step
@@ -225,7 +227,7 @@ def _newton_step(j: np.ndarray, residual: np.ndarray, a: np.ndarray, x: np.ndarr
         x[i] = s / a[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _newton_one(
     target: np.ndarray,
     p: np.ndarray,
@@ -301,7 +303,7 @@ def _newton_one(
     return iterations, err
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def newton_poses(
     target: np.ndarray,
     p: np.ndarray,
