@@ -125,6 +125,8 @@ _LARGEST = 3
 #: Shares below this are the rounding of the finite differences (the poses are polished to
 #: about 1e-13 mm) and are reported as 0.
 SHARE_FLOOR = 1e-9
+#: Decimals of a share that order the largest (``SHARE_FLOOR``'s): finer digits are rounding.
+_SHARE_DIGITS = 9
 
 
 @dataclass(frozen=True)
@@ -278,7 +280,11 @@ def _shares(variance: FloatArray, names: list[str]) -> tuple[dict[str, float], t
     share = variance / total if total > 0.0 else np.zeros_like(variance)
     share = np.where(share < SHARE_FLOOR, 0.0, share)
     share = share / share.sum() if share.sum() > 0.0 else share
-    order = [int(k) for k in np.argsort(-share, kind="stable") if share[k] > 0.0]
+    # Shares equal to the finite differences' rounding (e.g. q_x and q_y of a symmetric frame)
+    # are a tie, named in the measurements' order, not in the order of their last digits.
+    order = [
+        int(k) for k in np.argsort(-np.round(share, _SHARE_DIGITS), kind="stable") if share[k] > 0.0
+    ]
     return (
         {name: float(s) for name, s in zip(names, share, strict=True)},
         tuple(names[k] for k in order[:_LARGEST]),

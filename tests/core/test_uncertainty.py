@@ -20,7 +20,7 @@ from gsfixator_core import (
 )
 from gsfixator_core.measurements import case_values
 from gsfixator_core.rotation import relative_rotation_vectors
-from gsfixator_core.uncertainty import trial_residuals
+from gsfixator_core.uncertainty import _shares, trial_residuals
 from tests.core import paper
 
 #: A tenth of the default errors: small enough for the first-order estimate to hold.
@@ -83,7 +83,9 @@ def test_the_shares_are_the_first_order_variances_of_each_measurement(example: s
         assert u.share_mm[name] == pytest.approx(alone_mm**2 / total_mm**2, abs=1e-6)
         assert u.share_deg[name] == pytest.approx(alone_deg**2 / total_deg**2, abs=1e-6)
     assert sum(u.share_mm.values()) == pytest.approx(1.0)
-    ranked = sorted(u.share_mm, key=lambda k: -u.share_mm[k])
+    # largest first; shares equal to 1e-9 (a symmetric frame's q_x and q_y) in the order of
+    # the measurements (sorted is stable)
+    ranked = sorted(u.share_mm, key=lambda k: -round(u.share_mm[k], 9))
     assert u.largest_mm == tuple(ranked[:3])
 
 
@@ -170,3 +172,13 @@ def test_uncertainty_options_no_trial_can_have_are_invalid_input(
     with pytest.raises(InvalidInputError) as info:
         plan_correction(paper.frame("example1"), paper.measurements("example1"), options)
     assert info.value.field == field
+
+
+def test_shares_equal_to_rounding_are_named_in_the_measurements_order() -> None:
+    # q_x and q_y of a frame symmetric about its x-z plane move the residual equally; their
+    # finite differences then differ by rounding only (a few 1e-12), which must not choose the
+    # names: variances 2, 2 (+ 4e-12 of rounding) and 1 of a total of 5 are shares 0.4, 0.4, 0.2.
+    names = ["c_L_mm", "q_x_mm", "q_y_mm"]
+    share, largest = _shares(np.array([1.0, 2.0, 2.0 + 4e-12]), names)
+    assert largest == ("q_x_mm", "q_y_mm", "c_L_mm")
+    assert share["q_x_mm"] == pytest.approx(0.4) and share["c_L_mm"] == pytest.approx(0.2)
