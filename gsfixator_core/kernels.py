@@ -195,10 +195,9 @@ def jacobians(p: np.ndarray, r: np.ndarray, proximal: np.ndarray, distal: np.nda
 
 
 @njit(cache=True, nogil=True)
-def _newton_step(j: np.ndarray, residual: np.ndarray, a: np.ndarray, x: np.ndarray) -> None:
+def _newton_step(j: np.ndarray, residual: np.ndarray, a: np.ndarray, x: np.ndarray) -> bool:
     """``x = -J^-1 r`` by Gaussian elimination with partial pivoting (what LAPACK's gesv
-    does), ``a`` a scratch copy of ``J``; for a singular ``J``, the least-squares step
-    ``-pinv(J) r``."""
+    does), ``a`` a scratch copy of ``J``; false (no step) when ``J`` is singular."""
     size = j.shape[0]
     a[:, :] = j
     for i in range(size):
@@ -209,8 +208,7 @@ def _newton_step(j: np.ndarray, residual: np.ndarray, a: np.ndarray, x: np.ndarr
             if abs(a[i, c]) > abs(a[pivot, c]):
                 pivot = i
         if a[pivot, c] == 0.0:
-            x[:] = -(np.linalg.pinv(j) @ residual)
-            return
+            return False
         if pivot != c:
             for k in range(size):
                 a[c, k], a[pivot, k] = a[pivot, k], a[c, k]
@@ -225,6 +223,7 @@ def _newton_step(j: np.ndarray, residual: np.ndarray, a: np.ndarray, x: np.ndarr
         for k in range(i + 1, size):
             s -= a[i, k] * x[k]
         x[i] = s / a[i, i]
+    return True
 
 
 @njit(cache=True, nogil=True)
@@ -240,7 +239,9 @@ def _newton_one(
 ) -> tuple[int, float]:
     """Damped Newton on one pose, ``p`` and ``r`` updated in place: steps ``-J^-1 r``, each
     halved until the largest strut residual falls; stops below ``polish_mm``, at
-    ``max_iterations``, at a strut of zero length (no direction: no step is defined) or when
+    ``max_iterations``, at a strut of zero length (no direction: no step is defined), at an
+    exactly singular Jacobian (a least-squares step there cost half the kernels' compile
+    time for a case rounding all but never produces) or when
     no halving lowers the residual (the rounding floor). ``work`` is scratch space of
     ``27 m + 27`` floats. Returns the iterations taken and the largest residual left, mm."""
     m = proximal.shape[0]
@@ -268,7 +269,8 @@ def _newton_one(
         if length.min() <= 0.0:
             break
         _jacobian_into(arm, v, length, j)
-        _newton_step(j, residual, a, step)
+        if not _newton_step(j, residual, a, step):
+            break  # an exactly singular Jacobian: no step is defined from here either
         scale = 1.0
         accepted = False
         err_n = err
