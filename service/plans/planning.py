@@ -12,10 +12,10 @@ from __future__ import annotations
 import dataclasses
 import datetime as dt
 import json
-from collections.abc import Callable
 from functools import lru_cache
 from importlib import resources
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 
@@ -27,16 +27,18 @@ from gsfixator_core.anatomy import (
     paper_deformity,
     proximal_bone_rotation,
 )
-from gsfixator_core.errors import FixatorError, InvalidInputError
+from gsfixator_core.errors import FixatorError, InvalidInputError, RevisionMismatchError
 from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
 from gsfixator_core.struts import StrutCatalogue, StrutChange
 from service.kinematics.inputs import core_frame, core_measurements
 from service.plans.limits import check_limits
+from service.plans.words import CLINICAL_COMPONENTS, deformity_words
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
 from service.schemas.measurements import DEFORMITY_FIELDS
 from service.schemas.plan import (
+    CheckupDay,
     MountingConsistencyOut,
     PaperMeasurements,
     PatientOut,
@@ -46,8 +48,9 @@ from service.schemas.plan import (
     StrutChangeOut,
     StrutSizeOut,
     UncertaintyOut,
+    VisitOut,
 )
-from service.settings import Settings
+from service.settings import WEEKDAYS, Settings, Weekday
 
 __all__ = [
     "Planner",
@@ -59,8 +62,21 @@ __all__ = [
     "strut_catalogue",
 ]
 
-Planner = Callable[[PlanRequest, Settings, Plan | None], PlanContent]
-"""What computes a plan's content: :func:`plan_content`, or a test's stand-in for it."""
+
+class Planner(Protocol):
+    """What computes a plan's content: :func:`plan_content`, or a test's stand-in for it.
+
+    ``parent`` is the plan a revision continues; ``start``, where given, the readings and day
+    it starts from (a check-up's), else it starts from the parent's last step."""
+
+    def __call__(
+        self,
+        request: PlanRequest,
+        settings: Settings,
+        parent: Plan | None,
+        *,
+        start: RevisionStart | None = None,
+    ) -> PlanContent: ...
 
 
 @lru_cache(maxsize=8)
@@ -90,20 +106,30 @@ def revision_start(parent: Plan) -> RevisionStart:
 
 
 def core_options(
-    request: PlanRequest, settings: Settings, parent: Plan | None
+    request: PlanRequest,
+    settings: Settings,
+    parent: Plan | None,
+    *,
+    start: RevisionStart | None = None,
 ) -> CorrectionOptions:
-    """The core's schedule options from the request's ``correction``."""
+    """The core's schedule options from the request's ``correction``; a revision starts from
+    ``start`` (a check-up's readings and day) when given, else from ``parent``'s last step."""
     c = request.correction
-    rev = None if parent is None else revision_start(parent)
+    rev = start if start is not None or parent is None else revision_start(parent)
     if (
         rev is not None
         and c.start_date is not None
         and rev.last_date is not None
         and c.start_date <= rev.last_date
     ):
+        after = (
+            "its parent's last adjustment day"
+            if start is None
+            else "the day of the check-up it starts from"
+        )
         raise InvalidInputError(
-            "a revision must start after its parent's last adjustment day "
-            f"({rev.last_date.isoformat()})",
+            f"a revision must start after {after} ({rev.last_date.isoformat()}): give a "
+            f"later start date, or none for the day after ({rev.last_date + dt.timedelta(days=1)})",
             field="correction.start_date",
         )
     return CorrectionOptions(
@@ -131,10 +157,20 @@ def core_options(
             for s in c.structures_at_risk
         ),
         start_date=c.start_date,
+        checkup_every_days=c.checkup_every_days,
+        clinic_weekdays=frozenset(WEEKDAYS.index(d) for d in clinic_weekdays(request, settings)),
         catalogue=strut_catalogue(settings),
         revision_of=rev,
         max_steps=settings.max_steps,
     )
+
+
+def clinic_weekdays(request: PlanRequest, settings: Settings) -> list[Weekday]:
+    """The weekdays the clinic sees patients: the request's clinic's, else the settings'."""
+    clinic = request.clinic
+    if clinic is not None and clinic.weekdays is not None:
+        return list(clinic.weekdays)
+    return list(settings.clinic_weekdays)
 
 
 def _vec(a: FloatArray) -> list[float]:
@@ -142,31 +178,26 @@ def _vec(a: FloatArray) -> list[float]:
     return values
 
 
-def _instruction(change: StrutChange, day: int, date: dt.date | None) -> str:
+def _instruction(change: StrutChange, day: int, date: dt.date | None, *, by_patient: bool) -> str:
+    """The clinician's instruction of a strut change: by the clinic at its visit, unless the
+    patient changes struts."""
     when = f"day {day}" + ("" if date is None else f" ({date.isoformat()})")
+    if by_patient:
+        return (
+            f"On {when}, before adjustment {change.step}: set a new {change.to_size} strut to "
+            f"{change.set_reading_mm:g} mm and replace strut {change.strut} "
+            f"({change.from_size}) with it, one strut at a time."
+        )
     return (
-        f"On {when}, before adjustment {change.step}: set a new {change.to_size} strut to "
-        f"{change.set_reading_mm:g} mm and replace strut {change.strut} ({change.from_size}) "
-        "with it, one strut at a time."
+        f"At the clinic visit of {when}, before adjustment {change.step}: the clinic sets a "
+        f"new {change.to_size} strut to {change.set_reading_mm:g} mm and replaces strut "
+        f"{change.strut} ({change.from_size}) with it, one strut at a time."
     )
 
 
-def _checkup_steps(s: PlanResult, every_days: int | None) -> np.ndarray:
-    """Whether each step is the last adjustment of a check-up day (day N, 2N, ... of the
-    correction, counted from its first day)."""
-    marks = np.zeros(s.steps + 1, dtype=bool)
-    if every_days is None:
-        return marks
-    day = s.day
-    last_of_day = np.append(day[1:] != day[:-1], True)[1:]  # step i ends its day
-    counted = day - day[1] + 1
-    marks[1:] = last_of_day & (counted[1:] % every_days == 0)
-    return marks
-
-
-def _steps(frame: Frame, s: PlanResult, checkup_every_days: int | None) -> list[Step]:
+def _steps(frame: Frame, s: PlanResult) -> list[Step]:
     """Steps 0..n of a core schedule."""
-    checkups = _checkup_steps(s, checkup_every_days)
+    checkups = s.checkup_steps
     motion = s.motion
     assert s.struts is not None and s.readings_mm is not None and s.set_lengths_mm is not None
     assert s.rounding_error_mm is not None and s.options.catalogue is not None
@@ -219,6 +250,8 @@ def _summary(s: PlanResult, request: PlanRequest) -> ScheduleSummary:
         latency_days=c.latency_days,
         surgery_date=surgery,
         checkup_every_days=c.checkup_every_days,
+        clinic_weekdays=[WEEKDAYS[d] for d in sorted(s.options.clinic_weekdays)],
+        visits=[VisitOut(day=v.day, date=v.date, reasons=list(v.reasons)) for v in s.visits],
         strut_colours=list(catalogue.strut_colours),
         strut_diameter_mm=catalogue.diameter_mm,
         max_joint_angle_deg=catalogue.max_joint_angle_deg,
@@ -253,7 +286,7 @@ def _strut_sizes(s: PlanResult) -> list[StrutSizeOut]:
     ]
 
 
-def _strut_changes(s: PlanResult) -> list[StrutChangeOut]:
+def _strut_changes(s: PlanResult, patient_changes_struts: bool) -> list[StrutChangeOut]:
     """The strut swaps of a core schedule, in order, with their printed instructions."""
     assert s.struts is not None
     return [
@@ -265,7 +298,9 @@ def _strut_changes(s: PlanResult) -> list[StrutChangeOut]:
             from_size=c.from_size,
             to_size=c.to_size,
             set_reading_mm=c.set_reading_mm,
-            instruction=_instruction(c, int(s.day[c.step]), s.date[c.step]),
+            instruction=_instruction(
+                c, int(s.day[c.step]), s.date[c.step], by_patient=patient_changes_struts
+            ),
         )
         for c in s.struts.changes
     ]
@@ -327,17 +362,7 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
         implied = clinical_deformity(
             mc.implied_deformity, d.side, d.a1_angle, mc.proximal_bone_rotation
         )
-        clinical = {
-            name: float(getattr(implied, name))
-            for name in (
-                "varus_deg",
-                "procurvatum_deg",
-                "internal_rotation_deg",
-                "medial_translation_mm",
-                "anterior_translation_mm",
-                "short_mm",
-            )
-        }
+        clinical = {name: float(getattr(implied, name)) for name in CLINICAL_COMPONENTS}
     return MountingConsistencyOut(
         distance_mm=mc.distance_mm,
         angle_deg=mc.angle_deg,
@@ -370,9 +395,9 @@ def schedule_content(
         warnings=[PlanWarning(code=w.code, message=w.message, values=w.values) for w in s.warnings],
         schedule=_summary(s, request),
         strut_sizes=_strut_sizes(s),
-        strut_changes=_strut_changes(s),
+        strut_changes=_strut_changes(s, request.correction.patient_changes_struts),
         points_of_interest=_points_of_interest(s),
-        steps=_steps(frame, s, request.correction.checkup_every_days),
+        steps=_steps(frame, s),
     )
 
 
@@ -388,16 +413,53 @@ def plan_content(
     raises ``FixatorError``."""
     frame = core_frame(request.frame)
     measurements, used = plan_measurements(request)
-    options = core_options(request, settings, parent)
-    if start is not None:
-        options = dataclasses.replace(options, revision_of=start)
+    options = core_options(request, settings, parent, start=start)
     try:
         schedule = plan_correction(frame, measurements, options)
+    except RevisionMismatchError as exc:
+        if start is not None:
+            _refer_to_start(exc, request, start)
+        raise
     except FixatorError as exc:
         if request.deformity is not None and exc.field in DEFORMITY_FIELDS:
             exc.field = "deformity"  # the request gave it in clinical terms
         raise
-    return schedule_content(request, frame, schedule, used)
+    content = schedule_content(request, frame, schedule, used)
+    illustrative = settings.strut_catalogue is None  # the catalogue shipped, not a hospital's
+    summary = content.schedule.model_copy(update={"strut_catalogue_illustrative": illustrative})
+    content = content.model_copy(update={"schedule": summary})
+    if start is not None:
+        checkup = CheckupDay(day=start.last_day, date=start.last_date)
+        content = content.model_copy(update={"start_checkup": checkup})
+    return content
+
+
+def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: RevisionStart) -> None:
+    """Point a revision mismatch from a check-up's readings at the deformity the request
+    gives, saying (in the request's terms) the deformity those readings hold."""
+    exc.field = "measurements" if request.deformity is None else "deformity"
+    agreeing = {
+        k.removeprefix("agreeing_"): float(v)
+        for k, v in exc.values.items()
+        if k.startswith("agreeing_")
+    }
+    d = request.deformity
+    if d is None or len(agreeing) != 6:
+        return
+    proximal = None
+    given = request.measurements
+    if request.mounting_case == 3:
+        assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
+        proximal = proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
+    clinical = clinical_deformity(PaperDeformity(**agreeing), d.side, d.a1_angle, proximal)
+    signed = {name: float(getattr(clinical, name)) for name in CLINICAL_COMPONENTS}
+    gap = float(exc.values.get("ring_position_difference_mm", 0.0))
+    exc.reason = (
+        f"with {start.described_as} the distal ring sits {gap:.1f} mm from where this "
+        "deformity puts it: a revision from a check-up gives the deformity left at the "
+        f"check-up, which those readings hold: {deformity_words(signed)}"
+    )
+    exc.values = {**exc.values, **{f"agreeing_{k}": v for k, v in signed.items()}}
 
 
 def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformity]:
@@ -442,6 +504,4 @@ def checked_plan_content(
     """The content ``planner`` computes, once :func:`~service.plans.limits.check_limits` has
     admitted the request (and the parent a revision continues, from ``start`` if given)."""
     check_limits(request, settings, parent)
-    if start is None:
-        return planner(request, settings, parent)
-    return plan_content(request, settings, parent, start=start)
+    return planner(request, settings, parent, start=start)

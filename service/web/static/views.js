@@ -1,14 +1,18 @@
 // The AP and lateral views: the day slider and step buttons move the distal ring, its joints,
 // the struts and the distal fragment along the plan's steps. The poses are the page's own JSON
-// (service.web.views.scene); the projection is the server's: AP draws (x, z), lateral (y, z),
-// in millimetres of the proximal ring frame.
+// (service.web.views.scene); the projection is the server's: a point's drawn coordinates are
+// its coordinates along each view's "across" and "down" unit vectors (mm, proximal ring frame).
 (function () {
   "use strict";
 
   var RING_POINTS = 48;
 
+  function dot(point, axis) {
+    return point[0] * axis[0] + point[1] * axis[1] + point[2] * axis[2];
+  }
+
   function project(point, view) {
-    return [point[view.across], point[view.down]];
+    return [dot(point, view.across), dot(point, view.down)];
   }
 
   function fmt(value) {
@@ -43,17 +47,25 @@
   function describe(pose, last) {
     var text = "Step " + pose.step + " of " + last;
     if (pose.step === 0) {
-      return text + ": set at mounting";
+      text += ": set at mounting";
+    } else {
+      text += ", day " + pose.day;
+      if (pose.slot > 1 || pose.slot === 0) {
+        text += " adjustment " + pose.slot;
+      }
+      if (pose.date) {
+        text += " (" + pose.date + ")";
+      }
     }
-    text += ", day " + pose.day;
-    if (pose.slot > 1 || pose.slot === 0) {
-      text += " adjustment " + pose.slot;
+    if (pose.readings && pose.readings.length) {
+      text += "; readings " + pose.readings.map(function (reading, k) {
+        return "strut " + (k + 1) + " " + reading;
+      }).join(", ") + " mm";
     }
-    if (pose.date) {
-      text += " (" + pose.date + ")";
+    if (pose.changes && pose.changes.length) {
+      text += "; strut change before it: strut " + pose.changes.join(", ");
     }
-    var c = pose.centre.map(function (v) { return v.toFixed(1); });
-    return text + "; distal ring centre " + c.join(", ") + " mm";
+    return text;
   }
 
   function setUp(block) {
@@ -104,6 +116,11 @@
     });
     controls.querySelector(".step-forward").addEventListener("click", function () {
       show(Number(slider.value) + 1);
+    });
+    Array.prototype.forEach.call(controls.querySelectorAll(".go-to-step"), function (button) {
+      button.addEventListener("click", function () {
+        show(Number(button.getAttribute("data-step")));
+      });
     });
     controls.hidden = false;
     show(0);

@@ -1,0 +1,132 @@
+"""A plan's prescription as a response: JSON, CSV, printable A4 HTML or PDF, rendered from
+the stored (already authorised) plan and the check-ups recorded on it; computes nothing
+clinical."""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Final
+
+from fastapi import Response
+from sqlalchemy.orm import Session
+
+from service.plans.checkup_repository import CheckupRepository
+from service.plans.repository import PlanRepository
+from service.render import csv as csv_render
+from service.render import html as html_render
+from service.render import pdf as pdf_render
+from service.render.parts import Part
+from service.schemas import Plan
+from service.schemas.checkup import CheckupOut
+from service.schemas.schedule import PlanSchedule
+
+__all__ = [
+    "CSV",
+    "FORMATS",
+    "HTML",
+    "JSON",
+    "PDF",
+    "Printing",
+    "plan_checkups",
+    "plan_printing",
+    "prescription_response",
+]
+
+JSON: Final = "application/json"
+CSV: Final = "text/csv"
+HTML: Final = "text/html"
+PDF: Final = "application/pdf"
+
+#: The media type of each format's name.
+FORMATS: Final = {"json": JSON, "csv": CSV, "html": HTML, "pdf": PDF}
+
+
+def _filename(plan_id: str, suffix: str) -> str:
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", plan_id)
+    return f"plan-{safe}-{suffix}"
+
+
+@dataclass(frozen=True)
+class Printing:
+    """How a printed format is rendered: the revision that supersedes the plan (read when
+    the plan is read: plans are never updated), or ``None``, and the part printed."""
+
+    superseded_by: int | None = None
+    part: Part = "both"
+
+
+def _json(plan: Plan, checkups: Sequence[CheckupOut], _: Printing) -> Response:
+    return Response(PlanSchedule.from_plan(plan).model_dump_json(), media_type=JSON)
+
+
+def _csv(plan: Plan, checkups: Sequence[CheckupOut], _: Printing) -> Response:
+    name = _filename(plan.id, "schedule.csv")
+    return Response(
+        csv_render.render_csv(plan),
+        media_type=csv_render.MEDIA_TYPE,
+        headers={"Content-Disposition": f'attachment; filename="{name}"'},
+    )
+
+
+def _html(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Response:
+    return Response(
+        html_render.render_html(
+            plan, checkups, superseded_by=printing.superseded_by, part=printing.part
+        ),
+        media_type=html_render.MEDIA_TYPE,
+        headers={"Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY},
+    )
+
+
+def _pdf(plan: Plan, checkups: Sequence[CheckupOut], printing: Printing) -> Response:
+    suffix = "prescription.pdf" if printing.part == "both" else f"{printing.part}.pdf"
+    name = _filename(plan.id, suffix)
+    return Response(
+        pdf_render.render_pdf(
+            plan, checkups, superseded_by=printing.superseded_by, part=printing.part
+        ),
+        media_type=pdf_render.MEDIA_TYPE,
+        headers={"Content-Disposition": f'inline; filename="{name}"'},
+    )
+
+
+#: Each format's renderer: the plan, its check-ups, and how it is printed.
+_RENDERERS: Final[dict[str, Callable[[Plan, Sequence[CheckupOut], Printing], Response]]] = {
+    JSON: _json,
+    CSV: _csv,
+    HTML: _html,
+    PDF: _pdf,
+}
+
+
+def plan_checkups(session: Session, plan_id: str, media_type: str) -> list[CheckupOut]:
+    """The check-ups a prescription in ``media_type`` prints (the printed ones, HTML and PDF,
+    list them; JSON and CSV are the schedule alone), oldest first."""
+    if media_type not in (HTML, PDF):
+        return []
+    return CheckupRepository(session).of_plan(plan_id)
+
+
+def plan_printing(session: Session, plan_id: str, media_type: str, part: Part) -> Printing:
+    """How ``media_type`` prints plan ``plan_id``: the printed formats (HTML and PDF) name the
+    newest revision that supersedes it, looked up now; every format prints ``part``."""
+    if media_type not in (HTML, PDF):
+        return Printing(None, part)
+    newer = PlanRepository(session).newest_revision_of(plan_id)
+    return Printing(None if newer is None else newer.revision, part)
+
+
+def prescription_response(
+    plan: Plan, checkups: Sequence[CheckupOut], media_type: str, printing: Printing
+) -> Response:
+    """``plan``'s prescription as ``media_type`` (one of :data:`FORMATS`' values), with
+    ``checkups``, printed as ``printing`` says: patient data, so no shared cache may keep it
+    and no browser may sniff it.
+
+    ``plan`` is one the caller may read (the route has authorised and audited the read)."""
+    response = _RENDERERS[media_type](plan, checkups, printing)
+    response.headers["X-Content-Type-Options"] = "nosniff"
+    response.headers["Cache-Control"] = "private, no-store"
+    return response
