@@ -22,6 +22,7 @@ import anyio.to_thread
 from fastapi import Depends, FastAPI
 from fastapi.openapi.utils import get_openapi
 
+from gsfixator_core import kernels
 from service import __version__, docs_assets, health, problems
 from service.body_checks import JsonBodyMiddleware
 from service.db.engine import Database
@@ -38,6 +39,7 @@ from service.middleware import (
 )
 from service.plans import routes as plan_routes
 from service.plans import schedule_routes
+from service.plans.capacity import PlanningSlots
 from service.prescriptions.cache import RenderedCache
 from service.settings import Settings, check_production_catalogue
 from service.trust import audit_routes, auth, key_routes, refusals
@@ -65,6 +67,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         configure_once(settings)
+        # The core's compiled kernels, loaded (or compiled) now rather than on a patient's
+        # first request.
+        kernels.warm_up()
         database = Database.connect(settings.database_url, pool_size=settings.db_pool_size)
         app.state.database = database
         app.state.schema_head = script_head()
@@ -111,6 +116,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.auth_failures = WindowCounter(limit=settings.auth_failures_per_minute, window_s=60)
     app.state.plan_requests = WindowCounter(limit=settings.plans_per_minute, window_s=60)
     app.state.rendered = RenderedCache(settings.pdf_cache_size)
+    app.state.planning_slots = PlanningSlots(settings.max_plans_in_flight)
     problems.install(app, observe=refusals.observe_problem)
     docs_assets.install(app)
     # The last added is the outermost: request ids wrap the access log, which wraps the body
