@@ -31,6 +31,7 @@ from service.logging import configure_once, quiet_uvicorn_access
 from service.middleware import AccessLogMiddleware, BodyLimitMiddleware, RequestIdMiddleware
 from service.plans import routes as plan_routes
 from service.plans import schedule_routes
+from service.radiographs import routes as radiograph_routes
 from service.settings import Settings, check_production_catalogue
 from service.trust import audit_routes, auth, key_routes, refusals
 from service.web import install as install_pages
@@ -95,7 +96,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # limit, so a 413 carries a request id and is logged; the JSON body checks read within it.
     app.add_middleware(FhirBodyMiddleware, patient_identifier_system=settings.fhir_patient_system)
     app.add_middleware(JsonBodyMiddleware)
-    app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
+    app.add_middleware(
+        BodyLimitMiddleware,
+        max_body_bytes=settings.max_body_bytes,
+        larger_bodies={"/v1/radiographs": settings.max_radiograph_bytes},
+    )
     app.add_middleware(AccessLogMiddleware)
     app.add_middleware(RequestIdMiddleware)
     app.include_router(health.router)
@@ -104,6 +109,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(audit_routes.router)
     app.include_router(key_routes.router)
     app.include_router(schedule_routes.router)
+    app.include_router(radiograph_routes.router)
     install_pages(app)  # the clinician's pages, /app/ (not in the OpenAPI)
 
     def openapi() -> dict[str, Any]:

@@ -7,6 +7,7 @@ import logging
 import re
 import time
 import uuid
+from collections.abc import Mapping
 from typing import Final
 
 from starlette.datastructures import Headers, MutableHeaders
@@ -118,20 +119,29 @@ class BodyLimitMiddleware:
     passes the limit, whatever the application was doing with it.
     """
 
-    def __init__(self, app: ASGIApp, *, max_body_bytes: int) -> None:
+    def __init__(
+        self,
+        app: ASGIApp,
+        *,
+        max_body_bytes: int,
+        larger_bodies: Mapping[str, int] | None = None,
+    ) -> None:
         self.app = app
         self.max_body_bytes = max_body_bytes
+        #: Paths (exact) whose bodies have a limit of their own (image uploads), bytes.
+        self.larger_bodies = dict(larger_bodies or {})
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
         request_id = scope.get("state", {}).get("request_id")
+        limit = self.larger_bodies.get(scope["path"], self.max_body_bytes)
         declared = Headers(scope=scope).get("content-length")
-        if declared is not None and declared.isdigit() and int(declared) > self.max_body_bytes:
+        if declared is not None and declared.isdigit() and int(declared) > limit:
             await send_problem(
                 send,
-                body_too_large_problem(self.max_body_bytes),
+                body_too_large_problem(limit),
                 instance=scope["path"],
                 request_id=request_id,
             )
@@ -146,7 +156,7 @@ class BodyLimitMiddleware:
             message = await receive()
             if message["type"] == "http.request":
                 received += len(message.get("body", b""))
-                if received > self.max_body_bytes:
+                if received > limit:
                     exceeded = True
                     raise _BodyTooLarge
             return message
@@ -166,7 +176,7 @@ class BodyLimitMiddleware:
         if exceeded and not response_started:
             await send_problem(
                 send,
-                body_too_large_problem(self.max_body_bytes),
+                body_too_large_problem(limit),
                 instance=scope["path"],
                 request_id=request_id,
             )

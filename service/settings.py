@@ -73,6 +73,12 @@ class Settings(BaseSettings):
     max_body_bytes: int = Field(
         1024 * 1024, ge=1024, le=64 * 1024 * 1024, description="Largest request body, bytes."
     )
+    max_radiograph_bytes: int = Field(
+        64 * 1024 * 1024,
+        ge=1024 * 1024,
+        le=512 * 1024 * 1024,
+        description="Largest radiograph upload (POST /v1/radiographs), bytes.",
+    )
     max_page_size: int = Field(100, ge=1, le=1000, description="Largest page of a listing.")
     max_steps: int = Field(
         1000, ge=1, le=STEPS_HARD_LIMIT, description="Largest number of correction steps."

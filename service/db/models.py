@@ -6,8 +6,9 @@ a rotated key names its owner),
 ``idempotency_keys`` (a claim is completed once, then never changes), ``audit_log``
 (insert-only, hash-chained), ``audit_chain_head`` (the one row naming the newest entry; its
 row lock serialises appends on PostgreSQL) and ``web_sessions`` (sign-ins to the clinician's
-pages, by the hash of their token; a row is only ended, once; migration 0004). Triggers of
-migrations 0002 and 0004 enforce all of this in the database itself.
+pages, by the hash of their token; a row is only ended, once; migration 0004) and
+``radiographs`` (insert-only: an uploaded image as stored, migration 0006). Triggers of
+migrations 0002, 0004 and 0006 enforce all of this in the database itself.
 
 The plan document is stored as JSON *text* (not JSONB, not a JSON column): the text is what the
 API returned at creation and returns again, byte for byte, so keys keep their order and every
@@ -33,6 +34,7 @@ __all__ = [
     "CheckupRow",
     "IdempotencyRow",
     "PlanRow",
+    "RadiographRow",
     "UTCDateTime",
     "WebSessionRow",
 ]
@@ -262,3 +264,33 @@ class WebSessionRow(Base):
     """``created_at`` plus GSFIXATOR_SESSION_HOURS, UTC."""
     ended_at: Mapped[datetime | None] = mapped_column(UTCDateTime())
     """When it was signed out, UTC; ``None`` while it may still be used."""
+
+
+class RadiographRow(Base):
+    """One stored radiograph (insert-only, migration 0006): the file as stored (a DICOM file
+    de-identified, or a PNG), its description as answered, and who stored it."""
+
+    __tablename__ = "radiographs"
+    __table_args__ = (
+        sa.Index("ix_radiographs_patient_ref_created_at", "patient_ref", "created_at", "id"),
+        sa.CheckConstraint("view IN ('ap', 'lateral')", name="view_known"),
+    )
+
+    id: Mapped[str] = mapped_column(sa.String(36), primary_key=True)
+    """UUID4 in canonical text form."""
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), nullable=False)
+    """When it was stored, UTC."""
+    patient_ref: Mapped[str] = mapped_column(sa.String(128), nullable=False)
+    """The patient reference it was stored under."""
+    view: Mapped[str] = mapped_column(sa.String(16), nullable=False)
+    """``ap`` or ``lateral``."""
+    media_type: Mapped[str] = mapped_column(sa.String(32), nullable=False)
+    """``application/dicom`` or ``image/png``."""
+    data: Mapped[bytes] = mapped_column(sa.LargeBinary, nullable=False)
+    """The file as stored."""
+    sha256: Mapped[str] = mapped_column(sa.String(64), nullable=False)
+    """Hex SHA-256 of ``data``."""
+    radiograph_json: Mapped[str] = mapped_column(sa.Text, nullable=False)
+    """Its description as answered (JSON text)."""
+    created_by: Mapped[str | None] = mapped_column(sa.String(16))
+    """Id of the API key that stored it (``None`` with GSFIXATOR_AUTH=off)."""

@@ -1,0 +1,275 @@
+"""Radiographs stored (insert-only, audited) and read back; landmarks measured.
+
+An upload becomes a :class:`~service.radiographs.schemas.RadiographOut` and its stored file in
+one write transaction with its ``radiograph.create`` audit entry, whose ``document_sha256`` is
+the stored file's SHA-256. Who may read a radiograph follows the plans: an integration key
+reads those of its owner's keys, a clinician every one; another's is a 404.
+
+Landmarks are turned into the deformity by the core
+(:func:`gsfixator_core.landmarks.landmark_deformity`); this module only translates.
+"""
+
+from __future__ import annotations
+
+import uuid
+from datetime import UTC, datetime
+
+from pydantic import ValidationError
+from sqlalchemy.orm import Session
+
+from gsfixator_core.calibration import scale_from_known_length, scale_from_pixel_spacing
+from gsfixator_core.errors import InvalidInputError
+from gsfixator_core.landmarks import LandmarkDeformity, ViewLandmarks, landmark_deformity
+from service.db.engine import WRITE
+from service.problems import HTTPProblem
+from service.radiographs.images import ImageRefused, StoredImage, stored_image
+from service.radiographs.repository import RadiographRepository, StoredRadiograph
+from service.radiographs.schemas import (
+    FrameOffsetsOut,
+    LandmarksIn,
+    LandmarksOut,
+    RadiographOut,
+    ViewLandmarksIn,
+    ViewName,
+)
+from service.schemas.deformity import Deformity
+from service.trust import audit, keys
+from service.trust.canonical import sha256_hex
+from service.trust.principal import Principal
+
+__all__ = [
+    "landmarks_measured",
+    "not_found",
+    "refused_image",
+    "store_radiograph",
+    "visible_radiograph",
+]
+
+
+def not_found(radiograph_id: str) -> HTTPProblem:
+    """The 404 problem of a radiograph that does not exist (or that the caller may not see)."""
+    return HTTPProblem(
+        404,
+        "radiograph_not_found",
+        f"There is no radiograph with id {radiograph_id!r}.",
+        title="No such radiograph",
+    )
+
+
+def refused_image(exc: ImageRefused) -> HTTPProblem:
+    """The problem of an upload that is not a usable radiograph (413 when too large)."""
+    status = 413 if exc.code == "image_too_large" else 422
+    titles = {
+        "not_an_image": "Not a radiograph image",
+        "dicom_without_pixels": "DICOM file without an image",
+        "image_too_large": "Image too large",
+    }
+    return HTTPProblem(status, exc.code, exc.reason, title=titles.get(exc.code))
+
+
+def store_radiograph(
+    session: Session,
+    origin: audit.Origin,
+    *,
+    view: ViewName,
+    patient_ref: str,
+    upload: bytes,
+) -> str:
+    """Read, check and de-identify ``upload``, then store it and its audit entry in one
+    write transaction; the stored description's text.
+
+    Raises
+    ------
+    HTTPProblem
+        The upload is empty, not a DICOM, PNG or JPEG image, a DICOM file without pixel data,
+        or too many pixels.
+    """
+    if not upload:
+        raise HTTPProblem(
+            422, "not_an_image", "The request body is empty: send the image file as the body."
+        )
+    try:
+        image: StoredImage = stored_image(upload, patient_ref)
+    except ImageRefused as exc:
+        raise refused_image(exc) from exc
+    radiograph_id = str(uuid.uuid4())
+    radiograph = RadiographOut(
+        id=radiograph_id,
+        created_at=datetime.now(UTC),
+        patient_ref=patient_ref,
+        view=view,
+        media_type=image.media_type,
+        width_px=image.width_px,
+        height_px=image.height_px,
+        pixel_spacing_mm=None if image.pixel_spacing_mm is None else list(image.pixel_spacing_mm),
+        removed_elements=list(image.removed_elements),
+        sha256=sha256_hex(image.data),
+        upload_sha256=sha256_hex(upload),
+        image_url=f"/v1/radiographs/{radiograph_id}/image",
+    )
+    with session.begin():
+        session.connection(execution_options=WRITE)
+        text = RadiographRepository(session).insert(
+            radiograph, data=image.data, created_by=origin.api_key_id
+        )
+        audit.append(
+            session,
+            origin,
+            action="radiograph.create",
+            status=201,
+            document_sha256=radiograph.sha256,
+        )
+    return text
+
+
+def visible_radiograph(
+    principal: Principal, origin: audit.Origin, session: Session, radiograph_id: str, *, action: str
+) -> StoredRadiograph:
+    """The radiograph, if it exists and ``principal`` may read it; else 404 (the same 404
+    either way; one hidden from an integration key is recorded in the audit log)."""
+    stored = RadiographRepository(session).get(radiograph_id)
+    if stored is None:
+        raise not_found(radiograph_id)
+    if not principal.may_read(stored.created_by, lambda key_id: keys.owner_of(session, key_id)):
+        audit.record(session, origin, action=action, status=404)
+        raise not_found(radiograph_id)
+    return stored
+
+
+def _scale(
+    view: ViewName,
+    landmarks: ViewLandmarksIn,
+    spacing_of: dict[str, list[float] | None],
+) -> tuple[float, float]:
+    calibration = landmarks.calibration
+    field = f"{view}.calibration"
+    if calibration.method in ("ring", "ball"):
+        return scale_from_known_length(
+            calibration.points_px,
+            calibration.diameter_mm,
+            field=field + ".points_px",
+        )
+    spacing = calibration.pixel_spacing_mm
+    if spacing is None and landmarks.radiograph_id is not None:
+        spacing = spacing_of.get(landmarks.radiograph_id)
+    if spacing is None:
+        raise InvalidInputError(
+            "no pixel spacing: the radiograph is not a DICOM file with one; calibrate on the "
+            "ring or a marker ball, or give pixel_spacing_mm",
+            field=field + ".pixel_spacing_mm",
+        )
+    return scale_from_pixel_spacing(spacing, calibration.magnification, field=field)
+
+
+def _core_view(
+    view: ViewName, landmarks: ViewLandmarksIn, scale: tuple[float, float]
+) -> ViewLandmarks:
+    return ViewLandmarks(
+        view=view,
+        mm_per_px=scale,
+        image_right=landmarks.image_right,
+        proximal_axis_px=landmarks.proximal_axis_px,
+        distal_axis_px=landmarks.distal_axis_px,
+        proximal_end_px=landmarks.proximal_end_px,
+        distal_end_px=landmarks.distal_end_px,
+        ring_centre_px=landmarks.ring_centre_px,
+        ring_plane_px=landmarks.ring_plane_px,
+        a1_px=landmarks.a1_px,
+    )
+
+
+def _worded(value: float, positive: str, negative: str) -> dict[str, float | str]:
+    return {"mm": abs(value), "type": positive if value >= 0 else negative}
+
+
+def _deformity(measured: LandmarkDeformity, bone: str) -> Deformity:
+    d = measured.deformity
+    parts: dict[str, object] = {
+        "side": d.side,
+        "bone": bone,
+        "a1_angle_deg": round(measured.a1_angle_deg, 6),
+        "coronal_angulation": {
+            "deg": abs(d.varus_deg),
+            "type": "varus" if d.varus_deg >= 0 else "valgus",
+        },
+        "sagittal_angulation": {
+            "deg": abs(d.procurvatum_deg),
+            "type": "procurvatum" if d.procurvatum_deg >= 0 else "recurvatum",
+        },
+        "axial_rotation": {
+            "deg": abs(d.internal_rotation_deg),
+            "type": "internal" if d.internal_rotation_deg >= 0 else "external",
+        },
+        "coronal_translation": _worded(d.medial_translation_mm, "medial", "lateral"),
+        "sagittal_translation": _worded(d.anterior_translation_mm, "anterior", "posterior"),
+        "axial_translation": _worded(d.short_mm, "short", "long"),
+    }
+    try:
+        return Deformity.model_validate(parts)
+    except ValidationError as exc:
+        first = exc.errors()[0]
+        where = ".".join(str(part) for part in first["loc"])
+        raise InvalidInputError(
+            f"the landmarks give a deformity a plan does not accept ({where}: {first['msg']}); "
+            "check that each point sits on its landmark",
+            field="ap.distal_axis_px",
+        ) from exc
+
+
+def landmarks_measured(
+    landmarks: LandmarksIn, spacing_of: dict[str, list[float] | None]
+) -> LandmarksOut:
+    """The deformity, frame offsets and paper measurements of a pair of views.
+
+    ``spacing_of`` gives the pixel spacing of each stored radiograph the landmarks name (for
+    a ``pixel_spacing`` calibration without its own). A core error names the landmark by its
+    JSON pointer (``/ap/distal_axis_px``); a view's scale is named by its calibration."""
+    scales = {
+        "ap": _scale("ap", landmarks.ap, spacing_of),
+        "lateral": _scale("lateral", landmarks.lateral, spacing_of),
+    }
+    rotation = landmarks.axial_rotation
+    internal = 0.0
+    if rotation is not None:
+        internal = rotation.deg if rotation.type == "internal" else -rotation.deg
+    try:
+        measured = landmark_deformity(
+            _core_view("ap", landmarks.ap, scales["ap"]),
+            _core_view("lateral", landmarks.lateral, scales["lateral"]),
+            landmarks.side,
+            internal_rotation_deg=internal,
+        )
+    except InvalidInputError as exc:
+        if exc.field is not None and exc.field.endswith(".mm_per_px"):
+            exc.field = exc.field.removesuffix(".mm_per_px") + ".calibration"
+        raise
+    offsets = measured.offsets
+    paper = measured.paper
+    rotary = offsets.external_rotary_deg
+    return LandmarksOut(
+        deformity=_deformity(measured, landmarks.bone),
+        a1_direction=offsets.a1_direction,  # type: ignore[arg-type]
+        frame_offsets=FrameOffsetsOut.model_validate(
+            {
+                "ap": _worded(offsets.lateral_mm, "lateral", "medial"),
+                "lateral": _worded(offsets.anterior_mm, "anterior", "posterior"),
+                "axial": _worded(offsets.proximal_mm, "proximal", "distal"),
+                "rotary": {"deg": abs(rotary), "type": "external" if rotary >= 0 else "internal"},
+            }
+        ),
+        paper_measurements={
+            "beta_AP_deg": paper.beta_AP_deg,
+            "beta_L_deg": paper.beta_L_deg,
+            "delta_Ax_deg": paper.delta_Ax_deg,
+            "e_x_mm": paper.e_x_mm,
+            "e_y_mm": paper.e_y_mm,
+            "e_z_mm": paper.e_z_mm,
+            "beta_AP_prox_deg": measured.beta_AP_prox_deg,
+            "beta_L_prox_deg": measured.beta_L_prox_deg,
+            "q_x_mm": measured.q_x_mm,
+            "q_y_mm": measured.q_y_mm,
+            "b_mm": measured.b_mm,
+        },
+        mm_per_px={view: list(scale) for view, scale in scales.items()},  # type: ignore[misc]
+        view_disagreement_mm=measured.view_disagreement_mm,
+    )
