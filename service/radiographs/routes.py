@@ -144,13 +144,16 @@ def get_radiograph(
 
 
 @router.get(
-    "/{radiograph_id}/image",
+    "/{radiograph_id}/image.png",
     operation_id="get_radiograph_image",
     summary="A stored radiograph as PNG, for display",
     response_class=Response,
     responses={
         **problem_responses(401, 403, 404, 422, 500, 503),
-        200: {"content": {"image/png": {}}, "description": "The image as PNG."},
+        200: {
+            "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
+            "description": "The image as PNG.",
+        },
     },
 )
 def get_radiograph_image(

@@ -1,7 +1,7 @@
 """A stored radiograph's description, and the landmarks placed on a pair of them.
 
 Pixels count from the image's top left corner, x rightwards, y downwards, as the image served
-at ``/v1/radiographs/{id}/image`` shows them. docs/radiographs.md gives each landmark and the
+at ``/v1/radiographs/{id}/image.png`` shows them. docs/radiographs.md gives each landmark and the
 equations that turn them into the deformity.
 """
 

@@ -105,7 +105,7 @@ def store_radiograph(
         removed_elements=list(image.removed_elements),
         sha256=sha256_hex(image.data),
         upload_sha256=sha256_hex(upload),
-        image_url=f"/v1/radiographs/{radiograph_id}/image",
+        image_url=f"/v1/radiographs/{radiograph_id}/image.png",
     )
     with session.begin():
         session.connection(execution_options=WRITE)

@@ -40,7 +40,7 @@ def test_every_route_has_a_summary_a_success_model_and_problem_failures(
         success = [code for code in responses if code.startswith("2")]
         assert len(success) == 1, where
         content = responses[success[0]]["content"]
-        if path.endswith((".pdf", ".csv", ".html")):  # one non-JSON format a route
+        if path.endswith((".pdf", ".csv", ".html", ".png")):  # one non-JSON format a route
             assert "application/json" not in content, where
             assert all(c["schema"]["type"] == "string" for c in content.values()), where
         else:

@@ -31,6 +31,10 @@ OPERATION_IDS = {
     ("get", "/v1/keys"): "list_keys",
     ("post", "/v1/keys/{key_id}/revoke"): "revoke_key",
     ("post", "/v1/keys/{key_id}/rotate"): "rotate_key",
+    ("post", "/v1/radiographs"): "create_radiograph",
+    ("post", "/v1/radiographs/measure"): "measure_landmarks",
+    ("get", "/v1/radiographs/{radiograph_id}"): "get_radiograph",
+    ("get", "/v1/radiographs/{radiograph_id}/image.png"): "get_radiograph_image",
     ("get", "/livez"): "livez",
     ("get", "/readyz"): "readyz",
 }

@@ -241,7 +241,7 @@ def test_roles_are_those_of_plans(
     assert client.get(path, headers=bearer(integration)).status_code == 200
     assert client.get(path, headers=bearer(clinician)).status_code == 200
     assert client.get(path, headers=bearer(other)).status_code == 404
-    assert client.get(path + "/image", headers=bearer(other)).status_code == 404
+    assert client.get(path + "/image.png", headers=bearer(other)).status_code == 404
     assert client.get(path).status_code == 401
 
 

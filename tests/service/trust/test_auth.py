@@ -48,6 +48,10 @@ EXPECTED: dict[tuple[str, str], frozenset[str]] = {
     ("GET", "/v1/plans/{plan_id}/schedule.html"): frozenset({"integration", "clinician"}),
     ("POST", "/v1/kinematics/forward"): frozenset({"integration", "clinician"}),
     ("POST", "/v1/kinematics/inverse"): frozenset({"integration", "clinician"}),
+    ("POST", "/v1/radiographs"): frozenset({"integration"}),
+    ("POST", "/v1/radiographs/measure"): frozenset({"integration", "clinician"}),
+    ("GET", "/v1/radiographs/{radiograph_id}"): frozenset({"integration", "clinician"}),
+    ("GET", "/v1/radiographs/{radiograph_id}/image.png"): frozenset({"integration", "clinician"}),
     ("GET", "/v1/audit"): frozenset({"auditor"}),
     ("GET", "/v1/keys"): frozenset({"admin"}),
     ("POST", "/v1/keys"): frozenset({"admin"}),
@@ -86,7 +90,7 @@ PROTECTED = [operation for operation in OPERATIONS if operation not in PUBLIC]
 
 
 def url(path: str) -> str:
-    return path.format(plan_id=uuid.uuid4(), key_id="0" * 12)
+    return path.format(plan_id=uuid.uuid4(), key_id="0" * 12, radiograph_id=uuid.uuid4())
 
 
 def call(client: TestClient, method: str, path: str, headers: dict[str, str] | None = None) -> Any:
