@@ -35,6 +35,7 @@ from service.radiographs import routes as radiograph_routes
 from service.settings import Settings, check_production_catalogue
 from service.trust import audit_routes, auth, key_routes, refusals
 from service.web import install as install_pages
+from service.web import radiograph_pages
 
 __all__ = ["create_app"]
 
@@ -99,7 +100,11 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(
         BodyLimitMiddleware,
         max_body_bytes=settings.max_body_bytes,
-        larger_bodies={"/v1/radiographs": settings.max_radiograph_bytes},
+        larger_bodies={
+            "/v1/radiographs": settings.max_radiograph_bytes,
+            # the page's upload carries the file as base64: a third more than the file
+            radiograph_pages.UPLOAD_PATH: settings.max_radiograph_bytes * 4 // 3 + 4096,
+        },
     )
     app.add_middleware(AccessLogMiddleware)
     app.add_middleware(RequestIdMiddleware)

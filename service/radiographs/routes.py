@@ -21,6 +21,7 @@ from service.radiographs.schemas import LandmarksIn, LandmarksOut, RadiographOut
 from service.radiographs.service import (
     landmarks_measured,
     store_radiograph,
+    stored_spacings,
     visible_radiograph,
 )
 from service.schemas.plan import PatientRef
@@ -108,16 +109,8 @@ def measure_landmarks(
 ) -> LandmarksOut:
     """Equations R-0 to R-7 of docs/radiographs.md; nothing is stored. A pixel-spacing
     calibration without its own spacing takes that of the radiograph it names."""
-    spacing_of: dict[str, list[float] | None] = {}
     origin = request_origin(request, principal)
-    for view in (body.ap, body.lateral):
-        if view.calibration.method == "pixel_spacing" and view.radiograph_id is not None:
-            stored = visible_radiograph(
-                principal, origin, session, view.radiograph_id, action="radiograph.measure"
-            )
-            spacing_of[view.radiograph_id] = RadiographOut.model_validate_json(
-                stored.radiograph_json
-            ).pixel_spacing_mm
+    spacing_of = stored_spacings(principal, origin, session, body)
     return landmarks_measured(body, spacing_of)
 
 

@@ -42,6 +42,7 @@ __all__ = [
     "not_found",
     "refused_image",
     "store_radiograph",
+    "stored_spacings",
     "visible_radiograph",
 ]
 
@@ -134,6 +135,23 @@ def visible_radiograph(
         audit.record(session, origin, action=action, status=404)
         raise not_found(radiograph_id)
     return stored
+
+
+def stored_spacings(
+    principal: Principal, origin: audit.Origin, session: Session, landmarks: LandmarksIn
+) -> dict[str, list[float] | None]:
+    """The pixel spacing of each stored radiograph a ``pixel_spacing`` calibration without its
+    own spacing names (404 for one the caller may not read)."""
+    spacing_of: dict[str, list[float] | None] = {}
+    for view in (landmarks.ap, landmarks.lateral):
+        if view.calibration.method == "pixel_spacing" and view.radiograph_id is not None:
+            stored = visible_radiograph(
+                principal, origin, session, view.radiograph_id, action="radiograph.measure"
+            )
+            spacing_of[view.radiograph_id] = RadiographOut.model_validate_json(
+                stored.radiograph_json
+            ).pixel_spacing_mm
+    return spacing_of
 
 
 def _scale(

@@ -10,7 +10,7 @@ from __future__ import annotations
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from service.web import checkup_pages, routes
+from service.web import checkup_pages, radiograph_pages, routes
 from service.web.access import PageRefusal
 from service.web.errors import refused_page
 from service.web.pages import PREFIX
@@ -22,6 +22,7 @@ def install(app: FastAPI) -> None:
     """Add the pages to ``app``: routes, ``/app/static``, and refusals answered as pages."""
     app.include_router(routes.router)
     app.include_router(checkup_pages.router)
+    app.include_router(radiograph_pages.router)
     app.mount(
         f"{PREFIX}/static", StaticFiles(packages=[("service.web", "static")]), name="web_static"
     )

@@ -57,7 +57,7 @@ from service.web.roles import (
     SIGNED_IN,
 )
 
-__all__ = ["plan_checkup", "router", "visible_plan"]
+__all__ = ["plan_checkup", "prefilled_plan_form", "router", "visible_plan"]
 
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 
@@ -280,6 +280,14 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
 def new_plan(request: Request, caller: PlanFormReader) -> Response:
     """The form of a new plan."""
     return _form_page(request, caller, forms.plan_form(), forms.new_plan_values(), None)
+
+
+def prefilled_plan_form(request: Request, caller: Caller, values: dict[str, str]) -> Response:
+    """The form of a new plan with ``values`` (field texts by pointer) filled in, posting to
+    ``/app/plans/new`` as the empty form does."""
+    return _form_page(
+        request, caller, forms.plan_form(), {**forms.new_plan_values(), **values}, None
+    )
 
 
 @router.post("/plans/new", name="web_create_plan")

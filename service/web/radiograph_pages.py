@@ -1,0 +1,155 @@
+"""Planning on the radiographs in the clinician's pages (``/app/radiographs/``).
+
+``/app/radiographs/new`` shows the AP and the lateral image side by side; the surgeon drags the
+landmarks (mouse, touch, or the arrow keys on the focused point) and the values computed from
+them update as they move. The page's script (``static/radiographs.js``) calls this module's
+small endpoints, which run the API's own code, so each formula stays written once:
+
+- ``POST /app/radiographs/upload`` stores an image as ``POST /v1/radiographs`` does
+  (:func:`service.radiographs.service.store_radiograph`, audited ``radiograph.create``); the
+  form carries the file as base64 (``image_base64``) with the page's CSRF token;
+- ``GET /app/radiographs/{id}/image.png`` serves it for display (``radiograph.image``);
+- ``POST /app/radiographs/measure`` measures the landmarks (field ``landmarks``, the JSON body
+  of ``POST /v1/radiographs/measure``) and answers that route's JSON, or its problem;
+- ``POST /app/radiographs/plan`` ("Plan from these") opens the planning form filled with the
+  deformity and the reference ring's measurements the landmarks gave (field ``request``).
+
+The roles are those of planning in the pages (``PLAN_IN_PAGES``); a radiograph hidden from an
+integration key is a 404 as in the API.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import json
+from typing import Annotated, Any, Final
+
+from fastapi import APIRouter, Depends, Request, Response
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+
+from service.deps import SessionDep
+from service.problems import HTTPProblem, validation_problem
+from service.radiographs.images import display_png
+from service.radiographs.schemas import LandmarksIn, RadiographOut
+from service.radiographs.service import (
+    landmarks_measured,
+    store_radiograph,
+    stored_spacings,
+    visible_radiograph,
+)
+from service.trust import audit
+from service.trust.auth import request_origin
+from service.trust.canonical import sha256_hex
+from service.web import forms
+from service.web.access import Caller, FormDep, page
+from service.web.pages import PREFIX, render
+from service.web.roles import PLAN_IN_PAGES
+from service.web.routes import prefilled_plan_form
+
+__all__ = ["UPLOAD_PATH", "router"]
+
+router = APIRouter(prefix=PREFIX, include_in_schema=False)
+
+#: The upload's path (its body limit is the radiographs', not the forms').
+UPLOAD_PATH: Final = f"{PREFIX}/radiographs/upload"
+
+Viewer = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="web.radiographs"))]
+Uploader = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="radiograph.create"))]
+ImageReader = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="radiograph.image"))]
+Measurer = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="radiograph.measure"))]
+Planner = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="web.plan_form"))]
+
+#: The parts of a request "Plan from these" may fill in.
+_FILLED: Final = ("patient_ref", "deformity", "measurements", "mounting_case")
+
+
+@router.get("/radiographs/new", name="web_radiographs")
+def radiographs_page(request: Request, caller: Viewer) -> Response:
+    """Both views side by side, their landmarks and the values computed from them."""
+    return render(request, "radiographs.html.j2", caller, {})
+
+
+def _json_field(form: dict[str, str] | Any, name: str) -> Any:
+    try:
+        return json.loads(form.get(name, ""))
+    except ValueError as exc:
+        raise HTTPProblem(
+            400, "invalid_json", f"The field {name} is not JSON: {exc}.", title="Invalid JSON"
+        ) from exc
+
+
+@router.post(UPLOAD_PATH.removeprefix(PREFIX), name="web_radiograph_upload")
+def upload(request: Request, caller: Uploader, form: FormDep, session: SessionDep) -> Response:
+    """Store an image as ``POST /v1/radiographs`` does; its description as JSON."""
+    view = form.get("view", "")
+    if view not in ("ap", "lateral"):
+        raise HTTPProblem(422, "validation", "view must be ap or lateral.", title="Invalid view")
+    patient_ref = form.get("patient_ref", "").strip()
+    if not patient_ref or len(patient_ref) > 128:
+        raise HTTPProblem(
+            422,
+            "validation",
+            "Give the patient reference (1 to 128 characters) before adding an image.",
+            title="Patient reference needed",
+        )
+    try:
+        data = base64.b64decode(form.get("image_base64", ""), validate=True)
+    except (binascii.Error, ValueError) as exc:
+        raise HTTPProblem(
+            422, "not_an_image", "The image did not arrive as base64.", title="Not an image"
+        ) from exc
+    origin = request_origin(request, caller.principal)
+    text = store_radiograph(
+        session,
+        origin,
+        view=view,  # type: ignore[arg-type]
+        patient_ref=patient_ref,
+        upload=data,
+    )
+    described = RadiographOut.model_validate_json(text)
+    body = described.model_dump(mode="json")
+    body["image_url"] = f"{PREFIX}/radiographs/{described.id}/image.png"
+    return JSONResponse(body, status_code=201)
+
+
+@router.get("/radiographs/{radiograph_id}/image.png", name="web_radiograph_image")
+def image(
+    request: Request, caller: ImageReader, radiograph_id: str, session: SessionDep
+) -> Response:
+    """The stored image as PNG (as ``GET /v1/radiographs/{id}/image.png``)."""
+    origin = request_origin(request, caller.principal)
+    stored = visible_radiograph(
+        caller.principal, origin, session, radiograph_id, action="radiograph.image"
+    )
+    png = display_png(stored.data, stored.media_type)
+    audit.record(session, origin, action="radiograph.image", document_sha256=sha256_hex(png))
+    return Response(png, media_type="image/png", headers={"Cache-Control": "private, no-store"})
+
+
+@router.post("/radiographs/measure", name="web_radiographs_measure")
+def measure(request: Request, caller: Measurer, form: FormDep, session: SessionDep) -> Response:
+    """The values of ``POST /v1/radiographs/measure`` for the landmarks posted."""
+    value = _json_field(form, "landmarks")
+    try:
+        landmarks = LandmarksIn.model_validate(value)
+    except ValidationError as exc:
+        errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]
+        body = validation_problem(errors)
+        return JSONResponse(body, status_code=body["status"], media_type="application/problem+json")
+    origin = request_origin(request, caller.principal)
+    spacing_of = stored_spacings(caller.principal, origin, session, landmarks)
+    measured = landmarks_measured(landmarks, spacing_of)
+    return JSONResponse(measured.model_dump(mode="json", exclude_none=True))
+
+
+@router.post("/radiographs/plan", name="web_radiographs_plan")
+def plan_from_these(request: Request, caller: Planner, form: FormDep) -> Response:
+    """The planning form, filled with what the landmarks gave (the surgeon checks it, adds
+    the frame and the distal ring's mounting, and previews or creates the plan)."""
+    value = _json_field(form, "request")
+    if not isinstance(value, dict):
+        raise HTTPProblem(422, "validation", "request must be a JSON object.", title="Invalid")
+    partial = {name: value[name] for name in _FILLED if name in value}
+    return prefilled_plan_form(request, caller, forms.form_values(partial))
