@@ -97,13 +97,13 @@ LATERAL = Camera(
 )
 
 
-def clinical_limb(a1_angle_deg: float) -> Limb:
-    """K 6 mm posterior, 9 mm lateral and 45 mm distal of G, the proximal fragment along the
-    ring axis; the distal fragment in 12 deg varus and 7 deg recurvatum, its end 4 mm medial,
-    3 mm posterior and 15 mm short (docs/conventions.md: the distal axis is distal - tan(varus)
-    lateral - tan(procurvatum) anterior, the opening -medial lateral + anterior anterior -
-    short distal)."""
-    k = np.array([-6.0, 9.0, 45.0])
+def clinical_limb(a1_angle_deg: float, distal_of_ring_mm: float = 45.0) -> Limb:
+    """K 6 mm posterior, 9 mm lateral and 45 mm (or as given) distal of G, the proximal
+    fragment along the ring axis; the distal fragment in 12 deg varus and 7 deg recurvatum, its
+    end 4 mm medial, 3 mm posterior and 15 mm short (docs/conventions.md: the distal axis is
+    distal - tan(varus) lateral - tan(procurvatum) anterior, the opening -medial lateral +
+    anterior anterior - short distal)."""
+    k = np.array([-6.0, 9.0, distal_of_ring_mm])
     varus, procurvatum = np.radians(12.0), np.radians(-7.0)
     d = np.array([-np.tan(procurvatum), -np.tan(varus), 1.0])
     opening = np.array([-3.0, -4.0, -15.0])

@@ -108,6 +108,7 @@
   function fit(view) {
     if (!view.radiograph) return;
     view.box = [0, 0, view.radiograph.width_px, view.radiograph.height_px];
+    view.svg.style.aspectRatio = view.radiograph.width_px + " / " + view.radiograph.height_px;
     draw(view);
   }
 
