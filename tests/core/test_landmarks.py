@@ -271,3 +271,19 @@ def test_a_short_calibration_is_refused() -> None:
     assert caught.value.field == "ap.calibration"
     with pytest.raises(InvalidInputError):
         scale_from_pixel_spacing([0.14, 0.14], 0.5)
+
+
+def test_images_shown_the_other_way_round_give_the_same_deformity() -> None:
+    # The AP view with lateral on the image's right, the lateral view with posterior there.
+    limb = clinical_limb(20.0)
+    ap = Camera("ap", 1.1, 0.15, turn_deg=-2.0, image_right="lateral")
+    lateral = Camera("lateral", 1.15, 0.14, turn_deg=5.0, image_right="posterior")
+    got = landmark_deformity(
+        limb.landmarks(ap, ring_scale(ap)), limb.landmarks(lateral, ring_scale(lateral)), "right"
+    )
+    d = got.deformity
+    assert (d.varus_deg, d.procurvatum_deg) == pytest.approx((12.0, -7.0), abs=0.5)
+    assert (d.medial_translation_mm, d.anterior_translation_mm, d.short_mm) == pytest.approx(
+        (4.0, -3.0, 15.0), abs=0.5
+    )
+    assert got.a1_angle_deg == pytest.approx(20.0, abs=0.5)
