@@ -39,13 +39,14 @@ from gsfixator_core.anatomy import (
     proximal_bone_rotation,
 )
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.rotation import FloatArray
+from gsfixator_core.rotation import FloatArray, rotation_from_axis
 
 __all__ = [
     "A1_NAMED_DIRECTIONS_DEG",
     "MAX_VIEW_DISAGREEMENT_MM",
     "MIN_A1_RADIUS_MM",
     "MIN_SEGMENT_MM",
+    "DistalRingMounting",
     "FrameOffsets",
     "LandmarkDeformity",
     "ViewLandmarks",
@@ -100,6 +101,9 @@ class ViewLandmarks:
         Two points on the reference ring's plane (the ring seen edge-on).
     a1_px : array_like, shape (2,)
         The centre of the reference ring's joint A1.
+    distal_ring_centre_px, b1_px : array_like, shape (2,), optional
+        The distal ring's centre ``G1`` and the centre of its joint B1 (both views, or
+        neither): with them the distal ring's mounting of case 1 (eq R-8).
     """
 
     view: View
@@ -112,6 +116,38 @@ class ViewLandmarks:
     ring_centre_px: ArrayLike
     ring_plane_px: ArrayLike
     a1_px: ArrayLike
+    distal_ring_centre_px: ArrayLike | None = None
+    b1_px: ArrayLike | None = None
+
+
+@dataclass(frozen=True)
+class DistalRingMounting:
+    """How the distal ring holds the distal fragment, mounting case 1 (the fragment
+    perpendicular to its ring), eq R-8.
+
+    Attributes
+    ----------
+    c_mm : float
+        ``c``, the distal fragment's length from ``G1'`` to the distal ring's plane, mm.
+    c_L_mm : float
+        ``c_L``, that length on the lateral view (eq 10 read backwards), mm.
+    r_x_mm, r_y_mm : float
+        ``(r_x, r_y)``, the distal fragment axis's offset ``G1G1''`` from the ring centre in
+        the distal bone frame's axes (eqs 14, 45-46), mm.
+    delta_0_deg : float
+        ``delta_0``, the direction of B1 in the distal bone frame (eq 7's third angle of the
+        ring relative to the bone frame), deg.
+    ring_tilt_deg : float
+        The angle between the distal axis and ``G1G1''``'s normal, i.e. how far ``G1`` lies off
+        the plane through ``G1''`` perpendicular to the axis, as seen from ``G1''``, deg: a check
+        that the fragment is perpendicular to its ring (0 in case 1).
+    """
+
+    c_mm: float
+    c_L_mm: float
+    r_x_mm: float
+    r_y_mm: float
+    delta_0_deg: float
 
 
 @dataclass(frozen=True)
@@ -167,6 +203,8 @@ class LandmarkDeformity:
     view_disagreement_mm : float
         Largest difference between the two views' distances of one landmark along the ring
         axis (eq R-3), mm: a calibration check.
+    distal_ring : DistalRingMounting or None
+        With the distal ring's landmarks on both views.
     """
 
     deformity: ClinicalDeformity
@@ -179,6 +217,7 @@ class LandmarkDeformity:
     q_y_mm: float
     b_mm: float
     view_disagreement_mm: float
+    distal_ring: DistalRingMounting | None = None
 
 
 _POSITIVE_RIGHT: dict[View, str] = {"ap": "lateral", "lateral": "anterior"}
@@ -220,7 +259,8 @@ def view_coordinates_mm(view: ViewLandmarks) -> dict[str, FloatArray]:
     -------
     dict of str to ndarray
         ``proximal_axis`` and ``distal_axis`` shape (2, 2), ``proximal_end``, ``distal_end``
-        and ``a1`` shape (2,), each ``(u, w)`` mm.
+        and ``a1`` (and, when given, ``distal_ring_centre`` and ``b1``) shape (2,), each
+        ``(u, w)`` mm.
     """
     prefix = f"{view.view}."
     if view.image_right not in (_POSITIVE_RIGHT[view.view], _NEGATIVE_RIGHT[view.view]):
@@ -261,6 +301,14 @@ def view_coordinates_mm(view: ViewLandmarks) -> dict[str, FloatArray]:
         "proximal_end": local(proximal_end),
         "distal_end": local(_points(view.distal_end_px, (2,), prefix + "distal_end_px") * scale),
         "a1": local(_points(view.a1_px, (2,), prefix + "a1_px") * scale),
+        **{
+            name: local(_points(value, (2,), f"{prefix}{name}_px") * scale)
+            for name, value in (
+                ("distal_ring_centre", view.distal_ring_centre_px),
+                ("b1", view.b1_px),
+            )
+            if value is not None
+        },
     }
 
 
@@ -285,6 +333,44 @@ def _nearest_direction(a1_angle_deg: float) -> tuple[str, float]:
     )
     turn = (a1_angle_deg - best[1] + 180.0) % 360.0 - 180.0
     return best[0], float(turn)
+
+
+def _distal_ring(
+    g1: FloatArray, b1: FloatArray, distal_end: FloatArray, axis: FloatArray, delta_Ax_deg: float
+) -> DistalRingMounting:
+    """Eq R-8: the distal ring's mounting of case 1 from its centre ``G1``, its joint ``B1``,
+    the distal fragment end ``G1'`` and axis ``d`` (all in Gxyz) and ``delta_Ax``.
+
+    ``G1''`` is where the axis meets the ring's plane, perpendicular to it in case 1:
+    ``c = (G1 - G1') . d``, ``G1'' = G1' + c d``; with ``B = rot(gamma, eta, delta_Ax)`` the
+    distal bone frame (eqs 8-9) and the ring ``B Rz(delta_0)`` (eqs 7, 33),
+    ``G1G1'' = B Rz(delta_0) (r_u, r_v, 0) = B (r_x, r_y, 0)`` (eqs 14, 45-46), so
+    ``(r_x, r_y) = (B^T (G1'' - G1))_xy``, and ``delta_0 = atan2`` of ``B^T (B1 - G1)``'s
+    y and x; ``c_L = c sqrt(d_y^2 + d_z^2)`` (eq 10)."""
+    c = float((g1 - distal_end) @ axis)
+    if c <= 0:
+        raise InvalidInputError(
+            f"the distal ring's centre lies {-c:.1f} mm proximal of the distal fragment's end "
+            "along its axis; place it on the distal ring, distal of the osteotomy",
+            field="ap.distal_ring_centre_px",
+            values={"c_mm": c},
+        )
+    bone = rotation_from_axis(axis, np.radians(delta_Ax_deg))
+    offset = bone.T @ (distal_end + c * axis - g1)
+    joint = bone.T @ (b1 - g1)
+    if float(np.hypot(joint[0], joint[1])) < MIN_A1_RADIUS_MM:
+        raise InvalidInputError(
+            "joint B1 is placed on the distal ring's centre; place it on the joint, at the "
+            "ring's radius, on both views",
+            field="ap.b1_px",
+        )
+    return DistalRingMounting(
+        c_mm=c,
+        c_L_mm=float(c * np.hypot(axis[1], axis[2])),
+        r_x_mm=float(offset[0]),
+        r_y_mm=float(offset[1]),
+        delta_0_deg=float(np.degrees(np.arctan2(joint[1], joint[0]))),
+    )
 
 
 def landmark_deformity(
@@ -333,16 +419,19 @@ def landmark_deformity(
         disagreement = max(disagreement, abs(float(distal_ap - distal_lateral)))
         return np.array([anterior_mm, lateral_mm, 0.5 * (distal_ap + distal_lateral)])
 
+    def check_views() -> None:
+        if disagreement > MAX_VIEW_DISAGREEMENT_MM:
+            raise InvalidInputError(
+                f"the AP and lateral views place a landmark {disagreement:.1f} mm apart along "
+                f"the ring axis (at most {MAX_VIEW_DISAGREEMENT_MM:g} mm): check the "
+                "calibration of each view and that both show the same rings",
+                field="lateral.mm_per_px",
+                values={"view_disagreement_mm": disagreement},
+            )
+
     proximal_end = point("proximal_end")
     distal_end = point("distal_end")
-    if disagreement > MAX_VIEW_DISAGREEMENT_MM:
-        raise InvalidInputError(
-            f"the AP and lateral views place a fragment end {disagreement:.1f} mm apart along "
-            f"the ring axis (at most {MAX_VIEW_DISAGREEMENT_MM:g} mm): check the calibration "
-            "of each view and that both show the same ring",
-            field="lateral.mm_per_px",
-            values={"view_disagreement_mm": disagreement},
-        )
+    check_views()
 
     # Eq R-5: A1's direction in the ring plane, from anterior towards lateral.
     a1_lateral = float(on_ap["a1"][0])
@@ -360,11 +449,16 @@ def landmark_deformity(
     # (anterior, lateral, distal) components to Gxyz: the columns are those axes in Gxyz.
     to_gxyz = np.stack([anterior, lateral_axis, distal], axis=1)
 
-    def paper_angles(name: str) -> tuple[float, float]:
-        # Eq R-4: the axis (tan_a, tan_l, 1) (Appendix A), then beta_AP, beta_L in Gxyz.
+    def axis_of(name: str) -> FloatArray:
+        # Eq R-4: the axis (tan_a, tan_l, 1) (Appendix A), in Gxyz.
         tan_lateral = _axis_tangent(on_ap[name], f"ap.{name}_px")
         tan_anterior = _axis_tangent(on_lateral[name], f"lateral.{name}_px")
-        axis = to_gxyz @ np.array([tan_anterior, tan_lateral, 1.0])
+        axis: FloatArray = to_gxyz @ np.array([tan_anterior, tan_lateral, 1.0])
+        return axis / np.linalg.norm(axis)
+
+    def paper_angles(name: str) -> tuple[float, float]:
+        # Eq R-4: beta_AP, beta_L of the axis in Gxyz.
+        axis = axis_of(name)
         return (
             float(np.degrees(np.arctan(axis[0] / axis[2]))),
             float(np.degrees(np.arctan(axis[1] / axis[2]))),
@@ -411,7 +505,26 @@ def landmark_deformity(
         a1_direction=direction,
         external_rotary_deg=turn,
     )
+    distal_ring = None
+    ring_names = ("distal_ring_centre", "b1")
+    placed = [name in views for views in (on_ap, on_lateral) for name in ring_names]
+    if any(placed):
+        if not all(placed):
+            raise InvalidInputError(
+                "place the distal ring's centre and its joint B1 on both views, or on neither",
+                field="lateral.distal_ring_centre_px",
+            )
+        ring_centre, b1 = point("distal_ring_centre"), point("b1")
+        check_views()
+        distal_ring = _distal_ring(
+            to_gxyz @ ring_centre,
+            to_gxyz @ b1,
+            to_gxyz @ distal_end,
+            axis_of("distal_axis"),
+            paper.delta_Ax_deg,
+        )
     return LandmarkDeformity(
+        distal_ring=distal_ring,
         deformity=deformity,
         paper=paper,
         beta_AP_prox_deg=beta_AP_prox,

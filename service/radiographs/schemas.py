@@ -152,6 +152,14 @@ class ViewLandmarksIn(InputModel):
         ..., description="Two points on the reference ring's plane (the ring seen edge-on)."
     )
     a1_px: Pixel = Field(..., description="The centre of the reference ring's joint A1.")
+    distal_ring_centre_px: Pixel | None = Field(
+        None,
+        description=(
+            "The distal ring's centre (with b1_px, on both views): the distal ring's mounting "
+            "of case 1 (c_L, r_x, r_y, delta_0) is computed too."
+        ),
+    )
+    b1_px: Pixel | None = Field(None, description="The centre of the distal ring's joint B1.")
 
 
 class LandmarksIn(InputModel):
@@ -216,7 +224,8 @@ class LandmarksOut(OutputModel):
         description=(
             "The same in the paper's measurements in Gxyz: beta_AP_deg, beta_L_deg, "
             "delta_Ax_deg, e_x_mm, e_y_mm, e_z_mm, the proximal fragment's beta_AP_prox_deg and "
-            "beta_L_prox_deg, and GK = (q_x_mm, q_y_mm, b_mm) (cases 1 and 2)."
+            "beta_L_prox_deg, and GK = (q_x_mm, q_y_mm, b_mm) (cases 1 and 2); with the distal "
+            "ring's landmarks its mounting of case 1: c_L_mm, r_x_mm, r_y_mm, delta_0_deg."
         ),
     )
     mm_per_px: dict[ViewName, list[float]] = Field(

@@ -193,6 +193,8 @@ def _core_view(
         ring_centre_px=landmarks.ring_centre_px,
         ring_plane_px=landmarks.ring_plane_px,
         a1_px=landmarks.a1_px,
+        distal_ring_centre_px=landmarks.distal_ring_centre_px,
+        b1_px=landmarks.b1_px,
     )
 
 
@@ -263,6 +265,17 @@ def landmarks_measured(
         raise
     offsets = measured.offsets
     paper = measured.paper
+    ring = measured.distal_ring
+    distal_ring = (
+        {}
+        if ring is None
+        else {
+            "c_L_mm": ring.c_L_mm,
+            "r_x_mm": ring.r_x_mm,
+            "r_y_mm": ring.r_y_mm,
+            "delta_0_deg": ring.delta_0_deg,
+        }
+    )
     rotary = offsets.external_rotary_deg
     return LandmarksOut(
         deformity=_deformity(measured, landmarks.bone),
@@ -287,6 +300,7 @@ def landmarks_measured(
             "q_x_mm": measured.q_x_mm,
             "q_y_mm": measured.q_y_mm,
             "b_mm": measured.b_mm,
+            **distal_ring,
         },
         mm_per_px={view: list(scale) for view, scale in scales.items()},  # type: ignore[misc]
         view_disagreement_mm=measured.view_disagreement_mm,

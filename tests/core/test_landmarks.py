@@ -65,6 +65,8 @@ class Limb:
     distal_end: np.ndarray
     distal_axis: np.ndarray
     a1_angle_deg: float
+    distal_ring_centre: np.ndarray | None = None
+    b1: np.ndarray | None = None
 
     def landmarks(self, camera: Camera, mm_per_px: tuple[float, float]) -> ViewLandmarks:
         p = self.proximal_axis / np.linalg.norm(self.proximal_axis)
@@ -88,6 +90,10 @@ class Limb:
             ring_centre_px=camera.project(np.zeros(3)),
             ring_plane_px=camera.ring_diameter_px(),
             a1_px=camera.project(a1),
+            distal_ring_centre_px=None
+            if self.distal_ring_centre is None
+            else camera.project(self.distal_ring_centre),
+            b1_px=None if self.b1 is None else camera.project(self.b1),
         )
 
 
@@ -153,7 +159,7 @@ def test_landmarks_on_whole_pixels_stay_within_half_a_degree_and_half_a_millimet
         fields = {
             name: np.round(np.asarray(value))
             for name, value in view.__dict__.items()
-            if name.endswith("_px") and name != "mm_per_px"
+            if name.endswith("_px") and name != "mm_per_px" and value is not None
         }
         return ViewLandmarks(**{**view.__dict__, **fields})
 
@@ -287,3 +293,51 @@ def test_images_shown_the_other_way_round_give_the_same_deformity() -> None:
         (4.0, -3.0, 15.0), abs=0.5
     )
     assert got.a1_angle_deg == pytest.approx(20.0, abs=0.5)
+
+
+def with_distal_ring(limb: Limb, c_mm: float, offset_mm: float, b1_azimuth_deg: float) -> Limb:
+    """``limb`` with a distal ring mounted as in case 1: perpendicular to the distal fragment,
+    ``c_mm`` from its end along its axis, its centre ``offset_mm`` posterior of the axis (in the
+    ring's plane), joint B1 98 mm from the centre towards ``b1_azimuth_deg`` (from anterior
+    towards lateral, in the ring's plane)."""
+    d = limb.distal_axis / np.linalg.norm(limb.distal_axis)
+
+    def in_plane(v: np.ndarray) -> np.ndarray:
+        w = v - (v @ d) * d
+        return w / np.linalg.norm(w)
+
+    centre = limb.distal_end + c_mm * d + offset_mm * in_plane(np.array([-1.0, 0.0, 0.0]))
+    t = np.radians(b1_azimuth_deg)
+    b1 = centre + A1_RADIUS_MM * in_plane(np.array([np.cos(t), np.sin(t), 0.0]))
+    return Limb(
+        limb.proximal_end,
+        limb.proximal_axis,
+        limb.distal_end,
+        limb.distal_axis,
+        limb.a1_angle_deg,
+        distal_ring_centre=centre,
+        b1=b1,
+    )
+
+
+def test_the_distal_ring_gives_the_fragment_length_on_the_lateral_view() -> None:
+    limb = with_distal_ring(clinical_limb(20.0, distal_of_ring_mm=120.0), 90.0, 4.0, 20.0)
+    got = landmark_deformity(
+        limb.landmarks(AP, ring_scale(AP)), limb.landmarks(LATERAL, ring_scale(LATERAL)), "right"
+    )
+    ring = got.distal_ring
+    assert ring is not None
+    d = gxyz(limb.distal_axis / np.linalg.norm(limb.distal_axis), "right", 20.0)
+    assert ring.c_mm == pytest.approx(90.0, abs=0.5)
+    # eq 10: c_L is c times the length of the unit axis on the lateral (yz) view
+    assert ring.c_L_mm == pytest.approx(90.0 * np.hypot(d[1], d[2]), abs=0.5)
+    assert np.hypot(ring.r_x_mm, ring.r_y_mm) == pytest.approx(4.0, abs=0.5)
+
+
+def test_the_distal_ring_needs_both_of_its_points_on_both_views() -> None:
+    limb = with_distal_ring(clinical_limb(20.0, distal_of_ring_mm=120.0), 90.0, 4.0, 20.0)
+    lateral = limb.landmarks(LATERAL, ring_scale(LATERAL))
+    lateral = ViewLandmarks(**{**lateral.__dict__, "b1_px": None})
+    with pytest.raises(InvalidInputError) as caught:
+        landmark_deformity(limb.landmarks(AP, ring_scale(AP)), lateral, "right")
+    assert caught.value.field == "lateral.distal_ring_centre_px"

@@ -21,11 +21,21 @@ from pydicom.data import get_testdata_file
 from pydicom.dataset import Dataset, FileMetaDataset
 from sqlalchemy.exc import DBAPIError
 
+from gsfixator_core.rotation import rot_matrix
 from service.db.engine import Database
+from service.examples import safe_request
 from service.radiographs.repository import RadiographRepository
 from service.settings import Settings
 from service.trust.canonical import sha256_hex
-from tests.core.test_landmarks import AP, LATERAL, clinical_limb, ring_scale
+from tests.core.test_landmarks import (
+    AP,
+    LATERAL,
+    Limb,
+    clinical_limb,
+    gxyz,
+    ring_scale,
+    with_distal_ring,
+)
 from tests.service.conftest import KeyMaker, bearer
 
 CT_SMALL = Path(str(get_testdata_file("CT_small.dcm")))
@@ -261,13 +271,18 @@ def _view(limb_view: object) -> dict[str, object]:
         "ring_centre_px": np.asarray(v["ring_centre_px"]).tolist(),
         "ring_plane_px": np.asarray(v["ring_plane_px"]).tolist(),
         "a1_px": np.asarray(v["a1_px"]).tolist(),
+        **{
+            name: np.asarray(v[name]).tolist()
+            for name in ("distal_ring_centre_px", "b1_px")
+            if v[name] is not None
+        },
     }
 
 
-def measure_body() -> dict[str, dict[str, object] | str]:
+def measure_body(limb: Limb | None = None) -> dict[str, dict[str, object] | str]:
     """The drawn limb of tests/core/test_landmarks.py (A1 20 deg from anterior, right), both
     views calibrated on the ring (its 180 mm diameter)."""
-    limb = clinical_limb(20.0)
+    limb = limb or clinical_limb(20.0)
     body: dict[str, object] = {"side": "right", "bone": "tibia"}
     for name, camera in (("ap", AP), ("lateral", LATERAL)):
         view = _view(limb.landmarks(camera, ring_scale(camera)))
@@ -325,3 +340,33 @@ def test_a_misplaced_landmark_is_refused_at_its_pointer(client: TestClient) -> N
     answer = client.post("/v1/radiographs/measure", json=body)
     assert answer.status_code == 422
     assert answer.json()["errors"][0]["pointer"] == "/ap/distal_axis_px"
+
+
+def test_a_plan_from_the_landmarks_mounts_the_distal_ring_where_the_drawing_has_it(
+    make_client: Callable[..., TestClient], settings: Settings, patient_ref: str
+) -> None:
+    # The drawn limb with K 120 mm below the reference ring and a distal ring mounted 90 mm
+    # along the distal fragment, 4 mm off its axis, B1 towards A1's side: the plan's mounting
+    # pose (step 0) must put the distal ring's centre and its joint B1 where the drawing does.
+    limb = with_distal_ring(clinical_limb(20.0, distal_of_ring_mm=120.0), 90.0, 4.0, 20.0)
+    client = make_client(settings, real=True)
+    measured = client.post("/v1/radiographs/measure", json=measure_body(limb))
+    assert measured.status_code == 200, measured.text
+    got = measured.json()
+    paper = got["paper_measurements"]
+    request = safe_request(patient_ref=patient_ref, uncertainty_trials=0)
+    request["deformity"] = got["deformity"]
+    request["measurements"] = {
+        name: paper[name]
+        for name in ("b_mm", "q_x_mm", "q_y_mm", "c_L_mm", "r_x_mm", "r_y_mm", "delta_0_deg")
+    }
+    request["measurements"]["bone_diameter_mm"] = 30
+    planned = client.post("/v1/plans", json=request)
+    assert planned.status_code == 201, planned.text
+    step0 = planned.json()["steps"][0]
+    centre = gxyz(limb.distal_ring_centre, "right", 20.0)  # type: ignore[arg-type]
+    assert step0["distal_ring_center_mm"] == pytest.approx(list(centre), abs=1.0)
+    towards_b1 = gxyz(limb.b1 - limb.distal_ring_centre, "right", 20.0)  # type: ignore[operator]
+    e_u = rot_matrix(*np.radians(step0["rotation_deg"]))[:, 0]
+    angle = np.degrees(np.arccos(e_u @ towards_b1 / np.linalg.norm(towards_b1)))
+    assert angle < 1.0
