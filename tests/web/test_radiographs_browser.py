@@ -6,7 +6,8 @@ moved with the arrow keys), reads the values, and plans from them.
 The images are synthetic radiographs of tests/core/test_landmarks.py's drawn limb (the two bone
 fragments as cylinders, the ring edge-on), projected with each view's own magnification: the
 deformity and the reference ring's offsets the stored plan holds are the drawing's, within 0.5
-deg and 0.5 mm (offsets 1 mm), and nothing of them was typed.
+deg and 0.5 mm (offsets 1 mm), the plan's mounting pose puts the distal ring where the drawing
+has it, and no measurement was typed (only the rings' size is chosen).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import numpy as np
 import pytest
 from PIL import Image, ImageDraw
 
+from gsfixator_core.rotation import rot_matrix
 from tests.core.test_landmarks import (
     A1_RADIUS_MM,
     RING_DIAMETER_MM,
@@ -28,6 +30,7 @@ from tests.core.test_landmarks import (
     Limb,
     clinical_limb,
     gxyz,
+    with_distal_ring,
 )
 from tests.service.conftest import KeyMaker
 from tests.web.live import LiveServer, sign_in
@@ -78,6 +81,12 @@ def radiograph(limb: Limb, camera: Camera) -> bytes:
     theta = np.radians(limb.a1_angle_deg)
     a1 = camera.project(A1_RADIUS_MM * np.array([np.cos(theta), np.sin(theta), 0.0]))
     draw.ellipse([tuple(a1 - 6), tuple(a1 + 6)], fill=255)
+    assert limb.distal_ring_centre is not None and limb.b1 is not None
+    g1, b1 = limb.distal_ring_centre, limb.b1
+    for end in (g1 + (b1 - g1), g1 - (b1 - g1)):  # the distal ring through B1, edge-on-ish
+        draw.line([tuple(camera.project(g1)), tuple(camera.project(end))], fill=200, width=6)
+    b1_px = camera.project(b1)
+    draw.ellipse([tuple(b1_px - 6), tuple(b1_px + 6)], fill=255)
     out = io.BytesIO()
     image.save(out, format="PNG")
     return out.getvalue()
@@ -90,7 +99,7 @@ def targets(limb: Limb, camera: Camera) -> dict[str, list[float]]:
     for name in ("proximal_axis", "distal_axis", "ring_plane"):
         for i, p in enumerate(np.asarray(getattr(view, f"{name}_px"))):
             points[f"{name}.{i}"] = list(p)
-    for name in ("proximal_end", "distal_end", "ring_centre", "a1"):
+    for name in ("proximal_end", "distal_end", "ring_centre", "a1", "distal_ring_centre", "b1"):
         points[f"{name}.0"] = list(np.asarray(getattr(view, f"{name}_px")))
     for i, p in enumerate(camera.ring_diameter_px()):
         points[f"calibration.{i}"] = list(p)
@@ -125,8 +134,9 @@ def test_two_images_to_a_prescription_without_typing_a_measurement(
     page: Any, live: LiveServer, module_keys: KeyMaker, database_url: str, tmp_path: Path
 ) -> None:
     page.set_viewport_size({"width": 1800, "height": 1100})
-    # K 120 mm below the ring (as the examples' b): a frame whose struts stand as they can.
-    limb = clinical_limb(20.0, distal_of_ring_mm=120.0)
+    # K 120 mm below the ring (as the examples' b), the distal ring 90 mm along the distal
+    # fragment, 4 mm off its axis, B1 on A1's side: a frame whose struts stand as they can.
+    limb = with_distal_ring(clinical_limb(20.0, distal_of_ring_mm=120.0), 90.0, 4.0, 20.0)
     files = {}
     for name, camera in (("ap", AP), ("lateral", LATERAL)):
         files[name] = tmp_path / f"{name}.png"
@@ -187,22 +197,12 @@ def test_two_images_to_a_prescription_without_typing_a_measurement(
 
     page.get_by_role("button", name="Plan from these").click()
     page.wait_for_selector('input[name="/frame/proximal_ring_sides_mm/0"]')
-    # The frame as built and the distal ring's mounting, which the landmarks do not give.
+    # Only the frame as built (its rings) is chosen; every measurement came from the images.
+    assert page.locator('input[name="/mounting_case"][value="1"]').is_checked()
     page.check('input[name="frame_kind"][value="triangles"]')
-    page.check('input[name="/mounting_case"][value="1"]')
-    for field, text in {
-        "/frame/proximal_ring_sides_mm/0": "170",
-        "/frame/proximal_ring_sides_mm/1": "170",
-        "/frame/proximal_ring_sides_mm/2": "170",
-        "/frame/distal_ring_sides_mm/0": "170",
-        "/frame/distal_ring_sides_mm/1": "170",
-        "/frame/distal_ring_sides_mm/2": "170",
-        "/measurements/c_L_mm": "90",
-        "/measurements/r_x_mm": "0",
-        "/measurements/r_y_mm": "0",
-        "/measurements/delta_0_deg": "0",
-    }.items():
-        page.locator(f'[name="{field}"]').fill(text)
+    for side in ("proximal", "distal"):
+        for i in range(3):
+            page.locator(f'[name="/frame/{side}_ring_sides_mm/{i}"]').fill("170")
     page.get_by_role("button", name="Create plan").click()
     page.wait_for_load_state()
     summary = page.locator("#error-summary")
@@ -224,6 +224,15 @@ def test_two_images_to_a_prescription_without_typing_a_measurement(
     k = gxyz(limb.proximal_end, "right", 20.0)
     m = plan.request.measurements
     assert (m.q_x_mm, m.q_y_mm, m.b_mm) == pytest.approx(tuple(k), abs=1.0)
+
+    # The mounting pose puts the distal ring where the drawing has it, B1 included.
+    step0 = plan.steps[0]
+    assert limb.distal_ring_centre is not None and limb.b1 is not None
+    centre = gxyz(limb.distal_ring_centre, "right", 20.0)
+    assert step0.distal_ring_center_mm == pytest.approx(list(centre), abs=1.0)
+    towards_b1 = gxyz(limb.b1 - limb.distal_ring_centre, "right", 20.0)
+    e_u = rot_matrix(*np.radians(step0.rotation_deg))[:, 0]
+    assert np.degrees(np.arccos(e_u @ towards_b1 / np.linalg.norm(towards_b1))) < 1.0
 
     # And the prescription prints.
     page.goto(f"{live.url}/app/plans/{plan.id}/prescription.html")

@@ -20,7 +20,9 @@
     ["proximal_axis", 2, "proximal axis", [[0.5, 0.28], [0.5, 0.42]], "#2ca02c"],
     ["proximal_end", 1, "proximal fragment end", [[0.5, 0.5]], "#2ca02c"],
     ["distal_end", 1, "distal fragment end", [[0.52, 0.56]], "#d62728"],
-    ["distal_axis", 2, "distal axis", [[0.52, 0.64], [0.52, 0.85]], "#d62728"],
+    ["distal_axis", 2, "distal axis", [[0.52, 0.64], [0.52, 0.8]], "#d62728"],
+    ["distal_ring_centre", 1, "distal ring centre", [[0.5, 0.9]], "#17becf"],
+    ["b1", 1, "distal joint B1", [[0.68, 0.9]], "#8c564b"],
     ["calibration", 2, "calibration", [[0.15, 0.1], [0.85, 0.1]], "#ff7f0e"]
   ];
 
@@ -258,7 +260,8 @@
       calibration: calibration,
       proximal_axis_px: pts.proximal_axis, distal_axis_px: pts.distal_axis,
       proximal_end_px: pts.proximal_end[0], distal_end_px: pts.distal_end[0],
-      ring_centre_px: pts.ring_centre[0], ring_plane_px: pts.ring_plane, a1_px: pts.a1[0]
+      ring_centre_px: pts.ring_centre[0], ring_plane_px: pts.ring_plane, a1_px: pts.a1[0],
+      distal_ring_centre_px: pts.distal_ring_centre[0], b1_px: pts.b1[0]
     };
   }
 
@@ -303,14 +306,15 @@
         var s = answer.body.mm_per_px[name];
         views[name].scale.textContent = "Scale at the bone: " + s[0].toFixed(4) + " mm per pixel";
       });
+      var paper = answer.body.paper_measurements, measurements = {};
+      ["b_mm", "q_x_mm", "q_y_mm", "c_L_mm", "r_x_mm", "r_y_mm", "delta_0_deg"].forEach(function (k) {
+        if (k in paper) measurements[k] = round(paper[k], 2);
+      });
       document.getElementById("rg-request").value = JSON.stringify({
         patient_ref: document.getElementById("rg-patient").value.trim(),
+        mounting_case: 1,
         deformity: answer.body.deformity,
-        measurements: {
-          b_mm: round(answer.body.paper_measurements.b_mm, 2),
-          q_x_mm: round(answer.body.paper_measurements.q_x_mm, 2),
-          q_y_mm: round(answer.body.paper_measurements.q_y_mm, 2)
-        }
+        measurements: measurements
       });
       button.disabled = false;
     });
@@ -332,7 +336,10 @@
       ["Lateral frame offset", o.lateral.mm.toFixed(1) + " mm " + o.lateral.type, "offset-lateral"],
       ["Axial frame offset", o.axial.mm.toFixed(1) + " mm " + o.axial.type, "offset-axial"],
       ["Rotary frame offset", o.rotary.deg.toFixed(1) + " deg " + o.rotary.type + " of " + out.a1_direction, "offset-rotary"],
-      ["Views agree within", out.view_disagreement_mm.toFixed(1) + " mm", "agreement"]
+      ["Views agree within", out.view_disagreement_mm.toFixed(1) + " mm", "agreement"],
+      ["Distal fragment on the lateral view (c_L)", out.paper_measurements.c_L_mm.toFixed(1) + " mm", "c-l"],
+      ["Distal ring offset (r_x, r_y)", out.paper_measurements.r_x_mm.toFixed(1) + ", " + out.paper_measurements.r_y_mm.toFixed(1) + " mm", "r"],
+      ["Distal ring rotation (delta_0)", out.paper_measurements.delta_0_deg.toFixed(1) + " deg", "delta-0"]
     ];
     var t = document.createElement("table");
     t.className = "radiograph-values";
