@@ -175,6 +175,17 @@ def _spacing(dataset: Dataset) -> tuple[float, float] | None:
 
 def _dicom(data: bytes, patient_ref: str) -> StoredImage:
     try:
+        return _read_dicom(data, patient_ref)
+    except ImageRefused:
+        raise
+    except Exception as exc:  # an untrusted file: pydicom's parser raises many kinds
+        raise ImageRefused(
+            "not_an_image", "The file starts as DICOM but cannot be read as a DICOM image."
+        ) from exc
+
+
+def _read_dicom(data: bytes, patient_ref: str) -> StoredImage:
+    try:
         dataset = pydicom.dcmread(io.BytesIO(data))
     except (InvalidDicomError, EOFError, ValueError, OSError) as exc:
         raise ImageRefused(
@@ -224,7 +235,14 @@ def _picture(data: bytes) -> StoredImage:
             picture = probe.convert("L" if probe.mode in ("1", "L", "I", "I;16", "P") else "RGB")
     except ImageRefused:
         raise
-    except (UnidentifiedImageError, OSError, ValueError, Image.DecompressionBombError) as exc:
+    # Pillow raises SyntaxError for a broken PNG chunk, and OSError for a truncated file.
+    except (
+        UnidentifiedImageError,
+        OSError,
+        ValueError,
+        SyntaxError,
+        Image.DecompressionBombError,
+    ) as exc:
         raise ImageRefused(
             "not_an_image", "The file is not a DICOM, PNG or JPEG image this service can read."
         ) from exc

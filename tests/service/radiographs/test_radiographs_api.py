@@ -370,3 +370,20 @@ def test_a_plan_from_the_landmarks_mounts_the_distal_ring_where_the_drawing_has_
     e_u = rot_matrix(*np.radians(step0["rotation_deg"]))[:, 0]
     angle = np.degrees(np.arccos(e_u @ towards_b1 / np.linalg.norm(towards_b1)))
     assert angle < 1.0
+
+
+@pytest.mark.parametrize(
+    "damaged",
+    [
+        b"\0" * 128 + b"DICM" + b"\xff" * 64,  # a DICOM preamble and garbage
+        CT_SMALL.read_bytes()[:2000],  # a DICOM file cut short
+        png_bytes()[:300],  # a PNG cut short
+        b"\x89PNG\r\n\x1a\n" + b"\0" * 40,  # a PNG signature and garbage
+    ],
+)
+def test_a_damaged_file_is_refused_not_failed(
+    client: TestClient, patient_ref: str, damaged: bytes
+) -> None:
+    answer = upload(client, damaged, patient_ref)
+    assert answer.status_code == 422, answer.text  # type: ignore[attr-defined]
+    assert answer.json()["code"] in ("not_an_image", "dicom_without_pixels")  # type: ignore[attr-defined]
