@@ -10,7 +10,7 @@ before it is answered (``radiograph.create`` with the stored file's SHA-256,
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Final
 
 from fastapi import APIRouter, Depends, Path, Query, Request, Response
 
@@ -45,16 +45,15 @@ Measurer = Annotated[
     Principal, Depends(require_roles(*USE_KINEMATICS, action="radiograph.measure"))
 ]
 
-_UPLOAD_BODY = {
+_BINARY: Final = {"schema": {"type": "string", "format": "binary"}}
+_UPLOAD_BODY: Final = {
     "required": True,
     "description": (
-        "The image file itself as the body: a DICOM file (application/dicom), a PNG "
-        "(image/png) or a JPEG (image/jpeg); the type is read from the file."
+        "The image file itself as the body, any Content-Type (application/dicom, image/png, "
+        "image/jpeg or application/octet-stream): a DICOM file, a PNG or a JPEG, told apart "
+        "by its content."
     ),
-    "content": {
-        media: {"schema": {"type": "string", "format": "binary"}}
-        for media in ("application/dicom", "image/png", "image/jpeg")
-    },
+    "content": {"application/octet-stream": _BINARY},
 }
 
 
@@ -144,8 +143,11 @@ def get_radiograph(
     responses={
         **problem_responses(401, 403, 404, 422, 500, 503),
         200: {
-            "content": {"image/png": {"schema": {"type": "string", "format": "binary"}}},
-            "description": "The image as PNG.",
+            "content": {"image/png": _BINARY, "application/octet-stream": _BINARY},
+            "description": (
+                "The image as PNG (sent as image/png; declared also as "
+                "application/octet-stream so that generated clients return it as a file)."
+            ),
         },
     },
 )

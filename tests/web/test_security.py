@@ -39,6 +39,11 @@ ROLES = ("integration", "clinician", "auditor", "admin")
 EXPECTED: dict[tuple[str, str], frozenset[str]] = {
     ("GET", "/app/plans/new"): frozenset({"integration", "clinician"}),
     ("POST", "/app/plans/new"): frozenset({"integration", "clinician"}),
+    ("GET", "/app/radiographs/new"): frozenset({"integration", "clinician"}),
+    ("POST", "/app/radiographs/upload"): frozenset({"integration", "clinician"}),
+    ("GET", "/app/radiographs/{radiograph_id}/image.png"): frozenset({"integration", "clinician"}),
+    ("POST", "/app/radiographs/measure"): frozenset({"integration", "clinician"}),
+    ("POST", "/app/radiographs/plan"): frozenset({"integration", "clinician"}),
     ("GET", "/app/plans/{plan_id}"): frozenset({"integration", "clinician"}),
     ("GET", "/app/plans/{plan_id}/revise"): frozenset({"integration", "clinician"}),
     ("POST", "/app/plans/{plan_id}/revise"): frozenset({"integration", "clinician"}),
@@ -76,7 +81,11 @@ PROTECTED = [operation for operation in PAGES if operation not in OPEN]
 
 def fill(path: str) -> str:
     return path.format(
-        plan_id=uuid.uuid4(), other_id=uuid.uuid4(), checkup_id=uuid.uuid4(), key_id="0" * 12
+        plan_id=uuid.uuid4(),
+        other_id=uuid.uuid4(),
+        checkup_id=uuid.uuid4(),
+        key_id="0" * 12,
+        radiograph_id=uuid.uuid4(),
     )
 
 
