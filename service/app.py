@@ -41,11 +41,13 @@ from service.plans import routes as plan_routes
 from service.plans import schedule_routes
 from service.plans.capacity import PlanningSlots
 from service.prescriptions.cache import RenderedCache
+from service.radiographs import routes as radiograph_routes
 from service.settings import Settings, check_production_catalogue
 from service.trust import audit_routes, auth, key_routes, refusals
 from service.trust.credentials import CredentialsMiddleware
 from service.trust.limits import WindowCounter
 from service.web import install as install_pages
+from service.web import radiograph_pages
 
 __all__ = ["create_app"]
 
@@ -131,7 +133,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         tally=app.state.refusals,
     )
     app.add_middleware(BodyTimeoutMiddleware, timeout_s=settings.body_read_timeout_s)
-    app.add_middleware(BodyLimitMiddleware, max_body_bytes=settings.max_body_bytes)
+    app.add_middleware(
+        BodyLimitMiddleware,
+        max_body_bytes=settings.max_body_bytes,
+        larger_bodies={
+            "/v1/radiographs": settings.max_radiograph_bytes,
+            # the page's upload carries the file as base64: a third more than the file
+            radiograph_pages.UPLOAD_PATH: settings.max_radiograph_bytes * 4 // 3 + 4096,
+        },
+    )
     app.add_middleware(SecurityHeadersMiddleware)
     app.add_middleware(AccessLogMiddleware)
     app.add_middleware(RequestIdMiddleware)
@@ -141,6 +151,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(audit_routes.router)
     app.include_router(key_routes.router)
     app.include_router(schedule_routes.router)
+    app.include_router(radiograph_routes.router)
     install_pages(app)  # the clinician's pages, /app/ (not in the OpenAPI)
 
     def openapi() -> dict[str, Any]:
