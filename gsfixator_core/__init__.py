@@ -1,8 +1,9 @@
 """gsfixator_core: the kinematics of a Gough-Stewart (hexapod) external fixator.
 
-Pure mathematics (numpy, scipy): no web, no database. The model is the paper in
-``shared/paper/gough-stewart-fixator-model.md`` read as its NOTES.md explains; conventions
-(frames, angle signs, Euler order, strut numbering) are in the README's "Conventions", and
+Pure mathematics (numpy, scipy): no web, no database. The model is the paper *A mathematical
+model for the use of a Gough-Stewart platform mechanism as a fixator*, read as
+``docs/paper-readings.md`` explains; conventions
+(frames, angle signs, Euler order, strut numbering) are in ``docs/conventions.md``, and
 ``docs/equations.md`` names the function that implements each of the paper's equations.
 Lengths are mm, angles deg unless a name says ``_rad``.
 

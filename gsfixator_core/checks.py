@@ -34,7 +34,7 @@ __all__ = [
 ]
 
 #: Disagreement between the measured fracture opening and the model's step-0 opening above
-#: which cases 2 and 3 warn (NOTES.md item 14), mm.
+#: which cases 2 and 3 warn (docs/paper-readings.md, reading 14), mm.
 OPENING_DISAGREEMENT_WARNING_MM = 2.0
 #: ... and above which the plan is refused unless the surgeon overrides the mismatch, mm.
 OPENING_DISAGREEMENT_LIMIT_MM = 5.0
@@ -90,7 +90,7 @@ def check_reachable(frame: Frame, mounting: Mounting) -> None:
 def measurement_warnings(
     frame: Frame, mounting: Mounting, m: Measurements, overrides: frozenset[str] = frozenset()
 ) -> list[PlanWarning]:
-    """Consistency of measurements the model does not use (NOTES.md item 14).
+    """Consistency of measurements the model does not use (docs/paper-readings.md, reading 14).
 
     In cases 2 and 3 the measured fracture opening ``(e_x, e_y, e_z)`` is not used by the
     inverse kinematics; it should agree with the step-0 opening ``KG1'_0`` the model

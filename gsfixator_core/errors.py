@@ -86,7 +86,8 @@ class PlanRefusedError(FixatorError):
 
 
 class CorrectionCrossesSingularityError(PlanRefusedError):
-    """Mounting and corrected poses lie on opposite sides of a singularity (NOTES.md)."""
+    """Mounting and corrected poses lie on opposite sides of a singularity
+    (docs/paper-readings.md)."""
 
     code = "correction_crosses_singularity"
 

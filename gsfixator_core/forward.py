@@ -118,7 +118,7 @@ def condition_number(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) 
 
 def jacobian_determinant(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
     """Determinant of the dimensionless Jacobian, shape (...). Its sign marks the side of a
-    singularity (NOTES.md, "Where the paper's premise fails")."""
+    singularity (docs/paper-readings.md, "Where the paper's premise fails")."""
     j = dimensionless_jacobian(frame, position_mm, rotation)
     return np.asarray(np.linalg.det(j), dtype=np.float64)
 

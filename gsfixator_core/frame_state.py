@@ -34,14 +34,15 @@ distal bone frame there, ``B = [A] [A^{G1uvw}_{G1''u'v'w'}]^T`` (eq 74), gives t
 and ``delta_Ax``, the third angle of eq 7 of ``B`` (eq 68; ``B = rot(gamma, eta, delta_Ax)``,
 so eqs 8-9 give ``B`` back); the opening is ``KG1'`` there (eq 11 rearranged).
 
-- Case 1 mounts the ring from exactly these six (eqs 7-15; NOTES.md item 3): with the other
-  measurements unchanged and ``c_L = c sqrt(a_y^2 + a_z^2)`` (eq 10 for the same ``c``), the
-  inverse kinematics of the implied six gives the readings' pose back, to rounding.
+- Case 1 mounts the ring from exactly these six (eqs 7-15; docs/paper-readings.md, reading
+  3): with the other measurements unchanged and ``c_L = c sqrt(a_y^2 + a_z^2)`` (eq 10 for the
+  same ``c``), the inverse kinematics of the implied six gives the readings' pose back, to
+  rounding.
 - Cases 2 and 3 mount the ring parallel at ``h_0`` whatever the fragment (eqs 38-40), so no
   measurements of those cases give another pose. The six are then what radiographs taken
   with the frame as the readings hold it would show; the angles and ``delta_Ax`` equal the
   measured ones when readings and radiographs agree, and the opening is the model's step-0
-  opening (which the measured opening is checked against, NOTES.md item 14).
+  opening (which the measured opening is checked against, docs/paper-readings.md, reading 14).
 
 All six are in ``Gxyz``; :func:`gsfixator_core.anatomy.clinical_deformity` with
 ``proximal_bone_rotation`` (the identity in cases 1 and 2) says them in clinical terms.

@@ -49,11 +49,12 @@ class Measurements:
         ``delta_Ax``, axial-view rotation of the distal fragment relative to the proximal.
     e_x_mm, e_y_mm, e_z_mm : float or None
         ``e_x, e_y, e_z``, fracture opening ``KG1'`` (eq 13). Required in case 1; in cases 2
-        and 3 a consistency check only (NOTES.md item 14).
+        and 3 a consistency check only (docs/paper-readings.md, reading 14).
     b_mm : float or None
         ``b``, proximal fragment length (cases 1, 2; case 3 if ``b_L_mm`` is not given).
     b_L_mm : float or None
-        ``b_L``, proximal fragment length on the lateral view (case 3, NOTES.md item 8).
+        ``b_L``, proximal fragment length on the lateral view (case 3, docs/paper-readings.md,
+        reading 8).
     h_0_mm : float or None
         ``h_0``, height of the distal ring plane above the proximal at mounting (cases 2, 3).
     beta_L_prox_deg, beta_AP_prox_deg : float or None
@@ -115,12 +116,12 @@ def _angle(value: float | None, name: str, case: int) -> float:
 def case_values(m: Measurements) -> dict[str, float]:
     """The measurements the mounting case of ``m`` uses, checked, by field name (mm, deg).
 
-    Every case uses ``c_L_mm``, ``beta_L_deg``, ``beta_AP_deg``, ``q_x_mm``, ``q_y_mm``,
-    ``r_x_mm``, ``r_y_mm``, ``delta_0_deg`` and ``delta_Ax_deg``; case 1 adds ``b_mm`` and the
-    opening ``e_x_mm``, ``e_y_mm``, ``e_z_mm`` (eq 13); case 2 ``b_mm`` and ``h_0_mm``; case 3
-    ``h_0_mm``, ``beta_L_prox_deg``, ``beta_AP_prox_deg`` and ``b_L_mm`` (or ``b_mm`` when
-    ``b_L_mm`` is not given, NOTES.md item 8). The opening of cases 2 and 3 is a consistency
-    check, not an input (NOTES.md item 14), and the bone diameter no input of the
+    Every case uses ``c_L_mm``, ``beta_L_deg``, ``beta_AP_deg``, ``q_x_mm``, ``q_y_mm``, ``r_x_mm``,
+    ``r_y_mm``, ``delta_0_deg`` and ``delta_Ax_deg``; case 1 adds ``b_mm`` and the opening
+    ``e_x_mm``, ``e_y_mm``, ``e_z_mm`` (eq 13); case 2 ``b_mm`` and ``h_0_mm``; case 3 ``h_0_mm``,
+    ``beta_L_prox_deg``, ``beta_AP_prox_deg`` and ``b_L_mm`` (or ``b_mm`` when ``b_L_mm`` is not
+    given, docs/paper-readings.md, reading 8). The opening of cases 2 and 3 is a consistency check,
+    not an input (docs/paper-readings.md, reading 14), and the bone diameter no input of the
     kinematics: neither is among the values.
 
     Raises

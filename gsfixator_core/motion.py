@@ -2,12 +2,12 @@
 
 The struts move from their mounting lengths to their corrected lengths; at every step the
 distal ring takes the pose that direct kinematics gives, on the assembly mode continuous with
-the mounting pose (NOTES.md item 13). This module follows that mode with guards:
+the mounting pose (docs/paper-readings.md, reading 13). This module follows that mode with guards:
 
 * before any step is computed, the sign of the Jacobian determinant at the mounting and the
   corrected pose is compared: opposite signs mean that no continuous motion of the frame
   reaches the planned pose without crossing a singular configuration, and the plan is refused
-  (NOTES.md, "Where the paper's premise fails");
+  (docs/paper-readings.md, "Where the paper's premise fails");
 * along the path the determinant never changes sign and Newton's correction stays small
   against the predicted motion (otherwise the step is subdivided; at the finest subdivision
   the plan is refused);
@@ -256,13 +256,13 @@ def follow_lengths(
 ) -> ContinuedPoses:
     """Poses along a sequence of strut lengths, continuous with the start pose.
 
-    The path is the assembly mode continuous with the start pose (NOTES.md item 13). With an
-    end pose, all steps are first solved at once from guesses interpolated between the start
-    and the end; that result is taken only when every pose keeps the sign of the start's
-    Jacobian determinant and every step is what the tangent at its start predicts.
-    Otherwise, and always with ``stepwise``, each step is followed by predictor-corrector
-    continuation (tangent prediction, Newton correction), subdivided where the correction is
-    not small against the predicted motion or the determinant would change sign.
+    The path is the assembly mode continuous with the start pose (docs/paper-readings.md, reading
+    13). With an end pose, all steps are first solved at once from guesses interpolated between the
+    start and the end; that result is taken only when every pose keeps the sign of the start's
+    Jacobian determinant and every step is what the tangent at its start predicts. Otherwise, and
+    always with ``stepwise``, each step is followed by predictor-corrector continuation (tangent
+    prediction, Newton correction), subdivided where the correction is not small against the
+    predicted motion or the determinant would change sign.
 
     Parameters
     ----------
@@ -343,10 +343,10 @@ def ring_pose_from_distal_joints(
 ) -> tuple[FloatArray, FloatArray]:
     """Distal ring centre and rotation from B1, B2, B3 in ``Gxyz``, eqs 59-65.
 
-    ``g1 = [B1 sin(2d3 + 2d1) + B2 sin 2d3 + B3 sin 2d1] / (4 cos d3 cos d1 sin(d3 + d1))``
-    (eqs 59-61), ``e_u = (B1 - g1) / R1`` (eq 62), ``e_v = [(B2 - g1) cos 2d3 - (B3 - g1)
-    cos 2d1] / (R1 sin(2d3 + 2d1))`` (eq 63 with its typo corrected, NOTES.md item 10),
-    ``e_w = e_u x e_v`` (eq 64).
+    ``g1 = [B1 sin(2d3 + 2d1) + B2 sin 2d3 + B3 sin 2d1] / (4 cos d3 cos d1 sin(d3 + d1))`` (eqs
+    59-61), ``e_u = (B1 - g1) / R1`` (eq 62), ``e_v = [(B2 - g1) cos 2d3 - (B3 - g1) cos 2d1] / (R1
+    sin(2d3 + 2d1))`` (eq 63 with its typo corrected, docs/paper-readings.md, reading 10), ``e_w =
+    e_u x e_v`` (eq 64).
 
     Parameters
     ----------

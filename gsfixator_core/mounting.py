@@ -4,7 +4,7 @@ From the radiographic and clinical measurements, the distal ring pose at mountin
 configuration 1) and at the corrected position ("final", configuration 2), the strut lengths
 at both (eq 29), and the bone geometry that the motion (Section 3) needs to follow the distal
 fragment end. All lengths mm, angles as named. The readings of the ambiguous formulas are
-those of NOTES.md; each is cited where it is used.
+those of docs/paper-readings.md; each is cited where it is used.
 
 Frames: ``Gxyz`` is the proximal ring frame; the distal ring frame ``G1uvw`` has rotation
 ``A`` (``[e_u e_v e_w]``, eq 6); the distal bone frame ``G1''u'v'w'`` has its origin where the
@@ -91,7 +91,7 @@ class Mounting:
     ring_in_bone : ndarray, shape (3, 3)
         ``[A^{G1uvw}_{G1''u'v'w'}]`` (eq 33).
     proximal_fragment_end_mm : ndarray, shape (3,)
-        ``K`` in ``Gxyz`` (eq 12; NOTES.md item 9), mm.
+        ``K`` in ``Gxyz`` (eq 12; docs/paper-readings.md, reading 9), mm.
     proximal_axis : ndarray, shape (3,)
         Unit vector of the proximal fragment axis: ``k`` (cases 1, 2) or ``e_z'`` (case 3).
     distal_axis_initial : ndarray, shape (3,)
@@ -128,7 +128,8 @@ class Mounting:
         return np.asarray(position_mm) + np.asarray(rotation) @ self.bone_offset_mm
 
     def distal_fragment_end_mm(self, position_mm: FloatArray, rotation: FloatArray) -> FloatArray:
-        """``GG1' = GG1 + G1G1'' - c e_w'`` (eqs 69-73; NOTES.md item 12), shape (..., 3), mm."""
+        """``GG1' = GG1 + G1G1'' - c e_w'`` (eqs 69-73; docs/paper-readings.md, reading 12), shape
+        (..., 3), mm."""
         axis = self.distal_bone_rotation(rotation)[..., :, 2]
         return (
             self.distal_bone_centre_mm(position_mm, rotation)
@@ -145,7 +146,7 @@ def bone_offset_mm(r_x_mm: ArrayLike, r_y_mm: ArrayLike, delta_0_rad: ArrayLike)
 
     ``r_u = r_x cos delta_0 + r_y sin delta_0`` (eq 45), ``r_v = -r_x sin delta_0 + r_y cos
     delta_0`` (eq 46): the offsets ``(r_x, r_y)`` seen along the fixed axes with the rings
-    parallel, turned into the ring's axes (NOTES.md item 4).
+    parallel, turned into the ring's axes (docs/paper-readings.md, reading 4).
 
     Parameters
     ----------
@@ -165,7 +166,8 @@ def bone_offset_mm(r_x_mm: ArrayLike, r_y_mm: ArrayLike, delta_0_rad: ArrayLike)
 
 
 def proximal_fragment_end_mm(q_mm: ArrayLike, b_mm: ArrayLike, axis: ArrayLike) -> FloatArray:
-    """``GK``, the proximal fragment end, eq 12 (NOTES.md item 9), shape (..., 3), mm.
+    """``GK``, the proximal fragment end, eq 12 (docs/paper-readings.md, reading 9), shape (..., 3),
+    mm.
 
     ``GK = G' + b a`` with ``G' = (q_x, q_y, 0)`` and ``a`` the proximal fragment axis:
     ``k`` in cases 1 and 2 (eq 12, ``GK = q_x i + q_y j + b k``), ``e_z'`` in case 3.
@@ -192,14 +194,15 @@ def case_1_mounting_pose(
     distal_axis: FloatArray,
     offset_mm: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:
-    """Mounting pose of case 1, eqs 7-9 and 11-15 (NOTES.md items 3, 4), broadcast.
+    """Mounting pose of case 1, eqs 7-9 and 11-15 (docs/paper-readings.md, readings 3 and 4),
+    broadcast.
 
     The ring is the distal bone frame turned by ``delta_0`` about its own normal,
-    ``[A]_1 = rot(gamma, eta, delta_Ax) Rz(delta_0)`` (NOTES.md item 3, in place of eq 8's
-    ``alpha = delta_0 - delta_Ax``), and its centre follows from eq 11,
+    ``[A]_1 = rot(gamma, eta, delta_Ax) Rz(delta_0)`` (docs/paper-readings.md, reading 3, in
+    place of eq 8's ``alpha = delta_0 - delta_Ax``), and its centre follows from eq 11,
     ``GG1 = GK + KG1' + G1'G1'' - G1G1''`` with ``KG1' = e`` (eq 13), ``G1'G1'' = c e_w``
-    (eq 15) and ``G1G1'' = [A]_1 (r_u, r_v, 0)``, in the tilted ring plane (NOTES.md item 4,
-    in place of eq 14).
+    (eq 15) and ``G1G1'' = [A]_1 (r_u, r_v, 0)``, in the tilted ring plane
+    (docs/paper-readings.md, reading 4, in place of eq 14).
 
     Parameters
     ----------
@@ -314,7 +317,7 @@ def corrected_rotation(corrected_bone_rotation: FloatArray, ring_in_bone: FloatA
     """``[A]_2 = [A^{G1''u'v'w'}_{Gxyz}]_2 [A^{G1uvw}_{G1''u'v'w'}]``, eqs 34, 36-37.
 
     The corrected distal bone frame is the proximal one: ``I`` in case 2 (eq 35, so eq 37),
-    ``[e_x' e_y' e_z']`` in case 3 (eqs 47, 55); NOTES.md item 5.
+    ``[e_x' e_y' e_z']`` in case 3 (eqs 47, 55); docs/paper-readings.md, reading 5.
 
     Parameters
     ----------
@@ -337,9 +340,9 @@ def corrected_position_mm(
 ) -> FloatArray:
     """``GG1 = GG' + G'G1'' - G1G1''`` at the corrected pose of cases 2, 3, eqs 41-44, mm.
 
-    ``GG' = (q_x, q_y, 0)`` (eq 42), ``G'G1'' = (b + c) a`` with ``a = k`` (eq 43) or
-    ``e_z'`` in case 3 (NOTES.md item 9), and ``G1G1'' = [A]_2 (r_u, r_v, 0)`` along the
-    corrected ring axes (eq 44 as NOTES.md item 6 reads it).
+    ``GG' = (q_x, q_y, 0)`` (eq 42), ``G'G1'' = (b + c) a`` with ``a = k`` (eq 43) or ``e_z'`` in
+    case 3 (docs/paper-readings.md, reading 9), and ``G1G1'' = [A]_2 (r_u, r_v, 0)`` along the
+    corrected ring axes (eq 44 as docs/paper-readings.md, reading 6 reads it).
 
     Parameters
     ----------
@@ -412,7 +415,7 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
     offset = bone_offset_mm(v("r_x_mm"), v("r_y_mm"), delta_0)
     q = _vector(v("q_x_mm"), v("q_y_mm"), 0.0)
     # The distal bone frame at mounting: its axis from the radiographs, alpha = delta_Ax in
-    # eqs 8-9 (in every case: NOTES.md item 3).
+    # eqs 8-9 (in every case: docs/paper-readings.md, reading 3).
     bone_1 = rotation_from_axis(distal_axis, np.radians(v("delta_Ax_deg")))
     proximal_axis = _K
 

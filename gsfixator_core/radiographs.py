@@ -34,9 +34,9 @@ def fragment_axis(
     """Unit vector of a fragment axis from its radiographic angles, eqs 1-5 (48-52),
     broadcast.
 
-    Appendix A (eq A-1) gives ``C_x : C_y : C_z = tan(beta_AP) : tan(beta_L) : 1``, so the axis
-    is ``(tan beta_AP, tan beta_L, 1) / norm``: the components keep the signs of the tangents,
-    which eqs 3-4 with principal-value arctan lose for beta_L < 0 (NOTES.md item 1).
+    Appendix A (eq A-1) gives ``C_x : C_y : C_z = tan(beta_AP) : tan(beta_L) : 1``, so the axis is
+    ``(tan beta_AP, tan beta_L, 1) / norm``: the components keep the signs of the tangents, which
+    eqs 3-4 with principal-value arctan lose for beta_L < 0 (docs/paper-readings.md, reading 1).
 
     Parameters
     ----------
@@ -84,13 +84,13 @@ def fragment_axis(
 
 
 def fragment_length_mm(lateral_length_mm: ArrayLike, axis: ArrayLike) -> FloatArray:
-    """A fragment's length from its length on the lateral view, eq 10 (NOTES.md item 8), mm,
-    broadcast.
+    """A fragment's length from its length on the lateral view, eq 10 (docs/paper-readings.md,
+    reading 8), mm, broadcast.
 
     Eq 10, ``c = c_L / sqrt(cos^2 beta_wz + cos^2 beta_Ax sin^2 beta_wz)``: the denominator is
     the length of the unit axis projected on the lateral (yz) plane, ``sqrt(e_y^2 + e_z^2)``.
     The distal fragment gives ``c`` from ``c_L``; in case 3 the proximal fragment gives ``b``
-    from ``b_L`` the same way (NOTES.md item 8).
+    from ``b_L`` the same way (docs/paper-readings.md, reading 8).
 
     Parameters
     ----------

@@ -85,7 +85,7 @@ def rot_angles_rad(rotation: ArrayLike) -> FloatArray:
     ndarray, shape (..., 3)
         ``gamma = atan2(e_vz, e_wz)`` (eq 66), ``eta = atan2(-e_uz, hypot(e_ux, e_uy))``
         (eq 67), ``alpha = atan2(e_uy, e_ux)`` (eq 68), rad. atan2 keeps the quadrant, which
-        eq 68 needs for |alpha| > 90 deg (NOTES.md item 11).
+        eq 68 needs for |alpha| > 90 deg (docs/paper-readings.md, reading 11).
     """
     r = np.asarray(rotation, dtype=np.float64)
     gamma = np.arctan2(r[..., 2, 1], r[..., 2, 2])
@@ -98,11 +98,10 @@ def rotation_from_axis(axis: ArrayLike, alpha_rad: ArrayLike) -> FloatArray:
     """The rotation ``rot(gamma, eta, alpha)`` whose third column is ``axis``, eqs 8-9,
     broadcast.
 
-    With alpha given, eq 7's last column fixes eta and gamma:
-    ``tan eta = (e_wx cos alpha + e_wy sin alpha) / e_wz`` (eq 8) and ``cos gamma = e_wz /
-    cos eta`` (eq 9), the sign of gamma from eq 7's second row,
-    ``sin gamma = e_wx sin alpha - e_wy cos alpha`` (NOTES.md item 2). With ``alpha = 0`` these
-    are eqs 53-54 of the proximal fragment (case 3).
+    With alpha given, eq 7's last column fixes eta and gamma: ``tan eta = (e_wx cos alpha + e_wy sin
+    alpha) / e_wz`` (eq 8) and ``cos gamma = e_wz / cos eta`` (eq 9), the sign of gamma from eq 7's
+    second row, ``sin gamma = e_wx sin alpha - e_wy cos alpha`` (docs/paper-readings.md, reading 2).
+    With ``alpha = 0`` these are eqs 53-54 of the proximal fragment (case 3).
 
     Parameters
     ----------

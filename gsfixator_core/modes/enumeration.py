@@ -77,8 +77,8 @@ class AssemblyModes:
     rotation : ndarray, shape (k, 3, 3)
         ``[e_u e_v e_w]`` of each mode.
     continuum : bool
-        A one-parameter family of modes exists (the Bricard configuration of NOTES.md); its
-        poses are not in the list, only the isolated modes.
+        A one-parameter family of modes exists (the Bricard configuration of docs/paper-readings.md,
+        "The neutral trap"); its poses are not in the list, only the isolated modes.
     eliminant_degenerate : bool
         The degree-16 eliminant vanished identically (to rounding), so the modes came from
         the 1-D sweep.

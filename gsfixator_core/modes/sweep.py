@@ -1,7 +1,7 @@
 """The 1-D sweep of ``theta1``: the modes where the eliminant vanishes identically.
 
-The neutral trap (NOTES.md)
----------------------------
+The neutral trap (docs/paper-readings.md)
+-----------------------------------------
 With equal equilateral rings, parallel and turned by 60 deg, ``L1 = L4, L2 = L5, L3 = L6``: the
 struts and ring sides are the edges of a Bricard flexible octahedron and ``E(t1)`` vanishes
 identically. This is detected from the eliminant's coefficients themselves

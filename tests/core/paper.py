@@ -1,8 +1,8 @@
 """The paper's Section 4 as test data: inputs in mm and the printed numbers, with the cells
-that NOTES.md (shared/paper/NOTES.md) lists as typos replaced by their corrected values.
+that docs/paper-readings.md lists as misprints replaced by their corrected values.
 
-``data/paper_tables.json`` is the transcription of the printed tables (cm, deg) that ships
-beside the paper; every expected number below comes from it or from NOTES.md, never from
+``data/paper_tables.json`` is the transcription of the printed tables (cm, deg), typos
+included; every expected number below comes from it or from docs/paper-readings.md, never from
 this code's output.
 """
 
@@ -81,7 +81,8 @@ def measurements(example: str) -> Measurements:
 
 
 def text_lengths_cm(example: str) -> tuple[list[float], list[float]]:
-    """L1..L6 and L1s..L6s printed in the text; Example 1's L5 corrected (NOTES typo 3)."""
+    """L1..L6 and L1s..L6s printed in the text; Example 1's L5 corrected (misprint 3 of
+    docs/paper-readings.md)."""
     t = TABLES["text_results"][example]
     initial = list(t["L"])
     if example == "example1":
@@ -90,8 +91,8 @@ def text_lengths_cm(example: str) -> tuple[list[float], list[float]]:
 
 
 def _table2_corrected() -> list[list[float]]:
-    """Table 2 realigned (NOTES typos 1-2): one value per column was dropped and the rest
-    moved up a row; 22.87 is 20.87 and L2 at step 6 is 19.99."""
+    """Table 2 realigned (misprints 1-2 of docs/paper-readings.md): one value per column was dropped
+    and the rest moved up a row; 22.87 is 20.87 and L2 at step 6 is 19.99."""
     printed = [row for row in TABLES["table2_lengths_rows_as_printed"]["rows"] if row is not None]
     columns = [[row[j] for row in printed] for j in range(6)]
     columns[4] = [20.87 if v == 22.87 else v for v in columns[4]]
@@ -111,7 +112,7 @@ def _table2_corrected() -> list[list[float]]:
 
 def step_lengths_cm(example: str) -> list[list[float]]:
     """Strut lengths at steps 0..10 (Tables 2, 5, 8; Table 8's rows are steps 0..10 in
-    order, NOTES typo 6)."""
+    order, misprint 6)."""
     if example == "example1":
         return _table2_corrected()
     if example == "example2":
@@ -120,8 +121,8 @@ def step_lengths_cm(example: str) -> list[list[float]]:
 
 
 def step_points_cm(example: str) -> list[dict[str, list[float | None]]]:
-    """B1, B2, B3 and KG1' at steps 0..10 (Tables 3, 6, 9) with NOTES typos 4, 5, 7 fixed.
-    ``None`` marks a cell the paper leaves empty and NOTES does not supply."""
+    """B1, B2, B3 and KG1' at steps 0..10 (Tables 3, 6, 9) with misprints 4, 5, 7 fixed.
+    ``None`` marks a cell the paper leaves empty and docs/paper-readings.md does not supply."""
     key = {
         "example1": "table3_per_step",
         "example2": "table6_per_step",

@@ -1,12 +1,12 @@
 """All real assembly modes of a 3-3 frame (gsfixator_core.modes).
 
-The enumeration is checked against the pose that produced the lengths, against its own
-invariants (lengths reproduced, mirror images through the base plane, at most 16), against an
-independent brute force (Newton in the nine joint coordinates from many random starts, which
-shares no code with the module), against the module's second method (the 1-D sweep), in the
-neutral Bricard trap of NOTES.md and on the paper's examples (NOTES.md, typo item 8). The
-batched count (``assembly_mode_counts``) is checked against ``assembly_modes(...).count`` set
-by set, on the paper's paths and on random, harsh, near-singular and degenerate sets.
+The enumeration is checked against the pose that produced the lengths, against its own invariants
+(lengths reproduced, mirror images through the base plane, at most 16), against an independent brute
+force (Newton in the nine joint coordinates from many random starts, which shares no code with the
+module), against the module's second method (the 1-D sweep), in the neutral Bricard trap of
+docs/paper-readings.md and on the paper's examples (docs/paper-readings.md, misprint 8). The batched
+count (``assembly_mode_counts``) is checked against ``assembly_modes(...).count`` set by set, on the
+paper's paths and on random, harsh, near-singular and degenerate sets.
 """
 
 from __future__ import annotations
@@ -280,7 +280,7 @@ def test_sweep_agrees_with_the_eliminant() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# The neutral trap (NOTES.md): a Bricard flexible octahedron
+# The neutral trap (docs/paper-readings.md): a Bricard flexible octahedron
 
 
 @pytest.mark.parametrize(
@@ -308,8 +308,9 @@ def test_neutral_trap(side_mm: float, position_mm: tuple[float, float, float]) -
     # base centre, lower): every returned mode is isolated (well conditioned).
     assert modes.count == 4
     assert np.all(condition_number(frame, modes.position_mm, modes.rotation) < 1e3)
-    # Whatever else the brute force finds lies on the continuum (a singular Jacobian), far
-    # from the fixator's pose (NOTES.md: 115 mm for the paper's 100 mm rings).
+    # Whatever else the brute force finds lies on the continuum (a singular Jacobian), far from the
+    # fixator's pose (docs/paper-readings.md, "The neutral trap": 115 mm for the paper's 100 mm
+    # rings).
     own = frame.distal_joints_world_mm(p, r)
     for triple in brute_force(frame, lengths, starts=600, seed=1):
         if distance_to_set(triple, found) < 1e-5:
@@ -344,7 +345,7 @@ def test_near_the_trap_the_eliminant_still_works() -> None:
 
 
 # ---------------------------------------------------------------------------------------------
-# The paper's examples (NOTES.md, "Printed numbers that are wrong", item 8)
+# The paper's examples (docs/paper-readings.md, misprint 8)
 
 
 def paper_frame() -> Frame:
@@ -363,8 +364,8 @@ def above_base(modes: AssemblyModes) -> int:
 
 
 def test_example_1_mounting_has_8_modes() -> None:
-    """Example 1 mounts at G1 = (-2, -2, 200) mm, rot(10, 20, 60) deg (NOTES.md item 3): 8 real
-    modes counting the mirror images, 4 with the ring above the base."""
+    """Example 1 mounts at G1 = (-2, -2, 200) mm, rot(10, 20, 60) deg (docs/paper-readings.md,
+    reading 3): 8 real modes counting the mirror images, 4 with the ring above the base."""
     frame = paper_frame()
     p, r = np.array([-2.0, -2.0, 200.0]), rot_matrix(*np.radians([10.0, 20.0, 60.0]))
     for lengths in (

@@ -99,7 +99,7 @@ def test_readings_of_the_papers_mounting_lengths_give_the_papers_plan(example: s
 def test_the_implied_deformity_of_agreeing_readings_is_the_measured_one(example: str) -> None:
     """With readings that agree, the implied angles and axial rotation are the measured
     ones; the opening is the measured one in case 1 and the model's step-0 opening in cases 2
-    and 3 (whose measured opening is a consistency check, NOTES.md item 14)."""
+    and 3 (whose measured opening is a consistency check, docs/paper-readings.md, reading 14)."""
     frame, m = paper.frame(example), paper.measurements(example)
     mounting = mounting_solution(frame, m)
     result = plan_correction(frame, m, options(readings_of(mounting.initial_lengths_mm)))

@@ -1,5 +1,5 @@
-"""Every printed number of the paper's Examples 1-3 (text and Tables 1-9), from the printed
-inputs, within 0.015 cm; the cells NOTES.md lists as typos are checked at their corrected
+"""Every printed number of the paper's Examples 1-3 (text and Tables 1-9), from the printed inputs,
+within 0.015 cm; the cells docs/paper-readings.md lists as misprints are checked at their corrected
 values (see tests/core/paper.py)."""
 
 from __future__ import annotations
@@ -24,7 +24,8 @@ def result(example: str):  # type: ignore[no-untyped-def]
 
 
 def test_fragment_lengths_match_text(example: str, result) -> None:  # type: ignore[no-untyped-def]
-    # "c = 8.00 cm" in all three examples; "b = 12.00 cm" (Example 3 from b_L, NOTES item 8).
+    # "c = 8.00 cm" in all three examples; "b = 12.00 cm" (Example 3 from b_L,
+    # docs/paper-readings.md, reading 8).
     assert result.mounting.distal_fragment_length_mm == pytest.approx(80.0, abs=paper.TOLERANCE_MM)
     assert result.mounting.proximal_fragment_length_mm == pytest.approx(
         120.0, abs=paper.TOLERANCE_MM
@@ -70,7 +71,7 @@ def test_joints_and_opening_match_tables_3_6_9(example: str, result) -> None:  #
             got = result.motion.fracture_opening_mm[i, axis]
             assert got == pytest.approx(value * paper.CM, abs=paper.TOLERANCE_MM), (i, "KG1'", axis)
             checked += 1
-    # 11 steps x (9 joint + 3 opening) cells: after NOTES.md's corrections no cell is empty.
+    # 11 steps x (9 joint + 3 opening) cells: after the misprints' corrections no cell is empty.
     assert checked == 11 * 12
 
 
@@ -95,7 +96,7 @@ def test_direct_kinematics_of_text_lengths_gives_tables_1_4_7(example: str, resu
 
 
 def test_case_1_opening_at_step_0_is_measured_e() -> None:
-    """KG1'_0 = (e_x, e_y, e_z) in case 1 by construction (NOTES.md item 12)."""
+    """KG1'_0 = (e_x, e_y, e_z) in case 1 by construction (docs/paper-readings.md, reading 12)."""
     m = paper.measurements("example1")
     result = plan_correction(paper.frame("example1"), m, paper.options(STEPS))
     np.testing.assert_allclose(
@@ -108,8 +109,8 @@ def test_opening_closes_at_the_last_step(result) -> None:  # type: ignore[no-unt
 
 
 def test_examples_plan_without_warnings_but_the_missing_bone_geometry(result) -> None:  # type: ignore[no-untyped-def]
-    # The printed measurements agree with each other within 0.1 cm (NOTES.md item 14): no
-    # mismatch, conditioning or rate warning. The paper gives no bone diameter, and its
+    # The printed measurements agree with each other within 0.1 cm (docs/paper-readings.md, reading
+    # 14): no mismatch, conditioning or rate warning. The paper gives no bone diameter, and its
     # corrections press the bone ends together on the way (paper.PAPER_OVERRIDES).
     codes = {w.code for w in result.warnings}
     assert codes <= {"bone_diameter_assumed", "bone_contact", "bone_contact_overridden"}

@@ -233,8 +233,9 @@ def test_paper_decomposition_matches_newton_pose() -> None:
 
 
 def test_correction_across_a_singularity_is_refused_before_any_step() -> None:
-    """NOTES.md: mounting and corrected poses with opposite Jacobian determinant signs are
-    refused with that explanation (searched for among random pose pairs)."""
+    """docs/paper-readings.md, "Where the paper's premise fails": mounting and corrected poses with
+    opposite Jacobian determinant signs are refused with that explanation (searched for among random
+    pose pairs)."""
     rng = np.random.default_rng(6)
     frame = Frame.from_triangles([100, 100, 100], [100, 100, 100])
     p0, r0 = np.array([0.0, 0.0, 200.0]), rot_matrix(0.0, 0.0, np.radians(60.0))

@@ -198,8 +198,8 @@ def test_the_paper_example_1_path_presses_a_30_mm_bone_together_unless_overridde
 def test_a_measured_opening_that_disagrees_warns_from_2_and_refuses_past_5_mm(
     shift_mm: float, outcome: str | None
 ) -> None:
-    # Example 2's printed opening agrees with the model within 0.1 mm (NOTES.md): moved by
-    # shift_mm along x it disagrees by about that much.
+    # Example 2's printed opening agrees with the model within 0.1 mm (docs/paper-readings.md,
+    # reading 14): moved by shift_mm along x it disagrees by about that much.
     m = paper.measurements("example2")
     shifted = replace(m, e_x_mm=float(m.e_x_mm or 0.0) + shift_mm)
     options = CorrectionOptions(

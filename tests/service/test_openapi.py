@@ -86,4 +86,4 @@ def test_measurement_descriptions_cite_the_paper_symbol_and_equations() -> None:
         symbol = name.rsplit("_", 1)[0].replace("_prox", "'")
         symbol = {"beta_L'": "beta'_L", "beta_AP'": "beta'_AP"}.get(symbol, symbol)
         assert description.startswith(symbol + ":"), (name, description)
-        assert re.search(r"eqs? \d+|NOTES item \d+", description), (name, description)
+        assert re.search(r"eqs? \d+", description), (name, description)

@@ -1,9 +1,10 @@
 """The paper's three examples posted as JSON return the paper's strut lengths (real planner).
 
-Expected numbers: Section 4 of shared/paper/gough-stewart-fixator-model.md as transcribed in
-shared/paper/tables.json ("text_results"), cm there and mm here (x 10), with the corrections of
-shared/paper/NOTES.md ("Printed numbers that are wrong": Example 1 L5 is 20.90, not 20.89).
-NOTES.md: from the printed inputs every cell reproduces within 0.014 cm, so 0.15 mm here.
+Expected numbers: the paper's Section 4 as transcribed in tests/core/data/paper_tables.json
+("text_results"), cm there and mm here (x 10), with the corrections of docs/paper-readings.md
+("Printed numbers that are wrong", misprint 3: Example 1 L5 is 20.90, not 20.89). From the
+printed inputs every cell reproduces within 0.014 cm ("The examples' round poses"), so 0.15 mm
+here.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ def test_paper_example_gives_the_paper_strut_lengths(real_client: TestClient, na
     assert [s["step"] for s in steps] == list(range(11))
     assert steps[0]["strut_lengths_mm"] == pytest.approx(plan["initial_strut_lengths_mm"])
     assert steps[-1]["strut_lengths_mm"] == pytest.approx(plan["final_strut_lengths_mm"])
-    # NOTES.md item 12: the fracture opening closes at step n in every case
+    # docs/paper-readings.md, reading 12: the fracture opening closes at step n in every case
     assert max(abs(x) for x in steps[-1]["fracture_opening_mm"]) < TOLERANCE_MM
     assert real_client.get(response.headers["location"]).content == response.content
 
@@ -76,7 +77,7 @@ def test_paper_example_gives_the_paper_strut_lengths(real_client: TestClient, na
 def test_example1_opening_at_mounting_is_the_measured_translation(real_client: TestClient) -> None:
     body, _, _ = EXAMPLES["example1"]
     plan = real_client.post("/v1/plans", json={"patient_ref": "PAPER-e1", **_COMMON, **body}).json()
-    # NOTES.md item 12: KG1'_0 equals (e_x, e_y, e_z) in case 1
+    # docs/paper-readings.md, reading 12: KG1'_0 equals (e_x, e_y, e_z) in case 1
     assert close(plan["steps"][0]["fracture_opening_mm"], [-25.9, -17.0, 2.1])
 
 
@@ -86,7 +87,8 @@ def test_inverse_then_forward_returns_the_mounting_pose(real_client: TestClient)
     assert inverse.status_code == 200, inverse.text
     mounting = inverse.json()["initial"]
     assert close(mounting["strut_lengths_mm"], initial)
-    # NOTES.md item 3: Example 1 mounts the ring at G1 = (-0.2, -0.2, 20) cm, rot(10, 20, 60) deg
+    # docs/paper-readings.md, reading 3: Example 1 mounts the ring at G1 = (-0.2, -0.2, 20) cm,
+    # rot(10, 20, 60) deg
     assert close(mounting["distal_ring_center_mm"], [-2.0, -2.0, 200.0])
     forward = real_client.post(
         "/v1/kinematics/forward",
@@ -106,7 +108,7 @@ def test_inverse_then_forward_returns_the_mounting_pose(real_client: TestClient)
         mounting["distal_ring_center_mm"], abs=1e-6
     )
     assert pose["rotation_deg"] == pytest.approx(mounting["rotation_deg"], abs=1e-6)
-    # NOTES.md "Printed numbers that are wrong" item 8: Example 1 has 8 real assembly modes
+    # docs/paper-readings.md, misprint 8: Example 1 has 8 real assembly modes
     assert len(forward.json()["assembly_modes"]) == 8
 
 
