@@ -2,22 +2,19 @@
 
 Every method runs its own short transaction, so a session is never left holding a read
 snapshot between calls, except :meth:`PlanRepository.insert`, which joins the caller's write
-transaction (the store's, which also appends the audit entry); :meth:`PlanRepository.add`
-begins with ``BEGIN IMMEDIATE`` on SQLite (:data:`service.db.engine.WRITE`).
+transaction (the store's, which also appends the audit entry, and begins it with ``BEGIN
+IMMEDIATE`` on SQLite: :data:`service.db.engine.WRITE`).
 """
 
 from __future__ import annotations
 
 import hashlib
-import json
-from collections.abc import Mapping
 from datetime import datetime
-from typing import Any, Final, NamedTuple, cast
+from typing import Final, NamedTuple, cast
 
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
-from service.db.engine import WRITE
 from service.db.models import ApiKeyRow, PlanRow
 
 __all__ = [
@@ -26,7 +23,6 @@ __all__ = [
     "PlanRepository",
     "PlanSummaryRow",
     "SummaryPage",
-    "dump_document",
     "summary_query",
 ]
 
@@ -64,59 +60,11 @@ SummaryPage = tuple[list[PlanSummaryRow], PlanKey | None]
 _INSERT_PLAN: Final = sa.insert(cast(sa.Table, PlanRow.__table__))
 
 
-def dump_document(document: Mapping[str, Any]) -> str:
-    """JSON text of a document (compact, key order kept), as :meth:`PlanRepository.add`
-    stores a mapping.
-
-    Raises ``ValueError`` on NaN or infinity: no stored plan may carry one.
-    """
-    return json.dumps(document, ensure_ascii=False, allow_nan=False, separators=(",", ":"))
-
-
-def _summary_of(document: Mapping[str, Any]) -> PlanSummaryRow:
-    return PlanSummaryRow(
-        id=str(document["id"]),
-        created_at=datetime.fromisoformat(str(document["created_at"])),
-        patient_ref=str(document["patient_ref"]),
-        parent_id=document["parent_id"],
-        revision=int(document["revision"]),
-        software_version=str(document["software_version"]),
-    )
-
-
 class PlanRepository:
     """Plans of one session. Insert-only: there is no update and no delete."""
 
     def __init__(self, session: Session) -> None:
         self._session = session
-
-    def add(
-        self,
-        plan_document: Mapping[str, Any],
-        *,
-        request_json: str | None = None,
-        created_by: str | None = None,
-    ) -> str:
-        """Store a plan document given as a mapping (a transaction of its own) and return the
-        JSON text it is stored (and served) as, :func:`dump_document` of it.
-
-        ``plan_document`` must hold ``id``, ``created_at`` (ISO 8601 with offset),
-        ``patient_ref``, ``parent_id``, ``revision``, ``software_version`` and ``request``;
-        ``request_json`` is by default the document's ``request`` re-encoded.
-        """
-        plan_text = dump_document(plan_document)
-        request_text = (
-            request_json if request_json is not None else dump_document(plan_document["request"])
-        )
-        with self._session.begin():
-            self._session.connection(execution_options=WRITE)
-            self.insert(
-                _summary_of(plan_document),
-                plan_json=plan_text,
-                request_json=request_text,
-                created_by=created_by,
-            )
-        return plan_text
 
     def insert(
         self,
@@ -173,15 +121,6 @@ class PlanRepository:
         *summary, created_by, plan_json = row
         return PlanRecord(PlanSummaryRow._make(summary), created_by, plan_json)
 
-    def get(self, plan_id: str) -> dict[str, Any] | None:
-        """The stored plan document parsed as plain JSON, or ``None`` if there is none with
-        that id (the service reads a plan as a :class:`service.schemas.Plan` instead)."""
-        text = self.get_json(plan_id)
-        if text is None:
-            return None
-        document: dict[str, Any] = json.loads(text)
-        return document
-
     def list(
         self,
         patient_ref: str,
@@ -233,14 +172,6 @@ class PlanRepository:
             return rows, None
         page = rows[:limit]
         return page, PlanKey(page[-1].created_at, page[-1].id)
-
-    def count(self, patient_ref: str | None = None) -> int:
-        """Number of stored plans (of one patient, if given)."""
-        query = sa.select(sa.func.count()).select_from(PlanRow)
-        if patient_ref is not None:
-            query = query.where(PlanRow.patient_ref == patient_ref)
-        with self._session.begin():
-            return int(self._session.scalar(query) or 0)
 
 
 def summary_query() -> sa.Select[str, datetime, str, str | None, int, str]:

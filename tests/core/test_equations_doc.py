@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
-import importlib
 import re
 from pathlib import Path
 from types import ModuleType
 
 import pytest
+
+from tests.test_docs_names import resolve
 
 DOC = Path(__file__).parents[2] / "docs" / "equations.md"
 TEXT = DOC.read_text(encoding="utf-8")
@@ -15,21 +16,6 @@ TEXT = DOC.read_text(encoding="utf-8")
 NAMES = sorted(set(re.findall(r"`(gsfixator_core(?:\.\w+)+)`", TEXT)))
 #: The paper numbers its equations 1-74 and its appendices' A-1..A-3, B-1, C-1.
 PAPER_EQUATIONS = [str(k) for k in range(1, 75)] + ["A-1", "A-2", "A-3", "B-1", "C-1"]
-
-
-def resolve(dotted: str) -> object:
-    """The object a dotted name denotes: the longest importable module prefix, then
-    attributes."""
-    parts = dotted.split(".")
-    for cut in range(len(parts), 0, -1):
-        try:
-            target: object = importlib.import_module(".".join(parts[:cut]))
-        except ModuleNotFoundError:
-            continue
-        for attribute in parts[cut:]:
-            target = getattr(target, attribute)
-        return target
-    raise ModuleNotFoundError(dotted)
 
 
 def table_equations() -> list[str]:

@@ -21,6 +21,7 @@ from service.examples import paper_example_request
 from service.plans.repository import PlanRepository
 from service.schemas import Plan
 from tests.service.conftest import KeyMaker
+from tests.service.stored import plan_count
 from tests.web.live import LiveServer, fill_plan_form, sign_in
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
@@ -41,7 +42,7 @@ def plans_of(database_url: str, patient: str) -> int:
     database = Database.connect(database_url, pool_size=1)
     try:
         with database.sessions() as session:
-            return PlanRepository(session).count(patient)
+            return plan_count(session, patient)
     finally:
         database.dispose()
 

@@ -17,9 +17,9 @@ from sqlalchemy.exc import DBAPIError, IntegrityError
 
 from service.db import migrate
 from service.db.engine import create_engine
-from service.plans.repository import PlanRepository
 from service.settings import Settings
 from tests.service.fakes import example_request
+from tests.service.stored import insert_document, plan_count
 
 
 @pytest.fixture
@@ -82,7 +82,7 @@ def test_downgrade_to_base_and_upgrade_again(empty_database_url: str) -> None:
     engine = create_engine(empty_database_url, pool_size=1)
     try:
         with sa.orm.Session(engine) as session:
-            PlanRepository(session).add(document())
+            insert_document(session, document())
     finally:
         engine.dispose()
     command.downgrade(migrate.alembic_config(empty_database_url), "0001")
@@ -119,7 +119,7 @@ def test_migrate_reads_the_url_from_settings_when_none_is_given(
 
 def test_plans_cannot_be_updated_or_deleted(migrated_engine: Engine) -> None:
     with sa.orm.Session(migrated_engine) as session:
-        PlanRepository(session).add(document())
+        insert_document(session, document())
     for statement in ("UPDATE plans SET revision = 2", "DELETE FROM plans"):
         with pytest.raises(DBAPIError, match="insert-only"), migrated_engine.begin() as c:
             c.exec_driver_sql(statement)
@@ -129,18 +129,17 @@ def test_plans_cannot_be_updated_or_deleted(migrated_engine: Engine) -> None:
 
 def test_parent_id_must_name_a_stored_plan(migrated_engine: Engine) -> None:
     with sa.orm.Session(migrated_engine) as session:
-        repository = PlanRepository(session)
         with pytest.raises(IntegrityError):
-            repository.add(document(parent_id=str(uuid.uuid4()), revision=2))
+            insert_document(session, document(parent_id=str(uuid.uuid4()), revision=2))
         parent = document()
-        repository.add(parent)
-        repository.add(document(parent_id=str(parent["id"]), revision=2))
-        assert repository.count("MRN-MIGRATIONS") == 2
+        insert_document(session, parent)
+        insert_document(session, document(parent_id=str(parent["id"]), revision=2))
+        assert plan_count(session, "MRN-MIGRATIONS") == 2
 
 
 def test_revision_must_be_positive(migrated_engine: Engine) -> None:
     with sa.orm.Session(migrated_engine) as session, pytest.raises(IntegrityError):
-        PlanRepository(session).add(document(revision=0))
+        insert_document(session, document(revision=0))
 
 
 def test_offline_sql_names_the_table(

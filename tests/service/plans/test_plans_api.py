@@ -175,14 +175,14 @@ def test_revision_for_another_patient_is_refused(client: TestClient, patient_ref
     assert response.json()["errors"][0]["pointer"] == "/patient_ref"
 
 
-def test_repository_get_equals_the_creation_response(
+def test_the_stored_text_is_the_creation_response(
     client: TestClient, settings: Settings, patient_ref: str
 ) -> None:
     response = create(client, example_request(patient_ref=patient_ref))
     database = Database.connect(settings.database_url, pool_size=1)
     try:
         with database.sessions() as session:
-            stored = PlanRepository(session).get(response.json()["id"])
+            stored = PlanRepository(session).get_json(response.json()["id"])
     finally:
         database.dispose()
-    assert stored == response.json()
+    assert stored == response.text

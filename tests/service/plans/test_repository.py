@@ -11,12 +11,17 @@ from typing import Any
 
 import pytest
 import sqlalchemy as sa
+from pydantic import ValidationError
 from sqlalchemy import event
 from sqlalchemy.engine import Engine
 
 from service.db.engine import SQLITE_BEGIN_OPTION, SQLITE_BUSY_TIMEOUT_MS, Database, create_engine
-from service.plans.repository import PlanKey, PlanRepository, dump_document
-from tests.service.fakes import example_request
+from service.plans.repository import PlanKey, PlanRepository
+from service.schemas import PlanContent
+from service.schemas.plan_variants import plan_request
+from service.settings import Settings
+from tests.service.fakes import FakePlanner, example_request
+from tests.service.stored import insert_document, plan_count, stored_document
 
 
 @pytest.fixture
@@ -43,17 +48,21 @@ def test_a_document_reads_back_exactly(database: Database, patient_ref: str) -> 
     floats = [0.1 + 0.2, 1 / 3, 2.0**-1074, 1.7976931348623157e308, -0.0, 123456789.123456789]
     stored = document(patient_ref, floats=floats, text="ünïcødé ✓", nested={"b": 1, "a": [None]})
     with database.sessions() as session:
-        repository = PlanRepository(session)
-        text = repository.add(stored)
-        assert repository.get(stored["id"]) == stored
-        assert repository.get_json(stored["id"]) == text == dump_document(stored)
-        assert list(repository.get(stored["id"]) or {}) == list(stored)  # key order kept
-        assert repository.get(str(uuid.uuid4())) is None
+        text = insert_document(session, stored)
+        assert stored_document(session, stored["id"]) == stored
+        assert PlanRepository(session).get_json(stored["id"]) == text
+        assert list(stored_document(session, stored["id"]) or {}) == list(stored)  # key order
+        assert PlanRepository(session).get_json(str(uuid.uuid4())) is None
 
 
-def test_nan_is_never_stored(database: Database, patient_ref: str) -> None:
-    with database.sessions() as session, pytest.raises(ValueError):
-        PlanRepository(session).add(document(patient_ref, bad=float("nan")))
+def test_nan_never_reaches_the_store(patient_ref: str) -> None:
+    """The store takes a :class:`PlanContent`, which cannot hold NaN or infinity."""
+    request = plan_request(example_request(patient_ref=patient_ref))
+    for bad in (float("nan"), float("inf")):
+        content = FakePlanner().plan_document(request, settings=Settings())
+        content["steps"][0]["jacobian_condition_number"] = bad
+        with pytest.raises(ValidationError, match="finite"):
+            PlanContent.model_validate({**content, "request": request})
 
 
 def test_listing_is_newest_first_with_ties_broken_by_id(
@@ -65,7 +74,7 @@ def test_listing_is_newest_first_with_ties_broken_by_id(
     with database.sessions() as session:
         repository = PlanRepository(session)
         for doc in docs:
-            repository.add(doc)
+            insert_document(session, doc)
         expected = sorted(
             docs, key=lambda d: (datetime.fromisoformat(d["created_at"]), d["id"]), reverse=True
         )
@@ -84,8 +93,9 @@ def test_listing_is_newest_first_with_ties_broken_by_id(
 
 def test_naive_datetimes_are_refused(database: Database, patient_ref: str) -> None:
     with database.sessions() as session, pytest.raises(sa.exc.StatementError, match="naive"):
-        PlanRepository(session).add(
-            document(patient_ref, created_at=datetime(2026, 1, 1))  # noqa: DTZ001
+        insert_document(
+            session,
+            document(patient_ref, created_at=datetime(2026, 1, 1)),  # noqa: DTZ001
         )
 
 
@@ -100,7 +110,7 @@ def test_eight_concurrent_writers_lose_nothing(database: Database, patient_ref: 
             with database.sessions() as session:
                 repository = PlanRepository(session)
                 for i in range(per_thread):
-                    repository.add(document(patient_ref, worker=worker, i=i))
+                    insert_document(session, document(patient_ref, worker=worker, i=i))
                     # a read between writes: a deferred reader must not block the writers
                     repository.list(patient_ref, limit=5)
         except BaseException as exc:  # collected and reported below
@@ -114,10 +124,11 @@ def test_eight_concurrent_writers_lose_nothing(database: Database, patient_ref: 
     assert not [w for w in workers if w.is_alive()], "a writer hung"
     assert errors == [], [repr(e) for e in errors]
     with database.sessions() as session:
-        repository = PlanRepository(session)
-        assert repository.count(patient_ref) == threads * per_thread
-        rows, _ = repository.list(patient_ref, limit=1000)
-        stored = {(d["worker"], d["i"]) for d in (repository.get(r.id) or {} for r in rows)}
+        assert plan_count(session, patient_ref) == threads * per_thread
+        rows, _ = PlanRepository(session).list(patient_ref, limit=1000)
+        stored = {
+            (d["worker"], d["i"]) for d in (stored_document(session, r.id) or {} for r in rows)
+        }
     assert stored == {(w, i) for w in range(threads) for i in range(per_thread)}
 
 
@@ -139,9 +150,8 @@ def test_sqlite_writes_begin_immediate_and_reads_deferred(
         pytest.skip("BEGIN IMMEDIATE is SQLite's; this run is on PostgreSQL")
     seen = _statements(database.engine)
     with database.sessions() as session:
-        repository = PlanRepository(session)
-        repository.add(document(patient_ref))
-        repository.list(patient_ref, limit=1)
+        insert_document(session, document(patient_ref))
+        PlanRepository(session).list(patient_ref, limit=1)
     assert seen[0] == "BEGIN IMMEDIATE"
     assert "INSERT" in seen
     assert seen[seen.index("INSERT") + 1 :][0] == "BEGIN DEFERRED"
