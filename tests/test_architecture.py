@@ -1,6 +1,7 @@
 """The import graph of ``gsfixator_core`` and ``service``, read from the source (ast), obeys
-the architecture: no import circle between modules, a core that knows nothing of the web,
-validation or storage stack, and no module using another module's private names.
+the architecture: no import circle between modules nor between packages, a core that knows
+nothing of the web, validation or storage stack, no route module importing another, and no
+module using another module's private names.
 
 Every import counts, wherever it is written (inside a function, under ``TYPE_CHECKING``): a
 circle closed by a deferred import is still a circle. The walker itself is tested first, on
@@ -147,6 +148,52 @@ def circles(graph: Mapping[str, set[str]]) -> list[list[str]]:
     return sorted(found)
 
 
+def package_graphs(graph: Mapping[str, set[str]]) -> dict[str, dict[str, set[str]]]:
+    """For each package, the import graph between its parts (its modules and subpackages, by
+    their own name): part ``a`` imports part ``b`` when any module inside ``a`` imports any
+    module inside ``b``. A package importing its own part, or a part its package's
+    ``__init__``, is no edge here (the module graph has those)."""
+    parts: dict[str, dict[str, set[str]]] = {}
+    for importer, targets in graph.items():
+        for target in targets:
+            a, b = importer.split("."), target.split(".")
+            common = 0
+            while common < min(len(a), len(b)) and a[common] == b[common]:
+                common += 1
+            if common == 0 or common == len(a) or common == len(b):
+                continue
+            package = parts.setdefault(".".join(a[:common]), {})
+            package.setdefault(a[common], set()).add(b[common])
+            package.setdefault(b[common], set())
+    return parts
+
+
+def package_cycles(graph: Mapping[str, set[str]]) -> list[str]:
+    """Every cycle between the parts of a package, each with the imports that close it:
+    ``service: db -> trust -> db (service.db.models imports service.trust.roles; ...)``."""
+    found = []
+    for package, part_graph in sorted(package_graphs(graph).items()):
+        for component in circles(part_graph):
+            members = set(component)
+            edges = [
+                f"{importer} imports {target}"
+                for importer, targets in sorted(graph.items())
+                for target in sorted(targets)
+                if _part_of(importer, package) in members
+                and _part_of(target, package) in members
+                and _part_of(importer, package) != _part_of(target, package)
+            ]
+            found.append(f"{package}: {' <-> '.join(component)} ({'; '.join(edges)})")
+    return found
+
+
+def _part_of(module: str, package: str) -> str | None:
+    """The part of ``package`` that ``module`` lies in (``None`` if outside or the package)."""
+    if not module.startswith(f"{package}."):
+        return None
+    return module[len(package) + 1 :].split(".")[0]
+
+
 def _bound_modules(tree: ast.AST, module: str, modules: frozenset[str]) -> dict[str, str]:
     """Names a module binds to imported modules (``import a.b`` binds ``a``; ``import a.b as
     c`` binds ``c`` to ``a.b``; ``from a import b`` binds ``b`` when ``a.b`` is a module)."""
@@ -219,6 +266,27 @@ def test_the_walker_finds_a_circle_through_a_deferred_import() -> None:
     assert circles(import_graph(sources)) == [["pkg.a", "pkg.b", "pkg.c"]]
 
 
+def test_the_walker_finds_a_cycle_between_packages_without_a_module_circle() -> None:
+    sources = {
+        "pkg": "",
+        "pkg.db": "",
+        "pkg.db.models": "from pkg.trust import roles\n",
+        "pkg.trust": "",
+        "pkg.trust.roles": "",
+        "pkg.trust.audit": "from pkg.db import models\n",
+        "pkg.deps": "import pkg.db.models\n",
+        "pkg.web": "",
+        "pkg.web.a": "from pkg.web import b\n",
+        "pkg.web.b": "from pkg import deps\n",
+    }
+    graph = import_graph(sources)
+    assert circles(graph) == []
+    assert package_cycles(graph) == [
+        "pkg: db <-> trust (pkg.db.models imports pkg.trust.roles; "
+        "pkg.trust.audit imports pkg.db.models)"
+    ]
+
+
 def test_the_walker_finds_private_imports_and_private_attributes() -> None:
     modules = frozenset({"pkg", "pkg.a", "pkg.b", "pkg.sub", "pkg.sub.c"})
     source = (
@@ -251,6 +319,34 @@ def test_no_import_circles(package: str) -> None:
     graph = import_graph(module_sources(ROOT, PACKAGES))
     found = [c for c in circles(graph) if c[0].split(".")[0] == package]
     assert found == [], "import circles: " + "; ".join(" <-> ".join(c) for c in found)
+
+
+def test_no_cycles_between_packages() -> None:
+    """At every level the parts of a package import one way: no two subpackages (or a
+    subpackage and a module beside it) import each other, even through modules that form no
+    circle. Every cycle found is reported, with the imports that close it."""
+    found = package_cycles(import_graph(module_sources(ROOT, PACKAGES)))
+    assert found == [], "package cycles:\n" + "\n".join(found)
+
+
+def test_no_route_module_imports_another() -> None:
+    """Route modules (``routes.py``, ``*_routes.py``) are leaves that the application
+    assembles: what two of them share lives in a module of its own."""
+    graph = import_graph(module_sources(ROOT, PACKAGES))
+
+    def is_routes(module: str) -> bool:
+        leaf = module.rsplit(".", 1)[-1]
+        return leaf == "routes" or leaf.endswith("_routes")
+
+    assert sum(map(is_routes, graph)) >= 6
+    found = [
+        f"{m} imports {t}"
+        for m in sorted(graph)
+        if is_routes(m)
+        for t in sorted(graph[m])
+        if is_routes(t)
+    ]
+    assert found == []
 
 
 def test_the_core_imports_nothing_of_the_web_validation_or_storage_stack() -> None:

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
-from sqlalchemy.orm import Session
+from fastapi import APIRouter, Depends, Header, Query, Request, Response
 
 from service.deps import RawBodyDep, SessionDep, SettingsDep
 from service.fhir import FHIR_JSON, FHIR_JSON_R4B, plan_bundle
@@ -26,23 +25,20 @@ from service.plans.cursor import cursor_of, key_of
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import HEADER, KEY_PATTERN
 from service.plans.planning import checked_plan_content
-from service.plans.repository import PlanRecord, PlanRepository
+from service.plans.visibility import PlanId, visible_record
 from service.problems import HTTPProblem, problem_responses
 from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
 from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
-from service.trust import audit, keys
+from service.trust import audit
 from service.trust.auth import request_origin, require_roles
 from service.trust.canonical import sha256_hex
 from service.trust.principal import Principal
 from service.trust.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHECKUPS
 
-__all__ = ["PlanId", "not_found", "router", "visible_record"]
+__all__ = ["router"]
 
 router = APIRouter(prefix="/v1/plans", tags=["plans"])
 
-PlanId = Annotated[
-    str, Path(max_length=64, pattern=r"^[!-~]+$", description="The plan's id (UUID4).")
-]
 IdempotencyKey = Annotated[
     str | None,
     Header(
@@ -319,30 +315,9 @@ def list_plans(
     )
 
 
-def visible_record(
-    principal: Principal, origin: audit.Origin, session: Session, plan_id: str, *, action: str
-) -> PlanRecord:
-    """The plan, if it exists and ``principal`` may read it; else 404 (the same 404 either
-    way; a plan hidden from an integration key is recorded in the audit log)."""
-    record = PlanRepository(session).get_record(plan_id)
-    if record is None:
-        raise not_found(plan_id)
-    if not principal.may_read(record.created_by, lambda key_id: keys.owner_of(session, key_id)):
-        audit.record(session, origin, action=action, status=404, plan_id=plan_id)
-        raise not_found(plan_id)
-    return record
-
-
 def _created(request: Request, stored: store.Stored) -> Response:
     location = request.app.url_path_for("get_plan", plan_id=stored.plan_id)
     headers = {"Location": location}
     if stored.replayed:
         headers["Idempotent-Replayed"] = "true"
     return Response(stored.text, status_code=201, media_type="application/json", headers=headers)
-
-
-def not_found(plan_id: str) -> HTTPProblem:
-    """The 404 problem of a plan that does not exist (or that the caller may not see)."""
-    return HTTPProblem(
-        404, "plan_not_found", f"There is no plan with id {plan_id!r}.", title="No such plan"
-    )

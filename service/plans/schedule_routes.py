@@ -18,7 +18,7 @@ from sqlalchemy.orm import Session
 from service.deps import SessionDep
 from service.plans.checkup_repository import CheckupRepository
 from service.plans.negotiation import negotiate
-from service.plans.routes import PlanId, visible_record
+from service.plans.visibility import PlanId, visible_record
 from service.problems import HTTPProblem, Problem, problem_responses
 from service.render import csv as csv_render
 from service.render import html as html_render
