@@ -36,7 +36,7 @@ oblique to its ring: the anatomical axes then belong to the proximal bone frame 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Final, Literal
 
 import numpy as np
 
@@ -87,6 +87,50 @@ class ClinicalDeformity:
     medial_translation_mm: float = 0.0
     anterior_translation_mm: float = 0.0
     short_mm: float = 0.0
+
+
+@dataclass(frozen=True)
+class ClinicalComponent:
+    """One of the six components of a deformity in clinical terms, the one vocabulary of
+    them for the core, the request, the pages, the prescription and FHIR.
+
+    Attributes
+    ----------
+    name : str
+        Its field of :class:`ClinicalDeformity`, signed, with its unit (``varus_deg``).
+    part : str
+        The plane and kind of motion, the request's field of its size and direction
+        (``coronal_angulation``).
+    positive, negative : str
+        The word of a positive value and of a negative one (``varus``, ``valgus``).
+    unit : {"deg", "mm"}
+    """
+
+    name: str
+    part: str
+    positive: str
+    negative: str
+    unit: Literal["deg", "mm"]
+
+    @property
+    def label(self) -> str:
+        """The part in words (``coronal angulation``)."""
+        return self.part.replace("_", " ")
+
+
+#: The six components, in the order of :class:`ClinicalDeformity`.
+CLINICAL_COMPONENTS: Final = (
+    ClinicalComponent("varus_deg", "coronal_angulation", "varus", "valgus", "deg"),
+    ClinicalComponent("procurvatum_deg", "sagittal_angulation", "procurvatum", "recurvatum", "deg"),
+    ClinicalComponent("internal_rotation_deg", "axial_rotation", "internal", "external", "deg"),
+    ClinicalComponent("medial_translation_mm", "coronal_translation", "medial", "lateral", "mm"),
+    ClinicalComponent(
+        "anterior_translation_mm", "sagittal_translation", "anterior", "posterior", "mm"
+    ),
+    ClinicalComponent("short_mm", "axial_translation", "short", "long", "mm"),
+)
+#: Their :class:`ClinicalDeformity` field names (``varus_deg`` ... ``short_mm``).
+CLINICAL_NAMES: Final = tuple(c.name for c in CLINICAL_COMPONENTS)
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Final
 
+from gsfixator_core.anatomy import CLINICAL_COMPONENTS
 from service.schemas import Measurements
 
 #: The service's own namespace for FHIR artefacts.
@@ -152,19 +153,16 @@ FIXATOR_DISPLAY: Final[dict[str, str]] = {
 
 #: Components of the ``deformity`` Observation: ``code -> (Deformity field, type word, unit)``.
 #: The code is the type word of the component (``varus`` 10 deg is coronal_angulation 10 varus).
+#: An angulation's word is its code alone (``varus``), as are ``short`` and ``long``; a rotation's
+#: and a translation's carry the kind (``internal_rotation``, ``medial_translation``).
 DEFORMITY_COMPONENTS: Final[dict[str, tuple[str, str, str]]] = {
-    "varus": ("coronal_angulation", "varus", DEG),
-    "valgus": ("coronal_angulation", "valgus", DEG),
-    "procurvatum": ("sagittal_angulation", "procurvatum", DEG),
-    "recurvatum": ("sagittal_angulation", "recurvatum", DEG),
-    "internal_rotation": ("axial_rotation", "internal", DEG),
-    "external_rotation": ("axial_rotation", "external", DEG),
-    "medial_translation": ("coronal_translation", "medial", MM),
-    "lateral_translation": ("coronal_translation", "lateral", MM),
-    "anterior_translation": ("sagittal_translation", "anterior", MM),
-    "posterior_translation": ("sagittal_translation", "posterior", MM),
-    "short": ("axial_translation", "short", MM),
-    "long": ("axial_translation", "long", MM),
+    (
+        word
+        if c.part.endswith("_angulation") or c.part == "axial_translation"
+        else f"{word}_{c.part.rsplit('_', 1)[1]}"
+    ): (c.part, word, DEG if c.unit == "deg" else MM)
+    for c in CLINICAL_COMPONENTS
+    for word in (c.positive, c.negative)
 }
 #: Components of the ``deformity`` Observation holding a word (``valueCodeableConcept`` of
 #: :data:`DEFORMITY_TERM_SYSTEM`), and the words each takes.

@@ -22,25 +22,26 @@ from service.schemas import (
     InverseResponse,
 )
 
-__all__ = ["forward_response", "inverse_response", "neutral_guess"]
+__all__ = ["float_list", "forward_response", "inverse_response", "neutral_guess"]
 
 
-def _vec(a: FloatArray) -> list[float]:
+def float_list(a: FloatArray) -> list[float]:
+    """A core array as the plain floats of a JSON document (nested lists for more axes)."""
     values: list[float] = np.asarray(a, dtype=np.float64).tolist()
     return values
 
 
 def _joints(frame: Frame, p: FloatArray, r: FloatArray) -> list[list[float]]:
-    return [_vec(j) for j in frame.distal_joints_world_mm(p, r)]
+    return [float_list(j) for j in frame.distal_joints_world_mm(p, r)]
 
 
 def _rotation_deg(r: FloatArray) -> list[float]:
-    return _vec(np.degrees(rot_angles_rad(r)))
+    return float_list(np.degrees(rot_angles_rad(r)))
 
 
 def _pose(frame: Frame, p: FloatArray, r: FloatArray) -> ForwardPose:
     return ForwardPose(
-        distal_ring_center_mm=_vec(p),
+        distal_ring_center_mm=float_list(p),
         rotation_deg=_rotation_deg(r),
         distal_joints_mm=_joints(frame, p, r),
         jacobian_condition_number=float(condition_number(frame, p, r)),
@@ -87,10 +88,10 @@ def inverse_response(request: InverseRequest) -> InverseResponse:
 
     def configuration(p: FloatArray, r: FloatArray, lengths: FloatArray) -> Configuration:
         return Configuration(
-            distal_ring_center_mm=_vec(p),
+            distal_ring_center_mm=float_list(p),
             rotation_deg=_rotation_deg(r),
             distal_joints_mm=_joints(frame, p, r),
-            strut_lengths_mm=_vec(lengths),
+            strut_lengths_mm=float_list(lengths),
         )
 
     return InverseResponse(

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Depends
 
 from service.kinematics.documents import forward_response, inverse_response
 from service.problems import problem_responses
-from service.schemas import ForwardRequest, ForwardResponse, InverseRequest, InverseResponse
+from service.schemas import ForwardRequest, ForwardResponse, InverseRequestBody, InverseResponse
 from service.trust.auth import require_roles
 from service.trust.principal import Principal
 from service.trust.roles import USE_KINEMATICS
@@ -42,7 +42,7 @@ def forward(
 )
 def inverse(
     _: Annotated[Principal, Depends(require_roles(*USE_KINEMATICS, action="kinematics.inverse"))],
-    body: InverseRequest,
+    body: InverseRequestBody,
 ) -> InverseResponse:
     """The configurations at mounting and after the correction (paper Section 2)."""
     return inverse_response(body)

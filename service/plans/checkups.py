@@ -17,6 +17,7 @@ from sqlalchemy.orm import Session
 
 from gsfixator_core import mounting_solution, rot_matrix
 from gsfixator_core.anatomy import (
+    CLINICAL_NAMES,
     ClinicalDeformity,
     PaperDeformity,
     clinical_deformity,
@@ -41,15 +42,6 @@ from service.trust import audit
 from service.trust.canonical import sha256_hex
 
 __all__ = ["checkup_document", "checkup_revision_start", "checkup_step", "store_checkup"]
-
-_CLINICAL = (
-    "varus_deg",
-    "procurvatum_deg",
-    "internal_rotation_deg",
-    "medial_translation_mm",
-    "anterior_translation_mm",
-    "short_mm",
-)
 
 
 def checkup_step(plan: Plan, checkup: CheckupRequest) -> tuple[int, int, dt.date | None]:
@@ -174,7 +166,7 @@ def _residual(plan: Plan, checkup: CheckupRequest) -> ResidualDeformity | None:
     clinical = None
     if known is not None:
         c = clinical_deformity(paper, known.side, known.a1_angle)
-        clinical = {name: float(getattr(c, name)) for name in _CLINICAL}
+        clinical = {name: float(getattr(c, name)) for name in CLINICAL_NAMES}
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
 
 

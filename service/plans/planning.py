@@ -21,6 +21,7 @@ import numpy as np
 
 from gsfixator_core import Frame, Measurements
 from gsfixator_core.anatomy import (
+    CLINICAL_NAMES,
     ClinicalDeformity,
     PaperDeformity,
     clinical_deformity,
@@ -29,9 +30,9 @@ from gsfixator_core.anatomy import (
 )
 from gsfixator_core.errors import FixatorError, InvalidInputError
 from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
-from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
 from gsfixator_core.struts import StrutCatalogue, StrutChange
+from service.kinematics.documents import float_list
 from service.kinematics.inputs import core_frame, core_measurements
 from service.plans.limits import check_limits
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
@@ -137,11 +138,6 @@ def core_options(
     )
 
 
-def _vec(a: FloatArray) -> list[float]:
-    values: list[float] = np.asarray(a, dtype=np.float64).tolist()
-    return values
-
-
 def _instruction(change: StrutChange, day: int, date: dt.date | None) -> str:
     when = f"day {day}" + ("" if date is None else f" ({date.isoformat()})")
     return (
@@ -176,24 +172,24 @@ def _steps(frame: Frame, s: PlanResult, checkup_every_days: int | None) -> list[
     return [
         Step(
             step=i,
-            strut_lengths_mm=_vec(motion.lengths_mm[i]),
+            strut_lengths_mm=float_list(motion.lengths_mm[i]),
             distal_joints_mm=motion.distal_joints_mm[i].tolist(),
-            distal_ring_center_mm=_vec(motion.position_mm[i]),
-            rotation_deg=_vec(motion.rotation_deg[i]),
-            distal_fragment_end_mm=_vec(motion.distal_fragment_end_mm[i]),
-            fracture_opening_mm=_vec(motion.fracture_opening_mm[i]),
+            distal_ring_center_mm=float_list(motion.position_mm[i]),
+            rotation_deg=float_list(motion.rotation_deg[i]),
+            distal_fragment_end_mm=float_list(motion.distal_fragment_end_mm[i]),
+            fracture_opening_mm=float_list(motion.fracture_opening_mm[i]),
             jacobian_condition_number=float(motion.condition_number[i]),
             real_assembly_modes=counts[i],
             day=int(s.day[i]),
             slot=int(s.slot[i]),
             date=s.date[i],
             strut_sizes=[sizes[k].name for k in s.struts.size_index[i]],
-            strut_readings_mm=_vec(s.readings_mm[i]),
-            strut_reading_changes_mm=_vec(change[i]),
-            set_strut_lengths_mm=_vec(s.set_lengths_mm[i]),
+            strut_readings_mm=float_list(s.readings_mm[i]),
+            strut_reading_changes_mm=float_list(change[i]),
+            set_strut_lengths_mm=float_list(s.set_lengths_mm[i]),
             rounding_error_mm=float(s.rounding_error_mm[i]),
             deviation_from_line_mm=float(s.deviation_from_line_mm[i]),
-            point_speeds_mm_per_day=_vec(s.point_speed_mm_per_day[i]),
+            point_speeds_mm_per_day=float_list(s.point_speed_mm_per_day[i]),
             bone_end_separation_mm=float(s.path.bone_end_separation_mm[i]),
             strut_clearance_mm=float(s.path.strut_clearance_mm[i]),
             max_joint_angle_deg=float(np.max(s.path.joint_angles_deg[i])),
@@ -277,8 +273,8 @@ def _points_of_interest(s: PlanResult) -> list[PointOfInterestOut]:
     return [
         PointOfInterestOut(
             name=name,
-            position_mm=_vec(s.point_positions_mm[k]),
-            position_ring_mm=_vec(s.point_ring_positions_mm[k]),
+            position_mm=float_list(s.point_positions_mm[k]),
+            position_ring_mm=float_list(s.point_ring_positions_mm[k]),
             max_rate_mm_per_day=float(s.point_limit_mm_per_day[k]),
             max_speed_mm_per_day=float(np.max(s.point_speed_mm_per_day[:, k])),
         )
@@ -327,17 +323,7 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
         implied = clinical_deformity(
             mc.implied_deformity, d.side, d.a1_angle, mc.proximal_bone_rotation
         )
-        clinical = {
-            name: float(getattr(implied, name))
-            for name in (
-                "varus_deg",
-                "procurvatum_deg",
-                "internal_rotation_deg",
-                "medial_translation_mm",
-                "anterior_translation_mm",
-                "short_mm",
-            )
-        }
+        clinical = {name: float(getattr(implied, name)) for name in CLINICAL_NAMES}
     return MountingConsistencyOut(
         distance_mm=mc.distance_mm,
         angle_deg=mc.angle_deg,
@@ -365,8 +351,8 @@ def schedule_content(
         request=request,
         proximal_fragment_length_mm=m.proximal_fragment_length_mm,
         distal_fragment_length_mm=m.distal_fragment_length_mm,
-        initial_strut_lengths_mm=_vec(s.motion.lengths_mm[0]),
-        final_strut_lengths_mm=_vec(m.final_lengths_mm),
+        initial_strut_lengths_mm=float_list(s.motion.lengths_mm[0]),
+        final_strut_lengths_mm=float_list(m.final_lengths_mm),
         warnings=[PlanWarning(code=w.code, message=w.message, values=w.values) for w in s.warnings],
         schedule=_summary(s, request),
         strut_sizes=_strut_sizes(s),

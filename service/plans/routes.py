@@ -28,6 +28,12 @@ from service.plans.planning import checked_plan_content
 from service.plans.visibility import PlanId, visible_record
 from service.problems import HTTPProblem, problem_responses
 from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
+from service.schemas.base import (
+    ID_PATTERN,
+    MAX_ID_LENGTH,
+    MAX_PATIENT_REF_LENGTH,
+    PATIENT_REF_PATTERN,
+)
 from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
 from service.trust import audit
 from service.trust.auth import request_origin, require_roles
@@ -118,8 +124,8 @@ def create_revision(
     checkup_id: Annotated[
         str | None,
         Query(
-            max_length=64,
-            pattern=r"^[!-~]+$",
+            max_length=MAX_ID_LENGTH,
+            pattern=ID_PATTERN,
             description=(
                 "A check-up of this plan: the revision then starts from its readings, on its "
                 "day (mid-course included), instead of from the parent's last step."
@@ -285,8 +291,8 @@ def list_plans(
         str,
         Query(
             min_length=1,
-            max_length=128,
-            pattern=r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$",
+            max_length=MAX_PATIENT_REF_LENGTH,
+            pattern=PATIENT_REF_PATTERN,
             description="Whose plans (as in the plans' patient_ref).",
         ),
     ],

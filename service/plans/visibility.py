@@ -11,6 +11,7 @@ from sqlalchemy.orm import Session
 
 from service.plans.repository import PlanRecord, PlanRepository
 from service.problems import HTTPProblem
+from service.schemas.base import ID_PATTERN, MAX_ID_LENGTH
 from service.trust import audit, keys
 from service.trust.principal import Principal
 
@@ -18,7 +19,7 @@ __all__ = ["PlanId", "not_found", "visible_record"]
 
 #: The ``{plan_id}`` of a plan route.
 PlanId = Annotated[
-    str, Path(max_length=64, pattern=r"^[!-~]+$", description="The plan's id (UUID4).")
+    str, Path(max_length=MAX_ID_LENGTH, pattern=ID_PATTERN, description="The plan's id (UUID4).")
 ]
 
 

@@ -24,6 +24,7 @@ from typing import Final
 
 from pydantic import TypeAdapter
 
+from gsfixator_core.anatomy import CLINICAL_COMPONENTS
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
@@ -660,19 +661,13 @@ def _deformity(plan: Plan) -> tuple[str, ...]:
         return ()
     a1 = d.a1_direction if d.a1_direction is not None else f"{fmt_number(d.a1_angle)} deg"
     lines = [f"{d.side} {d.bone}".capitalize(), f"A1 points {a1}"]
-    for label, part, unit in (
-        ("coronal angulation", d.coronal_angulation, "deg"),
-        ("sagittal angulation", d.sagittal_angulation, "deg"),
-        ("axial rotation", d.axial_rotation, "deg"),
-        ("coronal translation", d.coronal_translation, "mm"),
-        ("sagittal translation", d.sagittal_translation, "mm"),
-        ("axial translation", d.axial_translation, "mm"),
-    ):
+    for component in CLINICAL_COMPONENTS:
+        part = getattr(d, component.part)
         if part is None:
             continue
-        value = fmt_number(getattr(part, unit))
-        shown = f"{value}\N{DEGREE SIGN}" if unit == "deg" else f"{value} mm"
-        lines.append(f"{label} {shown} {part.type}")
+        value = fmt_number(getattr(part, component.unit))
+        shown = f"{value}\N{DEGREE SIGN}" if component.unit == "deg" else f"{value} mm"
+        lines.append(f"{component.label} {shown} {part.type}")
     return tuple(lines)
 
 

@@ -24,7 +24,7 @@ from service.schemas.plan import (
     PlanWarning,
     Step,
 )
-from service.schemas.plan_variants import PlanRequestBody, plan_request
+from service.schemas.plan_variants import InverseRequestBody, PlanRequestBody, plan_request
 
 __all__ = [
     "MAX_LENGTH_MM",
@@ -46,6 +46,7 @@ __all__ = [
     "PlanPage",
     "PlanRequest",
     "PlanRequestBody",
+    "InverseRequestBody",
     "PlanSummary",
     "PlanWarning",
     "PoseGuess",

@@ -10,9 +10,18 @@ from __future__ import annotations
 import types
 import typing
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from typing import Annotated, Any, TypeVar, Union
+from typing import Annotated, Any, Final, TypeVar, Union
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, create_model
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Discriminator,
+    Field,
+    Tag,
+    ValidationError,
+    create_model,
+)
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 __all__ = [
@@ -37,6 +46,36 @@ __all__ = [
 #: Largest length or coordinate the service accepts, mm (a long bone is about 500 mm).
 MAX_LENGTH_MM = 1000.0
 
+
+def integral_as_int(value: object) -> object:
+    """An integral number written as a float (``2.0``) as the int it is, anything else as it
+    is: JSON Schema counts ``2.0`` an integer, so the service, whose models are strict, reads it
+    as one too; ``2.5`` and ``true`` are still refused."""
+    if type(value) is float and value.is_integer():
+        return int(value)
+    return value
+
+
+def integral_literal(value: object) -> object:
+    """:func:`integral_as_int` for a field of a few integers (``Literal[1, 2, 3]``), which
+    pydantic compares by equality and so would take ``true`` for 1: refused, as the schema
+    (an ``enum`` of numbers) refuses it."""
+    if type(value) is bool:
+        raise PydanticCustomError("int_type", "Input should be a valid integer, not true or false")
+    return integral_as_int(value)
+
+
+#: An integer as the schema reads one: ``2`` or ``2.0``, never ``2.5`` or ``true``.
+Integer = Annotated[int, BeforeValidator(integral_as_int)]
+
+#: A hospital's patient reference: printable, no control character, no blank at either end.
+PATIENT_REF_PATTERN: Final = r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$"
+#: The longest patient reference, characters.
+MAX_PATIENT_REF_LENGTH: Final = 128
+#: An id in a path or a query (a plan's, a check-up's, a key's): visible ASCII, no blank.
+ID_PATTERN: Final = r"^[!-~]+$"
+#: The longest plan or check-up id a route takes (a UUID4 has 36 characters).
+MAX_ID_LENGTH: Final = 64
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 PositiveLength = Annotated[float, Field(gt=0, le=MAX_LENGTH_MM, allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(ge=-MAX_LENGTH_MM, le=MAX_LENGTH_MM, allow_inf_nan=False)]

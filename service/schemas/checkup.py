@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import datetime as dt
-from typing import Annotated, Literal, Self
+from typing import Annotated, Final, Literal, Self
 
-from pydantic import Field, StringConstraints, model_validator
+from pydantic import ConfigDict, Field, StringConstraints, model_validator
+from pydantic.config import JsonDict
 
-from service.schemas.base import FiniteFloat, InputModel, OutputModel, Vec3
+from service.schemas.base import FiniteFloat, InputModel, Integer, OutputModel, Vec3
 from service.schemas.deformity import Deformity
 
 __all__ = ["CheckupOut", "CheckupPage", "CheckupRequest", "ResidualDeformity", "StrutFindingOut"]
@@ -30,10 +31,22 @@ class CheckupMeasurements(InputModel):
     e_z_mm: _Offset = Field(0.0, description="e_z left, mm.")
 
 
+#: The day or the date of a check-up, one of them, as the schema says it: exactly one of the two
+#: is given and not null (:meth:`CheckupRequest._one_when` says the same to the service).
+_DAY_OR_DATE: Final[JsonDict] = {
+    "oneOf": [
+        {"required": [name], "properties": {name: {"not": {"type": "null"}}}}
+        for name in ("day", "date")
+    ]
+}
+
+
 class CheckupRequest(InputModel):
     """What the nurse found at a check-up: the day (or date) and the six strut readings."""
 
-    day: int | None = Field(
+    model_config = ConfigDict(json_schema_extra=_DAY_OR_DATE)
+
+    day: Integer | None = Field(
         None, ge=0, le=100_000, description="The plan's day of the check-up (or give date)."
     )
     date: dt.date | None = Field(

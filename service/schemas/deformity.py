@@ -13,6 +13,7 @@ from typing import Annotated, Any, Final, Literal, Self
 
 from pydantic import Field, model_validator
 
+from gsfixator_core.anatomy import CLINICAL_COMPONENTS
 from service.schemas.base import InputModel, narrowed_model, tagged_union
 
 Side = Literal["left", "right"]
@@ -156,12 +157,7 @@ class Deformity(InputModel):
             return magnitude if part.type == positive else -magnitude  # type: ignore[attr-defined]
 
         return {
-            "varus_deg": value(self.coronal_angulation, "varus", "deg"),
-            "procurvatum_deg": value(self.sagittal_angulation, "procurvatum", "deg"),
-            "internal_rotation_deg": value(self.axial_rotation, "internal", "deg"),
-            "medial_translation_mm": value(self.coronal_translation, "medial", "mm"),
-            "anterior_translation_mm": value(self.sagittal_translation, "anterior", "mm"),
-            "short_mm": value(self.axial_translation, "short", "mm"),
+            c.name: value(getattr(self, c.part), c.positive, c.unit) for c in CLINICAL_COMPONENTS
         }
 
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 from functools import cache
 from typing import Annotated, Final, Literal
 
-from pydantic import Field, ValidationInfo
+from pydantic import BeforeValidator, Field, ValidationInfo
 
 from service.schemas.base import (
     Coordinate,
@@ -20,6 +20,7 @@ from service.schemas.base import (
     PositiveLength,
     TiltAngle,
     TurnAngle,
+    integral_literal,
     narrowed_model,
     raise_field_errors,
 )
@@ -37,7 +38,7 @@ __all__ = [
     "variant_name",
 ]
 
-MountingCase = Literal[1, 2, 3]
+MountingCase = Annotated[Literal[1, 2, 3], BeforeValidator(integral_literal)]
 #: A bone's diameter at the fracture, mm (a finger phalanx to a femoral shaft and beyond).
 BoneDiameter = Annotated[float, Field(ge=5, le=80, allow_inf_nan=False)]
 #: The six measurements a clinical ``deformity`` replaces.

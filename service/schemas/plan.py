@@ -6,15 +6,19 @@ import datetime as dt
 from datetime import datetime
 from typing import Annotated, Literal
 
-from pydantic import Field, StringConstraints, ValidationInfo, field_validator
+from pydantic import BeforeValidator, Field, StringConstraints, ValidationInfo, field_validator
 
 from service.schemas.base import (
+    MAX_PATIENT_REF_LENGTH,
+    PATIENT_REF_PATTERN,
     FiniteFloat,
     InputModel,
     InputVec3,
+    Integer,
     OutputModel,
     SixLengths,
     Vec3,
+    integral_literal,
 )
 from service.schemas.clinic import Clinic
 from service.schemas.deformity import Deformity
@@ -45,11 +49,7 @@ __all__ = [
 #: A hospital's patient reference: printable, no surrounding blanks, at most 128 characters.
 PatientRef = Annotated[
     str,
-    StringConstraints(
-        min_length=1,
-        max_length=128,
-        pattern=r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$",
-    ),
+    StringConstraints(min_length=1, max_length=MAX_PATIENT_REF_LENGTH, pattern=PATIENT_REF_PATTERN),
 ]
 
 #: Highest speed limit accepted, mm/day (an acute correction in one sitting is not scheduled).
@@ -96,7 +96,7 @@ Override = Literal["rate_limit", "bone_contact", "measurement_mismatch"]
 class Correction(InputModel):
     """How the correction is delivered: calendar, rate limits, trajectory model."""
 
-    steps: int | None = Field(
+    steps: Integer | None = Field(
         None,
         ge=1,
         le=STEPS_HARD_LIMIT,
@@ -119,7 +119,7 @@ class Correction(InputModel):
         ),
         examples=["2027-01-04"],
     )
-    adjustments_per_day: Literal[1, 2, 3, 4] = Field(
+    adjustments_per_day: Annotated[Literal[1, 2, 3, 4], BeforeValidator(integral_literal)] = Field(
         1, description="How many adjustments the patient makes a day (slots 1..k)."
     )
     max_rate_mm_per_day: float = Field(
@@ -143,7 +143,7 @@ class Correction(InputModel):
             "records them and every page of the prescription shows them in red."
         ),
     )
-    latency_days: int | None = Field(
+    latency_days: Integer | None = Field(
         None,
         ge=0,
         le=60,
@@ -152,7 +152,7 @@ class Correction(InputModel):
             "it dates the surgery)."
         ),
     )
-    uncertainty_trials: int = Field(
+    uncertainty_trials: Integer = Field(
         1000,
         ge=0,
         le=10000,
@@ -161,7 +161,7 @@ class Correction(InputModel):
             "same figures); 0 leaves it out."
         ),
     )
-    checkup_every_days: int | None = Field(
+    checkup_every_days: Integer | None = Field(
         None,
         ge=1,
         le=90,

@@ -1,4 +1,5 @@
-"""The plan request as the schema publishes it: one variant per mounting case and form.
+"""The plan request as the schema publishes it: one variant per mounting case and form; and
+the inverse kinematics request the same way, one variant per mounting case.
 
 :class:`~service.schemas.plan.PlanRequest` reads every measurement as optional and refuses, field
 by field, what ``mounting_case`` does not allow (:func:`~service.schemas.measurements.
@@ -15,6 +16,8 @@ The union decides the schema; :func:`plan_request` decides what is accepted, and
 agree with it. It validates with :class:`PlanRequest` first, so a refused request gets the very
 errors it always got (``missing_for_case`` at ``/measurements/e_x_mm``, never a union tag in a
 pointer), then with the union, whose variant (a :class:`PlanRequest` subclass) it answers.
+:func:`inverse_request` does the same for :class:`~service.schemas.kinematics.InverseRequest`,
+whose measurements are always measured (the inverse kinematics has no clinical form).
 """
 
 from __future__ import annotations
@@ -24,11 +27,12 @@ from collections.abc import Mapping
 from functools import cache
 from typing import Annotated, Any, Final, Literal, cast
 
-from pydantic import PlainValidator, TypeAdapter, ValidationError
+from pydantic import BeforeValidator, PlainValidator, TypeAdapter, ValidationError
 
-from service.schemas.base import narrowed_model, tagged_union
+from service.schemas.base import integral_as_int, integral_literal, narrowed_model, tagged_union
 from service.schemas.deformity import deformity_union
 from service.schemas.frame import frame_union
+from service.schemas.kinematics import InverseRequest
 from service.schemas.measurements import (
     B_ALTERNATIVES,
     REQUIRED,
@@ -38,9 +42,13 @@ from service.schemas.measurements import (
 from service.schemas.plan import PlanRequest
 
 __all__ = [
+    "INVERSE_REQUEST_VARIANTS",
     "PLAN_REQUEST_VARIANTS",
+    "InverseRequestBody",
     "PlanRequestBody",
     "VariantKey",
+    "inverse_request",
+    "inverse_request_variant",
     "plan_request",
     "plan_request_variant",
     "variant_keys",
@@ -71,8 +79,9 @@ def _tag(key: VariantKey) -> str:
 
 
 def _literal(value: int) -> Any:
-    """``Literal[value]`` of a value known at run time only."""
-    return cast(Any, Literal)[value]
+    """``Literal[value]`` of a value known at run time only (``2.0`` read as ``2``, as
+    :data:`~service.schemas.measurements.MountingCase` reads it)."""
+    return Annotated[cast(Any, Literal)[value], BeforeValidator(integral_literal)]
 
 
 @cache
@@ -110,16 +119,22 @@ def _get(value: object, name: str) -> object:
     return getattr(value, name, None)
 
 
-def _case_tag(value: object) -> str | None:
-    case = _get(value, "mounting_case")
+def _case(value: object) -> int | None:
+    """A request's ``mounting_case``, if it is one (``2.0`` is, ``True`` is not)."""
+    case = integral_as_int(_get(value, "mounting_case"))
     # bool is an int to Python, not to the schema (strict models refuse True for 1).
-    return str(case) if type(case) is int and case in REQUIRED else None
+    return case if type(case) is int and case in REQUIRED else None
+
+
+def _case_tag(value: object) -> str | None:
+    case = _case(value)
+    return None if case is None else str(case)
 
 
 def _variant_tag(value: object) -> str | None:
     """The tag of a request within its case: its form, and in case 3 its proximal length."""
     form = "clinical" if _get(value, "deformity") is not None else "measured"
-    case = _get(value, "mounting_case")
+    case = _case(value)
     if case != 3:
         return f"{case} {form}"
     measurements = _get(value, "measurements")
@@ -167,4 +182,73 @@ def plan_request(data: object) -> PlanRequest:
 #: published as the union of its variants.
 PlanRequestBody = Annotated[
     PlanRequest, PlainValidator(plan_request, json_schema_input_type=PLAN_REQUEST_VARIANTS)
+]
+
+
+@cache
+def inverse_request_variant(case: int, b_field: str | None = None) -> type[InverseRequest]:
+    """The :class:`InverseRequest` of mounting ``case`` (in case 3, with ``b_field``): its
+    ``mounting_case``, exactly its measurements, and a frame that is the union of its forms."""
+    return narrowed_model(
+        InverseRequest,
+        f"InverseRequest{variant_name(case, clinical=False, b_field=b_field)}",
+        (
+            f"An inverse kinematics request of mounting case {case}"
+            + (f", the proximal fragment given by {b_field}" if b_field else "")
+            + "."
+        ),
+        types_={
+            "mounting_case": _literal(case),
+            "frame": frame_union(),
+            "measurements": case_measurements(case, clinical=False, b_field=b_field),
+        },
+    )
+
+
+def _inverse_tag(value: object) -> str | None:
+    """The tag of an inverse request within its case: in case 3 its proximal length."""
+    case = _case(value)
+    if case != 3:
+        return str(case)
+    measurements = _get(value, "measurements")
+    given = [name for name in B_ALTERNATIVES if _get(measurements, name) is not None]
+    return f"3 {given[0]}" if len(given) == 1 else None
+
+
+def _inverse_case_union(case: int) -> Any:
+    if case != 3:
+        return tagged_union({str(case): inverse_request_variant(case)}, _inverse_tag)
+    return tagged_union(
+        {f"3 {b}": inverse_request_variant(3, b) for b in B_ALTERNATIVES}, _inverse_tag
+    )
+
+
+#: The union of the inverse request's variants, chosen by ``mounting_case`` first.
+INVERSE_REQUEST_VARIANTS: Final[Any] = tagged_union(
+    {str(case): _inverse_case_union(case) for case in REQUIRED}, _case_tag
+)
+_INVERSE_VARIANTS: Final[TypeAdapter[InverseRequest]] = TypeAdapter(INVERSE_REQUEST_VARIANTS)
+
+
+def inverse_request(data: object) -> InverseRequest:
+    """The inverse kinematics request ``data`` holds, as its variant: refused with the errors
+    of :class:`InverseRequest`; one it accepts and no variant does is a bug of the schema,
+    logged, and answered as the wide model reads it (as :func:`plan_request` does)."""
+    accepted = InverseRequest.model_validate(data)
+    try:
+        return _INVERSE_VARIANTS.validate_python(data)
+    except ValueError as exc:
+        _log.error(
+            "the published inverse kinematics request schema refuses a request the service "
+            "accepts (first error at %s); answered as the service reads it",
+            exc.errors()[0]["loc"] if isinstance(exc, ValidationError) and exc.errors() else "?",
+        )
+        return accepted
+
+
+#: The body of ``POST /v1/kinematics/inverse``: validated by :func:`inverse_request`, published
+#: as the union of its variants.
+InverseRequestBody = Annotated[
+    InverseRequest,
+    PlainValidator(inverse_request, json_schema_input_type=INVERSE_REQUEST_VARIANTS),
 ]

@@ -8,6 +8,7 @@ from fastapi import APIRouter, Depends, Path, Request
 
 from service.deps import SessionDep
 from service.problems import HTTPProblem, problem_responses
+from service.schemas.base import ID_PATTERN
 from service.schemas.keys import KeyInfo, KeyList, KeyRequest, NewKeyInfo
 from service.trust import keys
 from service.trust.auth import request_origin, require_roles
@@ -18,7 +19,7 @@ __all__ = ["router"]
 
 router = APIRouter(prefix="/v1/keys", tags=["keys"])
 
-KeyId = Annotated[str, Path(max_length=16, pattern=r"^[!-~]+$", description="The key's id.")]
+KeyId = Annotated[str, Path(max_length=16, pattern=ID_PATTERN, description="The key's id.")]
 
 
 def _info(record: keys.KeyRecord) -> KeyInfo:

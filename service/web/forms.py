@@ -35,6 +35,7 @@ from typing import Any, Final, Literal
 
 from pydantic import BaseModel, ValidationError
 
+from gsfixator_core.anatomy import CLINICAL_COMPONENTS
 from gsfixator_core.errors import FixatorError
 from service.problems import fixator_problem, validation_problem
 from service.schemas import REQUIRED, Measurements, PlanRequest, plan_request
@@ -77,14 +78,7 @@ DEFORMITY_KINDS: Final = {
 }
 _DEFORMITY: Final = "/deformity"
 #: The parts of a clinical deformity, each a fieldset of its size and its direction.
-_DEFORMITY_PARTS: Final = (
-    "coronal_angulation",
-    "sagittal_angulation",
-    "axial_rotation",
-    "coronal_translation",
-    "sagittal_translation",
-    "axial_translation",
-)
+_DEFORMITY_PARTS: Final = tuple(c.part for c in CLINICAL_COMPONENTS)
 #: Rows of the structures-at-risk table (blank rows are left out of the request).
 STRUCTURE_ROWS: Final = min(4, MAX_STRUCTURES)
 _STRUCTURES: Final = "/correction/structures_at_risk"

@@ -38,6 +38,12 @@ from service.render import pdf as pdf_render
 from service.render import plot
 from service.render.view import prescription
 from service.schemas import Plan, PlanContent, PlanRequest
+from service.schemas.base import (
+    ID_PATTERN,
+    MAX_ID_LENGTH,
+    MAX_PATIENT_REF_LENGTH,
+    PATIENT_REF_PATTERN,
+)
 from service.schemas.checkup import CheckupOut
 from service.settings import Settings
 from service.trust import audit, keys
@@ -65,11 +71,12 @@ router = APIRouter(prefix=PREFIX, include_in_schema=False)
 TIMELINE_LIMIT: Final = 100
 #: Audit entries per page.
 AUDIT_PAGE_SIZE: Final = 50
-_PLAN_ID: Final = re.compile(r"^[!-~]{1,64}$")
+#: A plan's or check-up's id (:data:`service.schemas.base.ID_PATTERN`).
+_ID: Final = re.compile(ID_PATTERN)
 _KEY_ID: Final = re.compile(r"^[0-9a-f]{12}$")
 _IDEMPOTENCY: Final = re.compile(KEY_PATTERN)
 #: The API's patient_ref (:data:`service.schemas.plan.PatientRef`).
-_PATIENT: Final = re.compile(r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$")
+_PATIENT: Final = re.compile(PATIENT_REF_PATTERN)
 
 Home = Annotated[Caller, Depends(visitor(action="web.home"))]
 SignIn = Annotated[Caller, Depends(visitor(action="web.sign_in"))]
@@ -142,7 +149,7 @@ def home(
                 f"{', '.join(SEARCH_PAGE)}.",
             )
         ref = patient_ref.strip()
-        if not ref or len(ref) > 128 or not _PATIENT.match(ref):
+        if not ref or len(ref) > MAX_PATIENT_REF_LENGTH or not _PATIENT.match(ref):
             context["error"] = "A patient reference is 1-128 printable characters."
         else:
             rows, _ = repository.list(ref, limit=TIMELINE_LIMIT)
@@ -223,7 +230,7 @@ def visible_plan(
 ) -> tuple[Plan, str]:
     """The plan and its stored text, if it exists and the caller may read it; else a 404
     (the same either way, as in the API; a plan hidden from its caller is recorded)."""
-    if not _PLAN_ID.match(plan_id):
+    if len(plan_id) > MAX_ID_LENGTH or not _ID.match(plan_id):
         raise _not_found(plan_id)
     record = PlanRepository(session).get_record(plan_id)
     if record is None:
@@ -320,13 +327,11 @@ def _listed_checkups(
     return checkups
 
 
-_CHECKUP_ID: Final = re.compile(r"^[!-~]{1,64}$")
-
-
 def plan_checkup(session: Session, plan_id: str, checkup_id: str) -> CheckupOut:
     """The check-up ``checkup_id`` of the plan ``plan_id`` (already found visible); a 404 page
     if the plan has no such check-up (as the API's ``checkup_not_found``)."""
-    found = CheckupRepository(session).get(checkup_id) if _CHECKUP_ID.match(checkup_id) else None
+    is_id = len(checkup_id) <= MAX_ID_LENGTH and _ID.match(checkup_id)
+    found = CheckupRepository(session).get(checkup_id) if is_id else None
     if found is None or found.plan_id != plan_id:
         raise PageRefusal(
             404, "No such check-up", "This plan has no check-up with this id.", record=False

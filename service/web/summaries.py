@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Final
 
+from gsfixator_core.anatomy import CLINICAL_COMPONENTS
 from service.render.view import (
     consistency_sentence,
     decimals_of,
@@ -297,12 +298,13 @@ class MountingSummary:
 #: The clinical components as the core signs them: label, the word of a positive value, of a
 #: negative one, the unit.
 _SIGNED: Final = {
-    "varus_deg": ("Coronal angulation", "varus", "valgus", "\N{DEGREE SIGN}"),
-    "procurvatum_deg": ("Sagittal angulation", "procurvatum", "recurvatum", "\N{DEGREE SIGN}"),
-    "internal_rotation_deg": ("Axial rotation", "internal", "external", "\N{DEGREE SIGN}"),
-    "medial_translation_mm": ("Coronal translation", "medial", "lateral", " mm"),
-    "anterior_translation_mm": ("Sagittal translation", "anterior", "posterior", " mm"),
-    "short_mm": ("Axial translation", "short", "long", " mm"),
+    c.name: (
+        c.label.capitalize(),
+        c.positive,
+        c.negative,
+        "\N{DEGREE SIGN}" if c.unit == "deg" else " mm",
+    )
+    for c in CLINICAL_COMPONENTS
 }
 
 

@@ -183,3 +183,17 @@ def test_corrections_move_the_distal_ring_the_right_way(side: str, a1: float) ->
     _, turn = move(internal_rotation_deg=10.0)
     angle = np.degrees(np.arctan2(turn[1, 0], turn[0, 0]))
     assert angle == pytest.approx(10.0 if side == "right" else -10.0, abs=1e-9)
+
+
+def test_the_clinical_vocabulary_is_the_deformitys_own_fields() -> None:
+    """CLINICAL_COMPONENTS names exactly the signed fields of ClinicalDeformity, in order, and
+    each word pair once."""
+    import dataclasses
+
+    from gsfixator_core.anatomy import CLINICAL_COMPONENTS, CLINICAL_NAMES, ClinicalDeformity
+
+    fields = [f.name for f in dataclasses.fields(ClinicalDeformity)]
+    assert fields[:2] == ["side", "a1_angle_deg"] and fields[2:] == list(CLINICAL_NAMES)
+    assert all(c.name.endswith(f"_{c.unit}") for c in CLINICAL_COMPONENTS)
+    words = [w for c in CLINICAL_COMPONENTS for w in (c.positive, c.negative)]
+    assert len(set(words)) == 12

@@ -65,23 +65,25 @@ from tests.service.fakes import example_request
 MAX_EXAMPLES = 200
 #: The role used when an operation admits several.
 ROLE_PREFERENCE = ("clinician", "integration", "auditor", "admin")
-#: The operations whose body is a plan request: a schema-valid one is planned, or refused for
-#: one of :data:`UNEXPRESSED_REFUSALS` only.
-PLAN_REQUESTS = {"POST /v1/plans", "POST /v1/plans/{plan_id}/revisions"}
+#: Refusals of a schema-valid inverse kinematics request that no JSON schema can say, by problem
+#: code: the geometry of several values together.
+GEOMETRY_REFUSALS = {
+    "impossible_triangle": "ring sides breaking the triangle inequality: a relation of values",
+    "axis_tilt": "a fragment axis at 90 deg from its ring, from several angles together",
+    "invalid_input": "a ring too small to compute, from several values together",
+    "singular_configuration": "a pose at a singularity of the frame's geometry",
+    "unreachable_configuration": "a pose in which the rings would pass each other",
+}
 #: Refusals of a schema-valid plan request that no JSON schema can say, by problem code: what
 #: depends on stored data, on the deployment's settings, or on the geometry of values together.
 UNEXPRESSED_REFUSALS = {
+    **GEOMETRY_REFUSALS,
     "patient_mismatch": "a revision is for the patient of the stored plan it revises",
     "idempotency_key_reused": "an Idempotency-Key the service stored with another body",
-    "int_type": "JSON Schema counts 2.0 as an integer; the strict models take 2 only",
     "invalid_input": "a strut size the deployment's catalogue lacks; a ring too small to compute",
     "too_many_steps": "GSFIXATOR_MAX_STEPS is the deployment's (60 here), not the schema's",
     "date_out_of_range": "a start date whose schedule would run past 9999-12-31",
-    "impossible_triangle": "ring sides breaking the triangle inequality: a relation of values",
-    "axis_tilt": "a fragment axis at 90 deg from its ring, from several angles together",
     "unreachable_lengths": "strut readings (frame_state) that no pose of the frame satisfies",
-    "singular_configuration": "a pose at a singularity of the frame's geometry",
-    "unreachable_configuration": "a pose in which the rings would pass each other",
     "correction_crosses_singularity": "mounting and target on both sides of a singularity",
     "strut_out_of_range": "a strut length beyond every size of the catalogue",
     "rate_limit_exceeded": "n steps too few for the speed limits of the points of interest",
@@ -92,6 +94,13 @@ UNEXPRESSED_REFUSALS = {
     "mounting_mismatch": "strut readings and radiographs describing different mountings",
     "revision_mismatch": "a revision that does not describe the frame its parent left",
     "graduation_too_coarse": "strut scales too coarse for the schedule's steps",
+}
+#: The operations whose schema-valid bodies the service must accept, each but for the refusals
+#: named (with their reasons) that no schema can say.
+ACCEPTED_BODIES: dict[str, dict[str, str]] = {
+    "POST /v1/plans": UNEXPRESSED_REFUSALS,
+    "POST /v1/plans/{plan_id}/revisions": UNEXPRESSED_REFUSALS,
+    "POST /v1/kinematics/inverse": GEOMETRY_REFUSALS,
 }
 #: How often each of them refused a positive plan request (printed at the end).
 REFUSED: Counter[str] = Counter()
@@ -115,10 +124,11 @@ def plan_request_accepted(ctx: Any, response: Any, case: Case[Any]) -> bool | No
     """schemathesis's ``positive_data_acceptance`` on the plan requests: a schema-valid plan
     request is planned, unless refused for what only the planning can tell
     (:data:`UNEXPRESSED_REFUSALS`)."""
-    if case.operation.label not in PLAN_REQUESTS:
+    refusals = ACCEPTED_BODIES.get(case.operation.label)
+    if refusals is None:
         return None
     codes = _refusal_codes(response)
-    if response.status_code == 422 and codes and codes <= set(UNEXPRESSED_REFUSALS):
+    if response.status_code == 422 and codes and codes <= set(refusals):
         REFUSED.update(codes)
         return None
     return positive_data_acceptance(ctx, response, case)
