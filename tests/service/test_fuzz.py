@@ -23,10 +23,12 @@ positive cases are aimed (deterministically, from the generated values):
 
 Generation is derandomised (fixed seed): the same examples run every time. Checks: no 5xx, every
 status documented, bodies and headers matching the schema, documented content types, schema-
-invalid input refused with a 4xx, a schema-valid plan request planned (unless refused for one
-of :data:`UNEXPRESSED_REFUSALS`, what only the planning or the stored data can tell), and the
-key enforced. ``GSFIXATOR_MAX_STEPS`` is 60 here, so a schema-valid request for thousands of
-steps is a quick 422 instead of seconds of planning.
+invalid input refused with a 4xx, a schema-valid plan request planned and a schema-valid
+inverse kinematics request answered (unless refused for one of the refusals
+:data:`ACCEPTED_BODIES` names with their reasons, what only the planning, the geometry of values
+together or the stored data can tell), and the key enforced. ``GSFIXATOR_MAX_STEPS`` is 60
+here, so a schema-valid request for thousands of steps is a quick 422 instead of seconds of
+planning.
 """
 
 from __future__ import annotations
