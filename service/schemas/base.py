@@ -65,7 +65,9 @@ def integral_literal(value: object) -> object:
     return integral_as_int(value)
 
 
-#: An integer as the schema reads one: ``2`` or ``2.0``, never ``2.5`` or ``true``.
+#: An integer as the schema reads one: ``2`` or ``2.0``, never ``2.5`` or ``true``. Bounds of an
+#: optional one go before the validator, ``Annotated[int, Field(ge=1),
+#: BeforeValidator(integral_as_int)] | None``, or the schema would lose them.
 Integer = Annotated[int, BeforeValidator(integral_as_int)]
 
 #: A hospital's patient reference: printable, no control character, no blank at either end.

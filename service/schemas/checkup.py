@@ -5,10 +5,10 @@ from __future__ import annotations
 import datetime as dt
 from typing import Annotated, Final, Literal, Self
 
-from pydantic import ConfigDict, Field, StringConstraints, model_validator
+from pydantic import BeforeValidator, ConfigDict, Field, StringConstraints, model_validator
 from pydantic.config import JsonDict
 
-from service.schemas.base import FiniteFloat, InputModel, Integer, OutputModel, Vec3
+from service.schemas.base import FiniteFloat, InputModel, OutputModel, Vec3, integral_as_int
 from service.schemas.deformity import Deformity
 
 __all__ = ["CheckupOut", "CheckupPage", "CheckupRequest", "ResidualDeformity", "StrutFindingOut"]
@@ -46,8 +46,8 @@ class CheckupRequest(InputModel):
 
     model_config = ConfigDict(json_schema_extra=_DAY_OR_DATE)
 
-    day: Integer | None = Field(
-        None, ge=0, le=100_000, description="The plan's day of the check-up (or give date)."
+    day: Annotated[int, Field(ge=0, le=100_000), BeforeValidator(integral_as_int)] | None = Field(
+        None, description="The plan's day of the check-up (or give date)."
     )
     date: dt.date | None = Field(
         None, strict=False, description="The date of the check-up (plans with dates)."

@@ -18,6 +18,7 @@ from service.schemas.base import (
     OutputModel,
     SixLengths,
     Vec3,
+    integral_as_int,
     integral_literal,
 )
 from service.schemas.clinic import Clinic
@@ -96,10 +97,10 @@ Override = Literal["rate_limit", "bone_contact", "measurement_mismatch"]
 class Correction(InputModel):
     """How the correction is delivered: calendar, rate limits, trajectory model."""
 
-    steps: Integer | None = Field(
+    steps: (
+        Annotated[int, Field(ge=1, le=STEPS_HARD_LIMIT), BeforeValidator(integral_as_int)] | None
+    ) = Field(
         None,
-        ge=1,
-        le=STEPS_HARD_LIMIT,
         description=(
             "n: number of adjustments from the mounting to the corrected configuration "
             "(paper eqs 56-58); the plan lists steps 0..n. Leave it out (recommended) to get "
@@ -143,14 +144,14 @@ class Correction(InputModel):
             "records them and every page of the prescription shows them in red."
         ),
     )
-    latency_days: Integer | None = Field(
-        None,
-        ge=0,
-        le=60,
-        description=(
-            "Days between the surgery and day 1 (printed on the prescription; with start_date "
-            "it dates the surgery)."
-        ),
+    latency_days: Annotated[int, Field(ge=0, le=60), BeforeValidator(integral_as_int)] | None = (
+        Field(
+            None,
+            description=(
+                "Days between the surgery and day 1 (printed on the prescription; with start_date "
+                "it dates the surgery)."
+            ),
+        )
     )
     uncertainty_trials: Integer = Field(
         1000,
@@ -161,10 +162,10 @@ class Correction(InputModel):
             "same figures); 0 leaves it out."
         ),
     )
-    checkup_every_days: Integer | None = Field(
+    checkup_every_days: (
+        Annotated[int, Field(ge=1, le=90), BeforeValidator(integral_as_int)] | None
+    ) = Field(
         None,
-        ge=1,
-        le=90,
         description=(
             "A check-up every this many adjustment days: the last adjustment of days N, 2N, ... "
             "is marked as a check-up row."
