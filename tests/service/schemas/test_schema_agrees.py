@@ -146,3 +146,20 @@ def test_integral_floats_are_integers_to_the_service_as_to_the_schema() -> None:
         refused["correction"] = {**refused.get("correction", {}), **bad}
         assert not service_accepts(plan_request, refused)
     assert not service_accepts(inverse_request, {**INVERSE[0], "mounting_case": True})
+
+
+def test_every_bound_is_said_in_json_schema_words() -> None:
+    """``minimum`` / ``maximum``, never pydantic's own ``ge`` / ``le`` that a validator wrapped
+    around a bounded type would leave in the schema (and no client reads)."""
+
+    def keys(node: Any, path: str) -> list[str]:
+        if isinstance(node, dict):
+            here = [f"{path}/{k}" for k in node if k in {"ge", "le", "gt", "lt"}]
+            if path.endswith("/properties"):  # field names, not keywords
+                here = []
+            return here + [p for k, v in node.items() for p in keys(v, f"{path}/{k}")]
+        if isinstance(node, list):
+            return [p for i, v in enumerate(node) for p in keys(v, f"{path}/{i}")]
+        return []
+
+    assert keys(_openapi(), "") == []
