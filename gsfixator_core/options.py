@@ -55,24 +55,29 @@ class PointOfInterest:
 
 @dataclass(frozen=True)
 class RevisionStart:
-    """Where a revision starts: its parent's last strut settings and calendar.
+    """Where a revision starts: its parent's last strut settings and calendar, or the
+    readings found at a check-up and its day.
 
     Attributes
     ----------
     lengths_mm : tuple of 6 float
-        The lengths the parent's last readings set, joint to joint, mm.
+        The lengths the start's readings set, joint to joint, mm.
     strut_sizes : tuple of 6 str
-        The parent's last strut sizes (names in the catalogue).
+        The start's strut sizes (names in the catalogue).
     last_day : int
-        The parent's last adjustment day.
+        The start's day: the parent's last adjustment day, or the check-up's day.
     last_date : date or None
         The date of that day.
+    described_as : str
+        The start in words, for refusals and warnings ("the parent plan's last strut
+        settings", "the readings of the check-up of day 12").
     """
 
     lengths_mm: tuple[float, ...]
     strut_sizes: tuple[str, ...]
     last_day: int
     last_date: dt.date | None
+    described_as: str = "the parent plan's last strut settings"
 
 
 @dataclass(frozen=True)
@@ -140,6 +145,11 @@ class CorrectionOptions:
         Standard deviation of a measurement's error by its name in :class:`Measurements`
         (``"delta_Ax_deg": 5.0``), mm or deg as the name says, 0 or more; the others keep
         ``uncertainty.MEASUREMENT_SD``.
+    checkup_every_days : int or None
+        A check-up every this many days of the correction (:mod:`gsfixator_core.visits`).
+    clinic_weekdays : frozenset of int
+        The weekdays the clinic sees patients, Monday 0 to Sunday 6 (default Monday to
+        Friday): check-ups, strut changes and the end-of-correction visit fall on them.
     """
 
     steps: int | None = None
@@ -156,6 +166,8 @@ class CorrectionOptions:
     frame_state: FrameState | None = None
     uncertainty_trials: int = DEFAULT_TRIALS
     uncertainty_sd: Mapping[str, float] = field(default_factory=dict)
+    checkup_every_days: int | None = None
+    clinic_weekdays: frozenset[int] = frozenset(range(5))
 
 
 def initial_strut_sizes(options: CorrectionOptions) -> tuple[str, ...] | None:
