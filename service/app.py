@@ -38,8 +38,8 @@ from service.middleware import (
     SecurityHeadersMiddleware,
 )
 from service.plans import routes as plan_routes
-from service.plans import schedule_routes
 from service.plans.capacity import PlanningSlots
+from service.prescriptions import routes as prescription_routes
 from service.prescriptions.cache import RenderedCache
 from service.radiographs import routes as radiograph_routes
 from service.settings import Settings, check_production_catalogue
@@ -150,7 +150,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.include_router(kinematics_routes.router)
     app.include_router(audit_routes.router)
     app.include_router(key_routes.router)
-    app.include_router(schedule_routes.router)
+    app.include_router(prescription_routes.router)
     app.include_router(radiograph_routes.router)
     install_pages(app)  # the clinician's pages, /app/ (not in the OpenAPI)
 

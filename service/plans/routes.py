@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from fastapi import APIRouter, Depends, Header, Path, Query, Request, Response
-from sqlalchemy.orm import Session
+from fastapi import APIRouter, Depends, Header, Query, Request, Response
 
 from service.body_checks import ParsedBodyRoute
 from service.deps import RawBodyDep, SessionDep, SettingsDep
@@ -28,24 +27,27 @@ from service.plans.deps import PlannerDep
 from service.plans.idempotency import HEADER, KEY_PATTERN
 from service.plans.limits import spend_plan_budget
 from service.plans.planning import checked_plan_content
-from service.plans.repository import PlanRecord
+from service.plans.visibility import PlanId, visible_record
 from service.problems import HTTPProblem, problem_responses
 from service.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHECKUPS
 from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
+from service.schemas.base import (
+    ID_PATTERN,
+    MAX_ID_LENGTH,
+    MAX_PATIENT_REF_LENGTH,
+    PATIENT_REF_PATTERN,
+)
 from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
 from service.trust import audit
 from service.trust.auth import request_origin, require_roles
 from service.trust.canonical import sha256_hex
 from service.trust.principal import Principal
 
-__all__ = ["PlanId", "not_found", "router", "visible_record"]
+__all__ = ["router"]
 
 # JSON bodies are validated as the body check parsed them (not parsed twice)
 router = APIRouter(prefix="/v1/plans", tags=["plans"], route_class=ParsedBodyRoute)
 
-PlanId = Annotated[
-    str, Path(max_length=64, pattern=r"^[!-~]+$", description="The plan's id (UUID4).")
-]
 IdempotencyKey = Annotated[
     str | None,
     Header(
@@ -128,8 +130,8 @@ def create_revision(
     checkup_id: Annotated[
         str | None,
         Query(
-            max_length=64,
-            pattern=r"^[!-~]+$",
+            max_length=MAX_ID_LENGTH,
+            pattern=ID_PATTERN,
             description=(
                 "A check-up of this plan: the revision then starts from its readings, on its "
                 "day (mid-course included), instead of from the parent's last step."
@@ -295,8 +297,8 @@ def list_plans(
         str,
         Query(
             min_length=1,
-            max_length=128,
-            pattern=r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$",
+            max_length=MAX_PATIENT_REF_LENGTH,
+            pattern=PATIENT_REF_PATTERN,
             description="Whose plans (as in the plans' patient_ref).",
         ),
     ],
@@ -326,27 +328,9 @@ def list_plans(
     )
 
 
-def visible_record(
-    principal: Principal, origin: audit.Origin, session: Session, plan_id: str, *, action: str
-) -> PlanRecord:
-    """The plan, if it exists and ``principal`` may see it (:func:`service.plans.access.plan_for`);
-    else 404, the same 404 either way."""
-    record = access.plan_for(principal, session, plan_id, origin=origin, action=action)
-    if record is None:
-        raise not_found(plan_id)
-    return record
-
-
 def _created(request: Request, stored: store.Stored) -> Response:
     location = request.app.url_path_for("get_plan", plan_id=stored.plan_id)
     headers = {"Location": location}
     if stored.replayed:
         headers["Idempotent-Replayed"] = "true"
     return Response(stored.text, status_code=201, media_type="application/json", headers=headers)
-
-
-def not_found(plan_id: str) -> HTTPProblem:
-    """The 404 problem of a plan that does not exist (or that the caller may not see)."""
-    return HTTPProblem(
-        404, "plan_not_found", f"There is no plan with id {plan_id!r}.", title="No such plan"
-    )

@@ -5,31 +5,34 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Final
 
+from gsfixator_core import anatomy
+
 __all__ = ["CLINICAL_COMPONENTS", "deformity_parts", "deformity_words"]
+
+
+def _named(component: anatomy.ClinicalComponent, word: str) -> str:
+    """A component's word as a surgeon says it: an angulation's alone (``varus``), as are
+    ``short`` and ``long``; a rotation's and a translation's with the kind (``medial
+    translation``)."""
+    if component.part.endswith("_angulation") or component.part == "axial_translation":
+        return word
+    return f"{word} {component.part.rsplit('_', 1)[1]}"
+
 
 #: The six clinical components as the core signs them (varus, procurvatum, internal
 #: rotation, medial, anterior and short positive): the request's part, the type of a
 #: positive value, of a negative one, the unit.
 _PARTS: Final = {
-    "varus_deg": ("coronal_angulation", "varus", "valgus", "deg"),
-    "procurvatum_deg": ("sagittal_angulation", "procurvatum", "recurvatum", "deg"),
-    "internal_rotation_deg": ("axial_rotation", "internal", "external", "deg"),
-    "medial_translation_mm": ("coronal_translation", "medial", "lateral", "mm"),
-    "anterior_translation_mm": ("sagittal_translation", "anterior", "posterior", "mm"),
-    "short_mm": ("axial_translation", "short", "long", "mm"),
+    c.name: (c.part, c.positive, c.negative, c.unit) for c in anatomy.CLINICAL_COMPONENTS
 }
 #: ... and in words: the word of a positive value, of a negative one, the unit.
 _WORDS: Final = {
-    "varus_deg": ("varus", "valgus", "deg"),
-    "procurvatum_deg": ("procurvatum", "recurvatum", "deg"),
-    "internal_rotation_deg": ("internal rotation", "external rotation", "deg"),
-    "medial_translation_mm": ("medial translation", "lateral translation", "mm"),
-    "anterior_translation_mm": ("anterior translation", "posterior translation", "mm"),
-    "short_mm": ("short", "long", "mm"),
+    c.name: (_named(c, c.positive), _named(c, c.negative), c.unit)
+    for c in anatomy.CLINICAL_COMPONENTS
 }
 
 #: Their names, in the order of the request's deformity.
-CLINICAL_COMPONENTS: Final = tuple(_WORDS)
+CLINICAL_COMPONENTS: Final = anatomy.CLINICAL_NAMES
 
 
 def deformity_words(signed: Mapping[str, float]) -> str:

@@ -6,15 +6,20 @@ import datetime as dt
 from datetime import datetime
 from typing import Annotated, Literal
 
-from pydantic import Field, StringConstraints, ValidationInfo, field_validator
+from pydantic import BeforeValidator, Field, StringConstraints, ValidationInfo, field_validator
 
 from service.schemas.base import (
+    MAX_PATIENT_REF_LENGTH,
+    PATIENT_REF_PATTERN,
     FiniteFloat,
     InputModel,
     InputVec3,
+    Integer,
     OutputModel,
     SixLengths,
     Vec3,
+    integral_as_int,
+    integral_literal,
 )
 from service.schemas.clinic import Clinic
 from service.schemas.deformity import Deformity
@@ -45,11 +50,7 @@ __all__ = [
 #: A hospital's patient reference: printable, no surrounding blanks, at most 128 characters.
 PatientRef = Annotated[
     str,
-    StringConstraints(
-        min_length=1,
-        max_length=128,
-        pattern=r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$",
-    ),
+    StringConstraints(min_length=1, max_length=MAX_PATIENT_REF_LENGTH, pattern=PATIENT_REF_PATTERN),
 ]
 
 #: Highest speed limit accepted, mm/day (an acute correction in one sitting is not scheduled).
@@ -96,10 +97,10 @@ Override = Literal["rate_limit", "bone_contact", "measurement_mismatch"]
 class Correction(InputModel):
     """How the correction is delivered: calendar, rate limits, trajectory model."""
 
-    steps: int | None = Field(
+    steps: (
+        Annotated[int, Field(ge=1, le=STEPS_HARD_LIMIT), BeforeValidator(integral_as_int)] | None
+    ) = Field(
         None,
-        ge=1,
-        le=STEPS_HARD_LIMIT,
         description=(
             "n: number of adjustments from the mounting to the corrected configuration "
             "(paper eqs 56-58); the plan lists steps 0..n. Leave it out (recommended) to get "
@@ -119,7 +120,7 @@ class Correction(InputModel):
         ),
         examples=["2027-01-04"],
     )
-    adjustments_per_day: Literal[1, 2, 3, 4] = Field(
+    adjustments_per_day: Annotated[Literal[1, 2, 3, 4], BeforeValidator(integral_literal)] = Field(
         1, description="How many adjustments the patient makes a day (slots 1..k)."
     )
     max_rate_mm_per_day: float = Field(
@@ -143,16 +144,16 @@ class Correction(InputModel):
             "records them and every page of the prescription shows them in red."
         ),
     )
-    latency_days: int | None = Field(
-        None,
-        ge=0,
-        le=60,
-        description=(
-            "Days between the surgery and day 1 (printed on the prescription; with start_date "
-            "it dates the surgery)."
-        ),
+    latency_days: Annotated[int, Field(ge=0, le=60), BeforeValidator(integral_as_int)] | None = (
+        Field(
+            None,
+            description=(
+                "Days between the surgery and day 1 (printed on the prescription; with start_date "
+                "it dates the surgery)."
+            ),
+        )
     )
-    uncertainty_trials: int = Field(
+    uncertainty_trials: Integer = Field(
         1000,
         ge=0,
         le=10000,
@@ -161,10 +162,10 @@ class Correction(InputModel):
             "same figures); 0 leaves it out."
         ),
     )
-    checkup_every_days: int | None = Field(
+    checkup_every_days: (
+        Annotated[int, Field(ge=1, le=90), BeforeValidator(integral_as_int)] | None
+    ) = Field(
         None,
-        ge=1,
-        le=90,
         description=(
             "A check-up every this many days of the correction: on the clinic day (clinic "
             "weekdays) nearest day N, 2N, ... at or before it; the last adjustment of that day "

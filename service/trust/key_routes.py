@@ -10,6 +10,7 @@ from service.body_checks import ParsedBodyRoute
 from service.deps import SessionDep
 from service.problems import HTTPProblem, problem_responses
 from service.roles import MANAGE_KEYS
+from service.schemas.base import ID_PATTERN
 from service.schemas.keys import KeyInfo, KeyList, KeyRequest, NewKeyInfo
 from service.trust import keys
 from service.trust.auth import request_origin, require_roles
@@ -20,7 +21,7 @@ __all__ = ["router"]
 # JSON bodies are validated as the body check parsed them (not parsed twice)
 router = APIRouter(prefix="/v1/keys", tags=["keys"], route_class=ParsedBodyRoute)
 
-KeyId = Annotated[str, Path(max_length=16, pattern=r"^[!-~]+$", description="The key's id.")]
+KeyId = Annotated[str, Path(max_length=16, pattern=ID_PATTERN, description="The key's id.")]
 
 
 def _info(record: keys.KeyRecord) -> KeyInfo:

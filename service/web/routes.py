@@ -39,6 +39,10 @@ from service.render.parts import Part
 from service.render.view import prescription
 from service.roles import ROLES
 from service.schemas import Plan, PlanContent, PlanRequest
+from service.schemas.base import (
+    MAX_PATIENT_REF_LENGTH,
+    PATIENT_REF_PATTERN,
+)
 from service.schemas.checkup import CheckupOut
 from service.settings import Settings
 from service.trust import audit, keys
@@ -70,7 +74,7 @@ AUDIT_PAGE_SIZE: Final = 50
 _KEY_ID: Final = re.compile(r"^[0-9a-f]{12}$")
 _IDEMPOTENCY: Final = re.compile(KEY_PATTERN)
 #: The API's patient_ref (:data:`service.schemas.plan.PatientRef`).
-_PATIENT: Final = re.compile(r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$")
+_PATIENT: Final = re.compile(PATIENT_REF_PATTERN)
 
 Home = Annotated[Caller, Depends(visitor(action="web.home"))]
 SignIn = Annotated[Caller, Depends(visitor(action="web.sign_in"))]
@@ -143,7 +147,7 @@ def home(
                 f"{', '.join(SEARCH_PAGE)}.",
             )
         ref = patient_ref.strip()
-        if not ref or len(ref) > 128 or not _PATIENT.match(ref):
+        if not ref or len(ref) > MAX_PATIENT_REF_LENGTH or not _PATIENT.match(ref):
             context["error"] = "A patient reference is 1-128 printable characters."
         else:
             rows, _ = access.plans_of_patient(caller.principal, session, ref, limit=TIMELINE_LIMIT)

@@ -15,7 +15,7 @@ from sqlalchemy.orm import Session
 
 from service.deps import SessionDep
 from service.plans.negotiation import negotiate
-from service.plans.routes import PlanId, visible_record
+from service.plans.visibility import PlanId, visible_record
 from service.prescriptions import (
     CSV,
     FORMATS,
