@@ -28,7 +28,7 @@ from gsfixator_core.options import RevisionStart
 from service.db.engine import WRITE
 from service.kinematics.inputs import core_frame
 from service.plans.checkup_repository import CheckupRepository
-from service.plans.planning import plan_measurements, strut_catalogue
+from service.plans.planning import plan_measurements, ring_a1_angle_deg, strut_catalogue
 from service.schemas import Plan
 from service.schemas.checkup import (
     CheckupOut,
@@ -173,7 +173,8 @@ def _residual(plan: Plan, checkup: CheckupRequest) -> ResidualDeformity | None:
     paper = PaperDeformity(**checkup.measurements.model_dump())
     clinical = None
     if known is not None:
-        c = clinical_deformity(paper, known.side, known.a1_angle)
+        a1 = ring_a1_angle_deg(plan.request)  # the rotary frame offset applied
+        c = clinical_deformity(paper, known.side, known.a1_angle if a1 is None else a1)
         clinical = {name: float(getattr(c, name)) for name in _CLINICAL}
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
 

@@ -28,6 +28,8 @@ from gsfixator_core.anatomy import (
     proximal_bone_rotation,
 )
 from gsfixator_core.errors import FixatorError, InvalidInputError
+from gsfixator_core.frame_offsets import FrameOffsets, PaperMounting, paper_mounting
+from gsfixator_core.frame_offsets import ring_a1_angle_deg as ring_a1_angle
 from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
@@ -35,10 +37,11 @@ from gsfixator_core.struts import StrutCatalogue, StrutChange
 from service.kinematics.inputs import core_frame, core_measurements
 from service.plans.limits import check_limits
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
-from service.schemas.measurements import DEFORMITY_FIELDS
+from service.schemas.measurements import DEFORMITY_FIELDS, OFFSET_FIELDS
 from service.schemas.plan import (
     MountingConsistencyOut,
     PaperMeasurements,
+    PaperMountingOut,
     PatientOut,
     PercentilesOut,
     PointOfInterestOut,
@@ -54,7 +57,10 @@ __all__ = [
     "checked_plan_content",
     "core_options",
     "plan_content",
+    "plan_measurements",
+    "plan_mounting",
     "revision_start",
+    "ring_a1_angle_deg",
     "schedule_content",
     "strut_catalogue",
 ]
@@ -324,9 +330,9 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
     clinical = None
     d = request.deformity
     if d is not None:
-        implied = clinical_deformity(
-            mc.implied_deformity, d.side, d.a1_angle, mc.proximal_bone_rotation
-        )
+        a1 = ring_a1_angle_deg(request)
+        assert a1 is not None
+        implied = clinical_deformity(mc.implied_deformity, d.side, a1, mc.proximal_bone_rotation)
         clinical = {
             name: float(getattr(implied, name))
             for name in (
@@ -353,8 +359,17 @@ def schedule_content(
     the six deformity measurements ``used``."""
     m = s.mounting
     d = request.deformity
+    placed = plan_mounting(request)
     return PlanContent(
         paper_measurements=_paper(used),
+        paper_mounting=None
+        if placed is None
+        else PaperMountingOut(
+            b_mm=placed.b_mm,
+            q_x_mm=placed.q_x_mm,
+            q_y_mm=placed.q_y_mm,
+            a1_angle_deg=placed.a1_angle_deg,
+        ),
         patient=None if d is None else PatientOut(side=d.side, bone=d.bone),
         overrides=list(s.overrides),
         bone_diameter_mm=s.bone_diameter_mm,
@@ -396,14 +411,49 @@ def plan_content(
     except FixatorError as exc:
         if request.deformity is not None and exc.field in DEFORMITY_FIELDS:
             exc.field = "deformity"  # the request gave it in clinical terms
+        if request.frame_offsets is not None and exc.field in OFFSET_FIELDS:
+            exc.field = "frame_offsets"  # the request placed the ring by its offsets
         raise
     return schedule_content(request, frame, schedule, used)
+
+
+def plan_mounting(request: PlanRequest) -> PaperMounting | None:
+    """The paper's ``b``, ``q_x``, ``q_y`` and A1's angle that the request's ``frame_offsets``
+    give (:func:`gsfixator_core.frame_offsets.paper_mounting`, along the proximal bone frame in
+    mounting case 3), or ``None`` when the request gives the paper's measurements."""
+    offsets, d = request.frame_offsets, request.deformity
+    if offsets is None or d is None:
+        return None
+    return paper_mounting(
+        FrameOffsets(**offsets.signed()), d.side, d.a1_angle, _proximal_rotation(request)
+    )
+
+
+def ring_a1_angle_deg(request: PlanRequest) -> float | None:
+    """Where A1 points on the patient (from anterior, positive towards lateral, deg), the rotary
+    frame offset applied; ``None`` without a clinical deformity."""
+    d = request.deformity
+    if d is None:
+        return None
+    if request.frame_offsets is None or request.frame_offsets.rotary is None:
+        return d.a1_angle
+    return ring_a1_angle(d.a1_angle, request.frame_offsets.signed()["external_rotation_deg"])
+
+
+def _proximal_rotation(request: PlanRequest) -> FloatArray | None:
+    """The proximal bone frame of mounting case 3 (``None`` in cases 1 and 2)."""
+    if request.mounting_case != 3:
+        return None
+    given = request.measurements
+    assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
+    return proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
 
 
 def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformity]:
     """The core's measurements of ``request`` and the six deformity measurements among them:
     as given, or from the clinical ``deformity`` (:func:`gsfixator_core.anatomy.paper_deformity`;
-    relative to the proximal bone frame in mounting case 3)."""
+    relative to the proximal bone frame in mounting case 3), the proximal ring placed by the
+    measurements or by the ``frame_offsets`` (:func:`plan_mounting`)."""
     given = request.measurements
     d = request.deformity
     if d is None:
@@ -416,18 +466,19 @@ def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformit
             e_y_mm=m.e_y_mm,  # type: ignore[arg-type]
             e_z_mm=m.e_z_mm,  # type: ignore[arg-type]
         )
-    proximal = None
-    if request.mounting_case == 3:
-        assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
-        proximal = proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
+    proximal = _proximal_rotation(request)
+    mounting = plan_mounting(request)
+    a1 = d.a1_angle if mounting is None else mounting.a1_angle_deg
     try:
         paper = paper_deformity(
-            ClinicalDeformity(side=d.side, a1_angle_deg=d.a1_angle, **d.signed()), proximal
+            ClinicalDeformity(side=d.side, a1_angle_deg=a1, **d.signed()), proximal
         )
     except FixatorError as exc:
         exc.field = "deformity"
         raise
     values = {**given.model_dump(), **dataclasses.asdict(paper)}
+    if mounting is not None:
+        values.update(b_mm=mounting.b_mm, q_x_mm=mounting.q_x_mm, q_y_mm=mounting.q_y_mm)
     return Measurements(mounting_case=request.mounting_case, **values), paper
 
 

@@ -27,6 +27,7 @@ from service.schemas.base import (
 __all__ = [
     "B_ALTERNATIVES",
     "DEFORMITY_FIELDS",
+    "OFFSET_FIELDS",
     "REQUIRED",
     "Measurements",
     "MountingCase",
@@ -220,18 +221,44 @@ REQUIRED: Final[dict[int, tuple[str, ...]]] = {
 B_ALTERNATIVES: Final = ("b_mm", "b_L_mm")
 #: Measurements every case allows and none requires.
 _OPTIONAL: Final = ("bone_diameter_mm",)
+#: The measurements request's ``frame_offsets`` replaces: where the proximal ring sits on the
+#: proximal fragment (in case 3 ``b_L_mm`` too, as the alternative of ``b_mm``).
+OFFSET_FIELDS: Final = ("b_mm", "b_L_mm", "q_x_mm", "q_y_mm")
+#: The measurements of each case the frame offsets give (case 3: ``b_mm``, never ``b_L_mm``).
+_OFFSET_REPLACES: Final[dict[int, tuple[str, ...]]] = {
+    case: ("b_mm", "q_x_mm", "q_y_mm") for case in REQUIRED
+}
 
 
 def case_field_errors(
-    case: int, measurements: Measurements, *, clinical_deformity: bool = False
+    case: int,
+    measurements: Measurements,
+    *,
+    clinical_deformity: bool = False,
+    frame_offsets: bool = False,
 ) -> list[FieldError]:
     """The errors of ``measurements`` for mounting ``case``: missing, unused or ambiguous fields.
 
     With ``clinical_deformity`` the six deformity measurements come from the request's
-    ``deformity`` and must not be given here too. Locations are relative to the request
-    (``(name,)``).
+    ``deformity`` and must not be given here too; with ``frame_offsets`` likewise
+    :data:`OFFSET_FIELDS` (``b_mm``, ``b_L_mm``, ``q_x_mm``, ``q_y_mm``) come from the
+    request's ``frame_offsets``. Locations are relative to the request (``(name,)``).
     """
     given = {name for name in Measurements.model_fields if getattr(measurements, name) is not None}
+    if frame_offsets:
+        twice: list[FieldError] = [
+            (
+                (name,),
+                "given_twice",
+                f"{name} is given by the frame offsets too; give one form",
+                {"mounting_case": case},
+            )
+            for name in OFFSET_FIELDS
+            if name in given
+        ]
+        if twice:
+            return twice
+        given |= set(_OFFSET_REPLACES[case])
     if clinical_deformity:
         both: list[FieldError] = [
             (
@@ -259,7 +286,7 @@ def case_field_errors(
         for name in REQUIRED[case]
         if name not in given
     ]
-    if case == 3:
+    if case == 3 and not frame_offsets:
         either = [name for name in B_ALTERNATIVES if name in given]
         if not either:
             errors.append(
@@ -298,22 +325,33 @@ def check_case_fields(measurements: Measurements, info: ValidationInfo) -> Measu
     case = info.data.get("mounting_case")
     if case in REQUIRED:
         clinical = info.data.get("deformity") is not None
+        offsets = info.data.get("frame_offsets") is not None
         raise_field_errors(
-            "Measurements", case_field_errors(case, measurements, clinical_deformity=clinical)
+            "Measurements",
+            case_field_errors(
+                case, measurements, clinical_deformity=clinical, frame_offsets=offsets
+            ),
         )
     return measurements
 
 
-def required_fields(case: int, *, clinical: bool, b_field: str | None = None) -> frozenset[str]:
+def required_fields(
+    case: int, *, clinical: bool, b_field: str | None = None, offsets: bool = False
+) -> frozenset[str]:
     """The measurements a request of mounting ``case`` must give: :data:`REQUIRED`, less the six
-    a clinical ``deformity`` gives (``clinical``), plus case 3's chosen ``b_field`` (one of
-    :data:`B_ALTERNATIVES`; ``None`` in cases 1 and 2)."""
+    a clinical ``deformity`` gives (``clinical``) and those ``frame_offsets`` give
+    (``offsets``), plus case 3's chosen ``b_field`` (one of :data:`B_ALTERNATIVES`; ``None`` in
+    cases 1 and 2 and with ``offsets``)."""
     names = set(REQUIRED[case]) | ({b_field} if b_field is not None else set())
+    if offsets:
+        names -= set(OFFSET_FIELDS)
     return frozenset(names - set(DEFORMITY_FIELDS) if clinical else names)
 
 
-def _why_absent(name: str, needed: frozenset[str], case: int) -> str:
+def _why_absent(name: str, needed: frozenset[str], case: int, *, offsets: bool) -> str:
     """Why a measurement has no place in a variant (its JSON schema's description)."""
+    if offsets and name in OFFSET_FIELDS:
+        return "Given by the frame offsets"
     if name in B_ALTERNATIVES and case == 3:
         (given,) = needed & set(B_ALTERNATIVES)
         return f"{given} is given instead"
@@ -322,32 +360,34 @@ def _why_absent(name: str, needed: frozenset[str], case: int) -> str:
     return f"Not used by mounting case {case}"
 
 
-def variant_name(case: int, *, clinical: bool, b_field: str | None) -> str:
-    """The name of a variant (``Case3ClinicalBL``), after which its models are named."""
+def variant_name(case: int, *, clinical: bool, b_field: str | None, offsets: bool = False) -> str:
+    """The name of a variant (``Case3ClinicalBL``, ``Case1ClinicalOffsets``), after which its
+    models are named."""
     form = "Clinical" if clinical else "Measured"
     length = {None: "", "b_mm": "B", "b_L_mm": "BL"}[b_field]
-    return f"Case{case}{form}{length}"
+    return f"Case{case}{form}{length}{'Offsets' if offsets else ''}"
 
 
 @cache
 def case_measurements(
-    case: int, *, clinical: bool, b_field: str | None = None
+    case: int, *, clinical: bool, b_field: str | None = None, offsets: bool = False
 ) -> type[Measurements]:
     """The measurements of one variant of a plan request, a :class:`Measurements` whose JSON
     schema requires exactly :func:`required_fields` and allows nothing else but
     ``bone_diameter_mm`` (other fields only absent or null, as the service reads them)."""
-    needed = required_fields(case, clinical=clinical, b_field=b_field)
+    needed = required_fields(case, clinical=clinical, b_field=b_field, offsets=offsets)
     what = "the deformity in clinical terms" if clinical else "the six deformity measurements"
     b_doc = f", {b_field}" if b_field is not None else ""
+    offsets_doc = ", the proximal ring placed by its frame offsets" if offsets else ""
     absent = {
-        name: f"{_why_absent(name, needed, case)}: leave it out."
+        name: f"{_why_absent(name, needed, case, offsets=offsets)}: leave it out."
         for name in Measurements.model_fields
         if name not in needed and name not in _OPTIONAL
     }
     return narrowed_model(
         Measurements,
-        f"Measurements{variant_name(case, clinical=clinical, b_field=b_field)}",
-        f"The measurements of mounting case {case} with {what}{b_doc}.",
+        f"Measurements{variant_name(case, clinical=clinical, b_field=b_field, offsets=offsets)}",
+        f"The measurements of mounting case {case} with {what}{b_doc}{offsets_doc}.",
         required=sorted(needed, key=list(Measurements.model_fields).index),
         absent=absent,
     )

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import datetime as dt
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import Annotated, Literal, Self
 
-from pydantic import Field, StringConstraints, ValidationInfo, field_validator
+from pydantic import Field, StringConstraints, ValidationInfo, field_validator, model_validator
 
 from service.schemas.base import (
     FiniteFloat,
@@ -15,10 +15,12 @@ from service.schemas.base import (
     OutputModel,
     SixLengths,
     Vec3,
+    raise_field_errors,
 )
 from service.schemas.clinic import Clinic
 from service.schemas.deformity import Deformity
 from service.schemas.frame import Frame
+from service.schemas.frame_offsets import FrameOffsets
 from service.schemas.measurements import Measurements, MountingCase, check_case_fields
 from service.settings import STEPS_HARD_LIMIT
 
@@ -240,6 +242,17 @@ class PlanRequest(InputModel):
             "both forms is refused."
         ),
     )
+    frame_offsets: FrameOffsets | None = Field(
+        None,
+        description=(
+            "Where the proximal ring sits on the proximal fragment as the four frame offsets "
+            "(the ring centre relative to the proximal fragment's end at the osteotomy on the "
+            "AP view, on the lateral view, along the bone, and the ring's rotary offset from "
+            "deformity.a1_direction), in place of b_mm, q_x_mm and q_y_mm (b_L_mm in case 3) "
+            "in measurements; needs the deformity in clinical terms, whose side and A1 "
+            "direction give the directions (docs/conventions.md); giving both forms is refused."
+        ),
+    )
     measurements: Measurements = Field(..., description=_MEASUREMENTS_DOC)
     correction: Correction = Field(..., description="How the correction is delivered.")
     clinic: Clinic | None = Field(
@@ -267,6 +280,24 @@ class PlanRequest(InputModel):
     @classmethod
     def _case_fields(cls, value: Measurements, info: ValidationInfo) -> Measurements:
         return check_case_fields(value, info)
+
+    @model_validator(mode="after")
+    def _offsets_need_the_anatomy(self) -> Self:
+        if self.frame_offsets is not None and self.deformity is None:
+            raise_field_errors(
+                "PlanRequest",
+                [
+                    (
+                        ("frame_offsets",),
+                        "needs_deformity",
+                        "the frame offsets are in the patient's words: give the deformity in "
+                        "clinical terms (its side and a1_direction say where medial and "
+                        "anterior lie), or give b_mm, q_x_mm and q_y_mm in measurements instead",
+                        {},
+                    )
+                ],
+            )
+        return self
 
 
 class PlanWarning(OutputModel):
@@ -497,6 +528,25 @@ class PaperMeasurements(OutputModel):
     e_z_mm: FiniteFloat | None = Field(..., description="e_z, mm.")
 
 
+class PaperMountingOut(OutputModel):
+    """Where the frame offsets put the proximal ring, in the paper's symbols (Gxyz)."""
+
+    b_mm: FiniteFloat = Field(
+        ..., description="b, proximal fragment length from the ring plane to K (eq 12), mm."
+    )
+    q_x_mm: FiniteFloat = Field(
+        ..., description="q_x, proximal fragment centre G' from the ring centre G along x, mm."
+    )
+    q_y_mm: FiniteFloat = Field(..., description="q_y, the same along y, mm.")
+    a1_angle_deg: FiniteFloat = Field(
+        ...,
+        description=(
+            "Where A1 points with the rotary offset applied: from anterior, positive towards "
+            "lateral, deg (the deformity and the structures at risk are read with it)."
+        ),
+    )
+
+
 class PercentilesOut(OutputModel):
     """Median and 95th percentile."""
 
@@ -602,6 +652,13 @@ class PlanContent(OutputModel):
         description=(
             "The six deformity measurements the plan used, in the paper's symbols: as given, "
             "or as the clinical deformity became."
+        ),
+    )
+    paper_mounting: PaperMountingOut | None = Field(
+        None,
+        description=(
+            "The b, q_x and q_y (and A1's angle) the request's frame_offsets became; absent "
+            "when the request gave b_mm, q_x_mm and q_y_mm."
         ),
     )
     patient: PatientOut | None = Field(

@@ -46,22 +46,32 @@ __all__ = [
     "variant_keys",
 ]
 
-Form = Literal["measured", "clinical"]
-#: One variant: ``(mounting_case, form, b_field)``; ``b_field`` is ``None`` but in case 3.
+#: ``offsets``: the deformity in clinical terms and the proximal ring by its frame offsets.
+Form = Literal["measured", "clinical", "offsets"]
+#: One variant: ``(mounting_case, form, b_field)``; ``b_field`` is ``None`` but in case 3
+#: (and there ``None`` too in the ``offsets`` form, which gives neither length).
 VariantKey = tuple[int, Form, str | None]
 
 _log = logging.getLogger(__name__)
-_FORMS: Final[tuple[Form, ...]] = ("measured", "clinical")
+_FORMS: Final[tuple[Form, ...]] = ("measured", "clinical", "offsets")
 _MEASURED_DEFORMITY_DOC: Final = (
     "Not in this form (the six deformity measurements are in measurements): leave it out."
+)
+_NO_OFFSETS_DOC: Final = (
+    "Not in this form (the proximal ring is placed by b_mm, q_x_mm and q_y_mm in "
+    "measurements): leave it out."
 )
 
 
 def variant_keys(case: int) -> tuple[VariantKey, ...]:
     """The variants of mounting ``case``: each form, and in case 3 each of ``b_mm`` /
-    ``b_L_mm``."""
+    ``b_L_mm`` (but in the ``offsets`` form, which gives neither)."""
     lengths: tuple[str | None, ...] = B_ALTERNATIVES if case == 3 else (None,)
-    return tuple((case, form, b_field) for form in _FORMS for b_field in lengths)
+    return tuple(
+        (case, form, b_field)
+        for form in _FORMS
+        for b_field in (lengths if form != "offsets" else (None,))
+    )
 
 
 def _tag(key: VariantKey) -> str:
@@ -82,22 +92,29 @@ def plan_request_variant(key: VariantKey) -> type[PlanRequest]:
     (:func:`~service.schemas.measurements.case_measurements`), and a frame and a deformity that
     are themselves the unions of their forms."""
     case, form, b_field = key
-    clinical = form == "clinical"
+    offsets = form == "offsets"
+    clinical = form != "measured"
+    absent = {} if offsets else {"frame_offsets": _NO_OFFSETS_DOC}
+    if not clinical:
+        absent["deformity"] = _MEASURED_DEFORMITY_DOC
     return narrowed_model(
         PlanRequest,
-        f"PlanRequest{variant_name(case, clinical=clinical, b_field=b_field)}",
+        f"PlanRequest{variant_name(case, clinical=clinical, b_field=b_field, offsets=offsets)}",
         (
             f"A plan request of mounting case {case}, the deformity "
             + ("in clinical terms" if clinical else "measured on the radiographs")
             + (f", the proximal fragment given by {b_field}" if b_field else "")
+            + (", the proximal ring placed by its frame offsets" if offsets else "")
             + "."
         ),
-        required=("deformity",) if clinical else (),
-        absent={} if clinical else {"deformity": _MEASURED_DEFORMITY_DOC},
+        required=("deformity", *(("frame_offsets",) if offsets else ())) if clinical else (),
+        absent=absent,
         types_={
             "mounting_case": _literal(case),
             "frame": frame_union(),
-            "measurements": case_measurements(case, clinical=clinical, b_field=b_field),
+            "measurements": case_measurements(
+                case, clinical=clinical, b_field=b_field, offsets=offsets
+            ),
             **({"deformity": deformity_union()} if clinical else {}),
         },
     )
@@ -119,8 +136,10 @@ def _case_tag(value: object) -> str | None:
 def _variant_tag(value: object) -> str | None:
     """The tag of a request within its case: its form, and in case 3 its proximal length."""
     form = "clinical" if _get(value, "deformity") is not None else "measured"
+    if form == "clinical" and _get(value, "frame_offsets") is not None:
+        form = "offsets"
     case = _get(value, "mounting_case")
-    if case != 3:
+    if case != 3 or form == "offsets":
         return f"{case} {form}"
     measurements = _get(value, "measurements")
     given = [name for name in B_ALTERNATIVES if _get(measurements, name) is not None]

@@ -24,7 +24,7 @@ from pydantic import ValidationError
 from service.app import create_app
 from service.examples import paper_example_request, safe_request
 from service.schemas import Measurements, plan_request
-from service.schemas.measurements import B_ALTERNATIVES, DEFORMITY_FIELDS, REQUIRED
+from service.schemas.measurements import B_ALTERNATIVES, DEFORMITY_FIELDS, OFFSET_FIELDS, REQUIRED
 from service.settings import Settings
 
 #: The operations whose body is a plan request.
@@ -78,34 +78,41 @@ def _not_null(schema: dict[str, Any]) -> bool:
     return schema.get("type") != "null"
 
 
-def _variant_sets(name: str) -> tuple[int, bool, frozenset[str], frozenset[str]]:
-    """``(mounting_case, clinical, required, allowed)`` of a variant, read from its schema:
-    the measurements it requires, and those it allows with a value (not only null)."""
+def _variant_sets(name: str) -> tuple[int, bool, bool, frozenset[str], frozenset[str]]:
+    """``(mounting_case, clinical, offsets, required, allowed)`` of a variant, read from its
+    schema: the measurements it requires, and those it allows with a value (not only null)."""
     variant = DOCUMENT["components"]["schemas"][name]
     case = variant["properties"]["mounting_case"]["const"]
     deformity = variant["properties"]["deformity"]
     clinical = "deformity" in variant["required"]
     assert clinical == _not_null(deformity), name  # required, or else only absent or null
+    offsets = "frame_offsets" in variant["required"]
+    assert offsets == _not_null(variant["properties"]["frame_offsets"]), name
+    assert clinical or not offsets, name  # the offsets are read in the deformity's anatomy
     measurements = _resolve(variant["properties"]["measurements"])
     assert measurements["additionalProperties"] is False, name
     # Every measurement the service reads is named, so a null one is never refused as unknown.
     assert set(measurements["properties"]) == set(Measurements.model_fields), name
     allowed = {n for n, p in measurements["properties"].items() if _not_null(p)}
-    return case, clinical, frozenset(measurements.get("required", ())), frozenset(allowed)
+    required = frozenset(measurements.get("required", ()))
+    return case, clinical, offsets, required, frozenset(allowed)
 
 
-def _expected_sets() -> set[tuple[int, bool, frozenset[str], frozenset[str]]]:
+def _expected_sets() -> set[tuple[int, bool, bool, frozenset[str], frozenset[str]]]:
     """The same, from the rule: ``REQUIRED`` of the case, less the six deformity fields when the
-    deformity is clinical; in case 3 one of ``b_mm`` / ``b_L_mm``; ``bone_diameter_mm`` always
+    deformity is clinical; in case 3 one of ``b_mm`` / ``b_L_mm``; with frame offsets (and a
+    clinical deformity) neither, nor ``q_x_mm``, ``q_y_mm``; ``bone_diameter_mm`` always
     allowed."""
     expected = set()
     for case, names in REQUIRED.items():
-        for clinical in (False, True):
-            for b_field in B_ALTERNATIVES if case == 3 else (None,):
+        for clinical, offsets in ((False, False), (True, False), (True, True)):
+            lengths = B_ALTERNATIVES if case == 3 and not offsets else (None,)
+            for b_field in lengths:
                 required = set(names) - (set(DEFORMITY_FIELDS) if clinical else set())
                 required |= {b_field} if b_field else set()
+                required -= set(OFFSET_FIELDS) if offsets else set()
                 allowed = required | {"bone_diameter_mm"}
-                expected.add((case, clinical, frozenset(required), frozenset(allowed)))
+                expected.add((case, clinical, offsets, frozenset(required), frozenset(allowed)))
     return expected
 
 
@@ -114,7 +121,7 @@ VARIANTS = _variant_refs(_body_schema(*PLAN_BODIES[0]))
 
 def test_every_plan_request_body_is_the_union_of_the_variants() -> None:
     union = _body_schema(*PLAN_BODIES[0])
-    assert len(VARIANTS) == len(set(VARIANTS)) == 8
+    assert len(VARIANTS) == len(set(VARIANTS)) == 11
     naming_a_plan_request = {
         (path, method)
         for path, item in DOCUMENT["paths"].items()
@@ -136,11 +143,12 @@ def test_each_variant_requires_and_allows_what_the_mounting_case_table_says() ->
 
 def test_the_variants_exclude_each_other() -> None:
     # A schema-valid body matches exactly one variant: by its case, then by whether the
-    # deformity is clinical, then (case 3) by which proximal length holds a value.
+    # deformity is clinical and the ring placed by frame offsets, then (case 3) by which
+    # proximal length holds a value.
     keys = []
     for name in VARIANTS:
-        case, clinical, required, _ = _variant_sets(name)
-        keys.append((case, clinical, tuple(sorted(required & set(B_ALTERNATIVES)))))
+        case, clinical, offsets, required, _ = _variant_sets(name)
+        keys.append((case, clinical, offsets, tuple(sorted(required & set(B_ALTERNATIVES)))))
     assert len(keys) == len(set(keys))
 
 
