@@ -9,6 +9,8 @@ Variables (the README's configuration table lists the same):
 - ``GSFIXATOR_MAX_PAGE_SIZE``: largest ``limit`` of a listing; default 100
 - ``GSFIXATOR_MAX_STEPS``: largest ``correction.steps``; default 1000
 - ``GSFIXATOR_STRUT_CATALOGUE``: JSON file of the strut sizes; default the generic catalogue
+- ``GSFIXATOR_RING_CATALOGUE``: JSON file of the rings and their holes; default the generic
+  catalogue (refused for planning in production)
 - ``GSFIXATOR_LOG_LEVEL``: critical, error, warning, info (default) or debug
 - ``GSFIXATOR_DB_POOL_SIZE``: database connections per process; default 40
 - ``GSFIXATOR_THREADS``: requests one process works on at once; default 1
@@ -24,9 +26,10 @@ start instead of failing on the first request.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
-from typing import Literal, Self
+from typing import Any, Literal, Self
 
 from pydantic import Field, ValidationInfo, field_validator, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -84,6 +87,14 @@ class Settings(BaseSettings):
             "JSON file of the strut sizes available (name, min/max joint-to-joint length, "
             "scale offset, graduation, colour); default: the generic catalogue shipped in "
             "gsfixator_core/data/generic_struts.json."
+        ),
+    )
+    ring_catalogue: Path | None = Field(
+        None,
+        description=(
+            "JSON file of the rings frames are built from (name, joint circle diameter, the "
+            "angle of each hole or tab); default: the generic catalogue shipped in "
+            "gsfixator_core/data/generic_rings.json, which production refuses to plan with."
         ),
     )
     db_pool_size: int = Field(
@@ -169,6 +180,8 @@ class Settings(BaseSettings):
             )
         if self.strut_catalogue is not None:
             check_catalogue_file(self.strut_catalogue)
+        if self.ring_catalogue is not None:
+            check_ring_catalogue_file(self.ring_catalogue)
         return self
 
     @property
@@ -191,14 +204,38 @@ def check_catalogue_file(path: Path) -> None:
     """Refuse a strut catalogue file that cannot be read, is not JSON, breaks the catalogue's
     JSON Schema (``gsfixator_core/data/strut_catalogue.schema.json``) or that the core refuses,
     naming the file and the reason."""
+    from gsfixator_core import StrutCatalogue
+
+    _check_json_file(
+        path,
+        "GSFIXATOR_STRUT_CATALOGUE",
+        "strut_catalogue.schema.json",
+        StrutCatalogue.from_mapping,
+    )
+
+
+def check_ring_catalogue_file(path: Path) -> None:
+    """Refuse a ring catalogue file as :func:`check_catalogue_file` refuses a strut catalogue
+    (its JSON Schema ``gsfixator_core/data/ring_catalogue.schema.json``)."""
+    from gsfixator_core.rings import RingCatalogue
+
+    _check_json_file(
+        path, "GSFIXATOR_RING_CATALOGUE", "ring_catalogue.schema.json", RingCatalogue.from_mapping
+    )
+
+
+def _check_json_file(
+    path: Path, variable: str, schema_name: str, load: Callable[[Any], object]
+) -> None:
+    """Refuse a catalogue file that cannot be read, is not JSON, breaks its JSON Schema
+    (``schema_name`` beside the generic catalogues) or that ``load`` (the core) refuses."""
     import json
 
     import jsonschema_rs
 
-    from gsfixator_core import StrutCatalogue
     from gsfixator_core.errors import FixatorError
 
-    where = f"GSFIXATOR_STRUT_CATALOGUE={path}"
+    where = f"{variable}={path}"
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -206,9 +243,7 @@ def check_catalogue_file(path: Path) -> None:
     except ValueError as exc:
         raise ValueError(f"{where} is not JSON: {exc}") from None
     schema = json.loads(
-        (resources.files("gsfixator_core") / "data" / "strut_catalogue.schema.json").read_text(
-            "utf-8"
-        )
+        (resources.files("gsfixator_core") / "data" / schema_name).read_text("utf-8")
     )
     problems = [
         f"{'/'.join(str(p) for p in e.instance_path) or '(top)'}: {e.message}"
@@ -217,7 +252,7 @@ def check_catalogue_file(path: Path) -> None:
     if problems:
         raise ValueError(f"{where} breaks the catalogue format: " + "; ".join(problems[:5]))
     try:
-        StrutCatalogue.from_mapping(data)
+        load(data)
     except FixatorError as exc:
         raise ValueError(f"{where}: {exc.reason}") from None
 

@@ -26,7 +26,7 @@ from gsfixator_core.checkups import StrutFinding, checkup_report, strut_findings
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.options import RevisionStart
 from service.db.engine import WRITE
-from service.kinematics.inputs import core_frame
+from service.kinematics.inputs import planned_frame
 from service.plans.checkup_repository import CheckupRepository
 from service.plans.planning import plan_measurements, ring_a1_angle_deg, strut_catalogue
 from service.schemas import Plan
@@ -109,7 +109,7 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
     findings = strut_findings(
         checkup.strut_readings_mm, planned.strut_readings_mm, before.strut_readings_mm, grad
     )
-    frame = core_frame(plan.request.frame)
+    frame = planned_frame(plan)
     measurements, _ = plan_measurements(plan.request)
     mounting = mounting_solution(frame, measurements)
     report = checkup_report(

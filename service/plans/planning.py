@@ -31,10 +31,11 @@ from gsfixator_core.errors import FixatorError, InvalidInputError
 from gsfixator_core.frame_offsets import FrameOffsets, PaperMounting, paper_mounting
 from gsfixator_core.frame_offsets import ring_a1_angle_deg as ring_a1_angle
 from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
+from gsfixator_core.rings import RingCatalogue
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
 from gsfixator_core.struts import StrutCatalogue, StrutChange
-from service.kinematics.inputs import core_frame, core_measurements
+from service.kinematics.inputs import coordinate_frame, core_frame, core_measurements
 from service.plans.limits import check_limits
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
 from service.schemas.measurements import DEFORMITY_FIELDS, OFFSET_FIELDS
@@ -61,6 +62,7 @@ __all__ = [
     "plan_mounting",
     "revision_start",
     "ring_a1_angle_deg",
+    "ring_catalogue",
     "schedule_content",
     "strut_catalogue",
 ]
@@ -75,6 +77,27 @@ def _catalogue_from(path: str | None) -> StrutCatalogue:
         ref = resources.files("gsfixator_core") / "data" / "generic_struts.json"
         return StrutCatalogue.from_mapping(json.loads(ref.read_text("utf-8")))
     return StrutCatalogue.from_file(Path(path))
+
+
+@lru_cache(maxsize=8)
+def _rings_from(path: str | None) -> RingCatalogue:
+    if path is None:
+        ref = resources.files("gsfixator_core") / "data" / "generic_rings.json"
+        return RingCatalogue.from_mapping(json.loads(ref.read_text("utf-8")))
+    return RingCatalogue.from_file(Path(path))
+
+
+def ring_catalogue(settings: Settings) -> RingCatalogue:
+    """The ring catalogue the settings point to (cached per file). Production plans with the
+    hospital's own only: the shipped generic one is illustrative."""
+    if settings.ring_catalogue is None and settings.env == "production":
+        raise InvalidInputError(
+            "this service has no ring catalogue (GSFIXATOR_RING_CATALOGUE): the shipped "
+            "generic one is illustrative and production does not plan with it; give the ring "
+            "triangles or the joints instead",
+            field="frame.proximal_ring.ring",
+        )
+    return _rings_from(None if settings.ring_catalogue is None else str(settings.ring_catalogue))
 
 
 def strut_catalogue(settings: Settings) -> StrutCatalogue:
@@ -360,16 +383,8 @@ def schedule_content(
     m = s.mounting
     d = request.deformity
     placed = plan_mounting(request)
-    return PlanContent(
+    content = PlanContent(
         paper_measurements=_paper(used),
-        paper_mounting=None
-        if placed is None
-        else PaperMountingOut(
-            b_mm=placed.b_mm,
-            q_x_mm=placed.q_x_mm,
-            q_y_mm=placed.q_y_mm,
-            a1_angle_deg=placed.a1_angle_deg,
-        ),
         patient=None if d is None else PatientOut(side=d.side, bone=d.bone),
         overrides=list(s.overrides),
         bone_diameter_mm=s.bone_diameter_mm,
@@ -389,6 +404,15 @@ def schedule_content(
         points_of_interest=_points_of_interest(s),
         steps=_steps(frame, s, request.correction.checkup_every_days),
     )
+    if placed is None:  # other plans stay as they were, byte for byte (no null member)
+        return content
+    mounting = PaperMountingOut(
+        b_mm=placed.b_mm,
+        q_x_mm=placed.q_x_mm,
+        q_y_mm=placed.q_y_mm,
+        a1_angle_deg=placed.a1_angle_deg,
+    )
+    return content.model_copy(update={"paper_mounting": mounting})
 
 
 def plan_content(
@@ -401,7 +425,11 @@ def plan_content(
     """The plan the core computes for ``request`` (``parent``: the plan a revision
     continues, from ``start`` when given — a check-up's readings — else from its last step);
     raises ``FixatorError``."""
-    frame = core_frame(request.frame)
+    given = request.frame
+    frame_in = (
+        given if given.proximal_ring is None else coordinate_frame(given, ring_catalogue(settings))
+    )
+    frame = core_frame(frame_in)
     measurements, used = plan_measurements(request)
     options = core_options(request, settings, parent)
     if start is not None:
@@ -414,7 +442,10 @@ def plan_content(
         if request.frame_offsets is not None and exc.field in OFFSET_FIELDS:
             exc.field = "frame_offsets"  # the request placed the ring by its offsets
         raise
-    return schedule_content(request, frame, schedule, used)
+    content = schedule_content(request, frame, schedule, used)
+    if frame_in is given:
+        return content
+    return content.model_copy(update={"catalogue_frame": frame_in})
 
 
 def plan_mounting(request: PlanRequest) -> PaperMounting | None:

@@ -107,10 +107,16 @@ def stamped(content: PlanContent, parent: Plan | None) -> Plan:
     revision, or none and revision 1) and this software's version.
 
     The content's parts are taken as they are (not validated again): which fields of the
-    echoed request were given is kept, so the stored document echoes exactly those."""
+    echoed request were given is kept, so the stored document echoes exactly those; an
+    optional part the planning never set (``paper_mounting`` of a plan without frame
+    offsets) stays out of it rather than stored as null."""
     return Plan.model_validate(
         {
-            **dict(content),
+            **{
+                name: value
+                for name, value in dict(content).items()
+                if value is not None or name in content.model_fields_set
+            },
             "id": str(uuid.uuid4()),
             "created_at": datetime.now(UTC),
             "parent_id": None if parent is None else parent.id,

@@ -654,6 +654,14 @@ class PlanContent(OutputModel):
             "or as the clinical deformity became."
         ),
     )
+    catalogue_frame: Frame | None = Field(
+        None,
+        description=(
+            "The frame the request's catalogue rings and holes became, as it was planned: the "
+            "ring triangles' sides (3-3) or the joints (6-6), mm; absent when the request gave "
+            "those itself."
+        ),
+    )
     paper_mounting: PaperMountingOut | None = Field(
         None,
         description=(

@@ -28,7 +28,7 @@ import numpy as np
 
 from gsfixator_core import rot_matrix
 from gsfixator_core.rotation import FloatArray
-from service.kinematics.inputs import core_frame
+from service.kinematics.inputs import planned_frame
 from service.schemas import Plan
 
 __all__ = [
@@ -100,7 +100,7 @@ def scene(plan: Plan) -> dict[str, Any]:
     (as stored), ``end`` (G1', as stored), ``far`` (the distal fragment's other end), ``u``
     and ``v`` (the distal ring's in-plane axes scaled to its radius).
     """
-    frame = core_frame(plan.request.frame)
+    frame = planned_frame(plan)
     proximal = np.asarray(frame.proximal_joints_mm, dtype=np.float64)
     distal_radius = float(np.max(np.linalg.norm(frame.distal_joints_mm[:, :2], axis=-1)))
     proximal_radius = float(np.max(np.linalg.norm(proximal[:, :2], axis=-1)))

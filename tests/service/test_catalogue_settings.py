@@ -104,3 +104,22 @@ def test_serve_refuses_to_start_on_the_generic_catalogue_in_production(tmp_path:
     )
     assert result.returncode != 0
     assert "refusing to start" in result.stderr and "GSFIXATOR_STRUT_CATALOGUE" in result.stderr
+
+
+RINGS = json.loads(
+    (resources.files("gsfixator_core") / "data" / "generic_rings.json").read_text("utf-8")
+)
+
+
+def test_a_named_ring_catalogue_is_read_and_a_bad_one_refused(tmp_path: Path) -> None:
+    good = tmp_path / "rings.json"
+    good.write_text(json.dumps({**RINGS, "name": "hospital rings"}), encoding="utf-8")
+    assert Settings(ring_catalogue=good, data_dir=tmp_path).ring_catalogue == good
+    bad = tmp_path / "bad-rings.json"
+    ring = {"name": "r", "joint_circle_diameter_mm": 150, "holes": [{"label": "1", "angle_deg": 0}]}
+    bad.write_text(json.dumps({"name": "x", "rings": [ring]}), encoding="utf-8")
+    with pytest.raises(ValidationError) as info:
+        Settings(ring_catalogue=bad, data_dir=tmp_path)
+    assert "GSFIXATOR_RING_CATALOGUE" in str(info.value) and "breaks the catalogue format" in str(
+        info.value
+    )

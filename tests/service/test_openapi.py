@@ -67,6 +67,10 @@ def test_every_input_field_is_described_with_its_unit() -> None:
     for model in (Measurements, Frame):
         for name, field in model.model_fields.items():
             description = field.description or ""
+            if name in ("proximal_ring", "distal_ring"):
+                # a ring by catalogue name and hole labels: no quantity, so no unit
+                assert "catalogue" in description, name
+                continue
             unit = re.search(r"_(mm|deg)$", name)
             assert unit, name
             assert f", {unit.group(1)}" in description or f" {unit.group(1)}," in description, (
