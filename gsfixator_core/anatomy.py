@@ -139,6 +139,29 @@ def anatomical_axes(side: Side, a1_angle_deg: float) -> tuple[FloatArray, FloatA
     return anterior, lateral, distal
 
 
+def anatomical_position_mm(
+    side: Side, a1_angle_deg: float, lateral_mm: float, anterior_mm: float, distal_mm: float
+) -> FloatArray:
+    """A point of the distal fragment in its fragment frame (origin at its end ``G1'``, axes
+    ``u'v'w'``), from where a surgeon places it: ``lateral_mm`` and ``anterior_mm`` from the
+    bone axis, ``distal_mm`` below the osteotomy (each negative the other way), mm.
+
+    Once corrected the distal bone frame is the proximal one (eqs 35, 47, 55), so its
+    anatomical axes are :func:`anatomical_axes` in its own coordinates: the point is
+    ``lateral_mm lateral + anterior_mm anterior + distal_mm distal``, shape (3,).
+    """
+    for name, value in (
+        ("lateral_mm", lateral_mm),
+        ("anterior_mm", anterior_mm),
+        ("distal_mm", distal_mm),
+    ):
+        if not np.isfinite(value):
+            raise InvalidInputError(f"{name} must be finite", field=name)
+    anterior, lateral, distal = anatomical_axes(side, a1_angle_deg)
+    out: FloatArray = lateral_mm * lateral + anterior_mm * anterior + distal_mm * distal
+    return out
+
+
 def proximal_bone_rotation(beta_L_prox_deg: float, beta_AP_prox_deg: float) -> FloatArray:
     """``[e_x' e_y' e_z']``, the proximal bone frame of mounting case 3 (eqs 47-55), from the
     proximal fragment's radiographic angles, shape (3, 3)."""

@@ -165,6 +165,8 @@ def _correction_extension(correction: Correction) -> Extension | None:
         if field in given and value is not None:
             subs.append(Extension(url=sub, valueInteger=value))
     for structure in correction.structures_at_risk:
+        if structure.position_mm is None:
+            raise ValueError(_IN_PAPER_TERMS)
         parts = [Extension(url=c.SUB_NAME, valueString=structure.name)]
         parts += [
             Extension(url=axis, valueQuantity=quantity(value, c.MM))
@@ -361,8 +363,46 @@ def _ring_properties(
     ]
 
 
+#: Why a request in the newer clinical forms has no FHIR form of its own.
+_IN_PAPER_TERMS = (
+    "FHIR carries the frame, the ring's placement and the structures at risk in the paper's "
+    "terms: a request with catalogue rings, frame offsets or anatomical positions is written "
+    "from its plan (plan_bundle), which holds what they became"
+)
+
+
+def paper_terms_request(plan: Plan) -> PlanRequest:
+    """The plan's request with what the planning read in the newer clinical forms written as
+    the stored plan says it became: catalogue rings as ``catalogue_frame``, frame offsets as
+    ``paper_mounting`` (A1 by its angle, the rotary offset applied), anatomical positions of
+    structures at risk as their ``points_of_interest`` positions. Nothing is recomputed."""
+    request = plan.request
+    data = request.model_dump(exclude_unset=True)
+    if plan.catalogue_frame is not None:
+        data["frame"] = plan.catalogue_frame.model_dump(exclude_none=True)
+    placed = plan.paper_mounting
+    if placed is not None and "deformity" in data:
+        del data["frame_offsets"]
+        data["measurements"].update(b_mm=placed.b_mm, q_x_mm=placed.q_x_mm, q_y_mm=placed.q_y_mm)
+        data["deformity"].pop("a1_direction", None)
+        data["deformity"]["a1_angle_deg"] = placed.a1_angle_deg
+    structures = request.correction.structures_at_risk
+    watched = plan.points_of_interest[len(plan.points_of_interest) - len(structures) :]
+    for given, structure, point in zip(
+        data.get("correction", {}).get("structures_at_risk", []), structures, watched, strict=True
+    ):
+        if structure.position is not None:
+            del given["position"]
+            given["position_mm"] = list(point.position_mm)
+    if data == request.model_dump(exclude_unset=True):
+        return request
+    return PlanRequest.model_validate(data)
+
+
 def _frame_devices(frame: Frame, patient: Reference, frame_url: str) -> list[tuple[str, Device]]:
     """``(name, Device)`` of the frame and of its proximal and distal rings."""
+    if frame.proximal_ring is not None:
+        raise ValueError(_IN_PAPER_TERMS)
     form = "6-6 frame" if frame.proximal_joints_mm is not None else "3-3 frame"
     parent = _ref(frame_url, "Device")
     rings = (
@@ -459,7 +499,11 @@ def request_bundle(request: PlanRequest, *, patient_identifier_system: str) -> B
     identifier (``request.patient_ref`` in ``patient_identifier_system``).
 
     Fields the request left out stay out (so the defaults apply again when it is read back).
+    A request with catalogue rings, frame offsets or anatomical positions of structures at
+    risk is refused (``ValueError``): :func:`plan_bundle` writes what its plan made of them.
     """
+    if request.frame_offsets is not None:
+        raise ValueError(_IN_PAPER_TERMS)
     body = request.model_dump_json(exclude_unset=True)
     entries = _Entries(f"urn:gsfixator:request:{patient_identifier_system}|{body}")
     _request_entries(
@@ -862,7 +906,7 @@ def plan_bundle(
     care_ref = _ref(care_plan_url, "CarePlan")
     placeholder = len(entries.items)
     clinic = _Clinic()
-    supporting = _request_entries(entries, plan.request, patient, clinic)
+    supporting = _request_entries(entries, paper_terms_request(plan), patient, clinic)
     for code, parts, method in _figures(plan):
         entries.add(
             entries.url(f"Observation/{code}"),

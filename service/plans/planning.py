@@ -23,6 +23,7 @@ from gsfixator_core import Frame, Measurements
 from gsfixator_core.anatomy import (
     ClinicalDeformity,
     PaperDeformity,
+    anatomical_position_mm,
     clinical_deformity,
     paper_deformity,
     proximal_bone_rotation,
@@ -47,6 +48,7 @@ from service.schemas.plan import (
     PercentilesOut,
     PointOfInterestOut,
     ScheduleSummary,
+    StructureAtRisk,
     StrutChangeOut,
     StrutSizeOut,
     UncertaintyOut,
@@ -65,6 +67,7 @@ __all__ = [
     "ring_catalogue",
     "schedule_content",
     "strut_catalogue",
+    "structure_position_mm",
 ]
 
 Planner = Callable[[PlanRequest, Settings, Plan | None], PlanContent]
@@ -152,11 +155,7 @@ def core_options(
         adjustments_per_day=c.adjustments_per_day,
         trajectory=c.trajectory,
         structures_at_risk=tuple(
-            PointOfInterest(
-                s.name,
-                (s.position_mm[0], s.position_mm[1], s.position_mm[2]),
-                s.max_rate_mm_per_day,
-            )
+            PointOfInterest(s.name, structure_position_mm(request, s), s.max_rate_mm_per_day)
             for s in c.structures_at_risk
         ),
         start_date=c.start_date,
@@ -164,6 +163,22 @@ def core_options(
         revision_of=rev,
         max_steps=settings.max_steps,
     )
+
+
+def structure_position_mm(
+    request: PlanRequest, structure: StructureAtRisk
+) -> tuple[float, float, float]:
+    """Where a structure at risk lies in the distal fragment frame, mm: as given, or its
+    anatomical position there (:func:`gsfixator_core.anatomy.anatomical_position_mm`, read with
+    the deformity's side and A1 turned by the rotary frame offset)."""
+    if structure.position is None:
+        assert structure.position_mm is not None
+        x, y, z = structure.position_mm
+        return (x, y, z)
+    a1, d = ring_a1_angle_deg(request), request.deformity
+    assert a1 is not None and d is not None  # the request's validator saw to it
+    p = anatomical_position_mm(d.side, a1, **structure.position.signed())
+    return (float(p[0]), float(p[1]), float(p[2]))
 
 
 def _vec(a: FloatArray) -> list[float]:

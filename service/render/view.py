@@ -673,6 +673,18 @@ def _deformity(plan: Plan) -> tuple[str, ...]:
         value = fmt_number(getattr(part, unit))
         shown = f"{value}\N{DEGREE SIGN}" if unit == "deg" else f"{value} mm"
         lines.append(f"{label} {shown} {part.type}")
+    offsets = plan.request.frame_offsets
+    if offsets is not None:
+        lines.append(
+            f"ring centre {fmt_number(offsets.ap.mm)} mm {offsets.ap.type} (AP), "
+            f"{fmt_number(offsets.lateral.mm)} mm {offsets.lateral.type} (lateral), "
+            f"{fmt_number(offsets.axial.mm)} mm {offsets.axial.type} of the osteotomy"
+        )
+        if offsets.rotary is not None:
+            lines.append(
+                f"ring turned {fmt_number(offsets.rotary.deg)}\N{DEGREE SIGN} "
+                f"{offsets.rotary.type} from where A1 is said to point"
+            )
     return tuple(lines)
 
 

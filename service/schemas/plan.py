@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import datetime as dt
 from datetime import datetime
-from typing import Annotated, Literal, Self
+from typing import Annotated, Final, Literal, Self
 
 from pydantic import Field, StringConstraints, ValidationInfo, field_validator, model_validator
 
 from service.schemas.base import (
+    MAX_LENGTH_MM,
     FiniteFloat,
     InputModel,
     InputVec3,
@@ -27,6 +28,7 @@ from service.settings import STEPS_HARD_LIMIT
 __all__ = [
     "MAX_RATE_MM_PER_DAY",
     "MAX_STRUCTURES",
+    "AnatomicalPosition",
     "Correction",
     "PatientRef",
     "Plan",
@@ -68,18 +70,76 @@ _CASE_DOC = (
 _MEASUREMENTS_DOC = "Radiographic and clinical measurements; which ones depends on mounting_case."
 
 
+_Offset = Annotated[float, Field(ge=0, le=MAX_LENGTH_MM, allow_inf_nan=False)] | None
+
+#: The pairs of words of an anatomical position, the first of each positive.
+ANATOMICAL_PAIRS: Final = (
+    ("lateral_mm", "medial_mm"),
+    ("anterior_mm", "posterior_mm"),
+    ("distal_mm", "proximal_mm"),
+)
+
+
+class AnatomicalPosition(InputModel):
+    """Where a structure lies on the distal fragment, in the patient's words: across from the
+    bone axis and along it from the osteotomy (each pair one word or none: zero), mm. Read
+    with the deformity's side and A1 direction (and the rotary frame offset)."""
+
+    medial_mm: _Offset = Field(None, description="Medial of the bone axis, mm.")
+    lateral_mm: _Offset = Field(None, description="Lateral of the bone axis, mm.")
+    anterior_mm: _Offset = Field(None, description="Anterior of the bone axis, mm.")
+    posterior_mm: _Offset = Field(None, description="Posterior of the bone axis, mm.")
+    proximal_mm: _Offset = Field(None, description="Proximal of the osteotomy, mm.")
+    distal_mm: _Offset = Field(None, description="Distal of (below) the osteotomy, mm.")
+
+    @model_validator(mode="after")
+    def _one_word_a_pair(self) -> Self:
+        raise_field_errors(
+            "AnatomicalPosition",
+            [
+                (
+                    (other,),
+                    "opposite_words",
+                    f"give {first} or {other}, not both: they point opposite ways",
+                    {},
+                )
+                for first, other in ANATOMICAL_PAIRS
+                if getattr(self, first) is not None and getattr(self, other) is not None
+            ],
+        )
+        return self
+
+    def signed(self) -> dict[str, float]:
+        """``lateral_mm``, ``anterior_mm``, ``distal_mm``, each negative the other way."""
+        out = {}
+        for first, other in ANATOMICAL_PAIRS:
+            plus, minus = getattr(self, first), getattr(self, other)
+            out[first] = float(plus) if plus is not None else -float(minus or 0.0)
+        return out
+
+
 class StructureAtRisk(InputModel):
     """A point whose speed the schedule limits (a nerve, a vessel, a skin bridge)."""
 
     name: Annotated[str, StringConstraints(min_length=1, max_length=64)] = Field(
         ..., description="How the prescription names it, e.g. 'common peroneal nerve'."
     )
-    position_mm: InputVec3 = Field(
-        ...,
+    position_mm: InputVec3 | None = Field(
+        None,
         description=(
             "The point in the distal fragment frame: origin at the distal fragment end G1' "
             "(the fracture or osteotomy), axes u'v'w' of the distal bone frame, w' along the "
-            "fragment axis towards the distal ring (docs/conventions.md), mm."
+            "fragment axis towards the distal ring (docs/conventions.md), mm. Give this or "
+            "position."
+        ),
+    )
+    position: AnatomicalPosition | None = Field(
+        None,
+        description=(
+            "The point in the patient's words (e.g. lateral_mm 20, posterior_mm 15, distal_mm "
+            "30: 20 mm lateral and 15 mm posterior of the bone axis, 30 mm below the "
+            "osteotomy), with a clinical deformity; the plan gives it in the distal fragment "
+            "frame. Give this or position_mm."
         ),
     )
     max_rate_mm_per_day: float | None = Field(
@@ -89,6 +149,23 @@ class StructureAtRisk(InputModel):
         allow_inf_nan=False,
         description="Its own speed limit, mm/day; default the correction's max_rate_mm_per_day.",
     )
+
+    @model_validator(mode="after")
+    def _one_position(self) -> Self:
+        if (self.position_mm is None) == (self.position is None):
+            raise_field_errors(
+                "StructureAtRisk",
+                [
+                    (
+                        ("position_mm",),
+                        "structure_position",
+                        "give the structure's position_mm (distal fragment frame) or its "
+                        "position in anatomical words, exactly one",
+                        {},
+                    )
+                ],
+            )
+        return self
 
 
 #: The checks a surgeon may override by name.
@@ -283,6 +360,22 @@ class PlanRequest(InputModel):
 
     @model_validator(mode="after")
     def _offsets_need_the_anatomy(self) -> Self:
+        if self.deformity is None:
+            raise_field_errors(
+                "PlanRequest",
+                [
+                    (
+                        ("correction", "structures_at_risk", k, "position"),
+                        "needs_deformity",
+                        "a position in anatomical words needs the deformity in clinical terms "
+                        "(its side and a1_direction say where medial and anterior lie); give "
+                        "position_mm in the distal fragment frame instead",
+                        {},
+                    )
+                    for k, s in enumerate(self.correction.structures_at_risk)
+                    if s.position is not None
+                ],
+            )
         if self.frame_offsets is not None and self.deformity is None:
             raise_field_errors(
                 "PlanRequest",
