@@ -44,7 +44,7 @@ from service.trust import audit, keys
 from service.trust.auth import request_origin
 from service.trust.canonical import sha256_hex
 from service.trust.roles import ROLES
-from service.web import forms, sessions, summaries, views
+from service.web import forms, frame_forms, sessions, summaries, views
 from service.web.access import Caller, FormDep, PageRefusal, page, visitor
 from service.web.pages import PREFIX, clear_session_cookie, render, set_session_cookie
 from service.web.roles import (
@@ -279,7 +279,7 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
 @router.get("/plans/new", name="web_new_plan")
 def new_plan(request: Request, caller: PlanFormReader) -> Response:
     """The form of a new plan."""
-    return _form_page(request, caller, forms.plan_form(), forms.new_plan_values(), None)
+    return _form_page(request, caller, frame_forms.plan_form(), forms.new_plan_values(), None)
 
 
 @router.post("/plans/new", name="web_create_plan")
@@ -351,9 +351,9 @@ def revise_form(
     request_value.get("correction", {}).pop("start_date", None)
     # the parent's readings at its mounting are not the frame the revision starts from
     request_value.pop("frame_state", None)
-    values = forms.form_values(request_value)
+    values = frame_forms.form_values(request_value)
     return _form_page(
-        request, caller, forms.plan_form(revision=True), values, parent, checkup=checkup
+        request, caller, frame_forms.plan_form(revision=True), values, parent, checkup=checkup
     )
 
 
@@ -421,7 +421,7 @@ def _post_plan_form(
     *,
     checkup: CheckupOut | None = None,
 ) -> Response:
-    spec = forms.plan_form(revision=parent is not None)
+    spec = frame_forms.plan_form(revision=parent is not None)
     # from a check-up, the revision starts at its readings on its day (as the API's)
     start = None if checkup is None else checkup_revision_start(checkup, settings)
     values = {name: value for name, value in form.items() if name != "csrf_token"}
@@ -429,7 +429,7 @@ def _post_plan_form(
         values["/patient_ref"] = parent.patient_ref
     key = form.get("idempotency_key", "")
     key = key if _IDEMPOTENCY.match(key) else str(uuid.uuid4())
-    data, own, rows = forms.request_data(spec, values)
+    data, own, rows = frame_forms.request_data(spec, values)
     plan_request, api_errors = forms.validate(data)
     errors = forms.combined(own, api_errors, rows)
     creating = form.get("action") == "create"
