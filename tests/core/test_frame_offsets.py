@@ -17,24 +17,10 @@ import pytest
 
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.frame_offsets import FrameOffsets, paper_mounting, ring_a1_angle_deg
+from tests.core.test_anatomy import FRAME_WORDS, OPPOSITE
 
-# (side, A1 angle) -> the anatomical direction of +x and of +y (docs/conventions.md).
-FRAME_WORDS = {
-    ("right", 0.0): ("anterior", "lateral"),
-    ("left", 0.0): ("anterior", "medial"),
-    ("right", 90.0): ("lateral", "posterior"),
-    ("left", 90.0): ("lateral", "anterior"),
-    ("right", 180.0): ("posterior", "medial"),
-    ("left", 180.0): ("posterior", "lateral"),
-    ("right", -90.0): ("medial", "anterior"),
-    ("left", -90.0): ("medial", "posterior"),
-}
-OPPOSITE = {
-    "anterior": "posterior",
-    "posterior": "anterior",
-    "medial": "lateral",
-    "lateral": "medial",
-}
+# (side, A1 angle) -> the anatomical direction of +x and of +y: the table of
+# docs/conventions.md, as the deformity's tests write it.
 CASES = sorted(FRAME_WORDS)
 
 
