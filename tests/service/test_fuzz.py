@@ -74,7 +74,8 @@ UNEXPRESSED_REFUSALS = {
     "patient_mismatch": "a revision is for the patient of the stored plan it revises",
     "idempotency_key_reused": "an Idempotency-Key the service stored with another body",
     "int_type": "JSON Schema counts 2.0 as an integer; the strict models take 2 only",
-    "invalid_input": "a strut size the deployment's catalogue lacks; a ring too small to compute",
+    "invalid_input": "a strut size or a ring the deployment's catalogues lack (or its holes); a "
+    "ring too small to compute; frame offsets that put the ring below the osteotomy",
     "too_many_steps": "GSFIXATOR_MAX_STEPS is the deployment's (60 here), not the schema's",
     "date_out_of_range": "a start date whose schedule would run past 9999-12-31",
     "impossible_triangle": "ring sides breaking the triangle inequality: a relation of values",
@@ -92,6 +93,12 @@ UNEXPRESSED_REFUSALS = {
     "mounting_mismatch": "strut readings and radiographs describing different mountings",
     "revision_mismatch": "a revision that does not describe the frame its parent left",
     "graduation_too_coarse": "strut scales too coarse for the schedule's steps",
+    # Not said by the schema yet (each structure at risk's two forms are not a union of their
+    # own, nor its pairs of opposite words); refused at the field meanwhile:
+    "structure_position": "a structure at risk with both position_mm and position, or neither",
+    "opposite_words": "a structure's position with both words of a pair (medial and lateral)",
+    "needs_deformity": "a structure placed in anatomical words without the clinical deformity",
+    "frame_form": "catalogue rings with three holes on one ring and six on the other",
 }
 #: How often each of them refused a positive plan request (printed at the end).
 REFUSED: Counter[str] = Counter()
