@@ -6,6 +6,7 @@ Content-Security-Policy meta tag (and the route's header) forbids loading anythi
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from functools import lru_cache
 
@@ -13,6 +14,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescap
 from markupsafe import Markup
 
 from service.render import plot
+from service.render.parts import Part
 from service.render.view import prescription
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
@@ -69,7 +71,17 @@ def _environment() -> Environment:
     return environment
 
 
-def render_html(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> str:
-    """The printable page of a stored plan (with the check-ups recorded on it)."""
+def render_html(
+    plan: Plan,
+    checkups: Sequence[CheckupOut] = (),
+    *,
+    superseded_by: int | None = None,
+    part: Part = "both",
+) -> str:
+    """The printable page of a stored plan (with the check-ups recorded on it);
+    ``superseded_by``: the revision that replaces it, as the reader found it (the page and
+    every printed page's header then say so); ``part``: the sheet, the report or both
+    (:mod:`service.render.parts`)."""
     template = _environment().get_template("schedule.html.j2")
-    return template.render(p=prescription(plan, checkups), csp=CONTENT_SECURITY_POLICY)
+    p = dataclasses.replace(prescription(plan, checkups), superseded_by=superseded_by)
+    return template.render(p=p, part=part, csp=CONTENT_SECURITY_POLICY)

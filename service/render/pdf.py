@@ -6,12 +6,14 @@ and polylines, never as images. Core fonts hold Windows-1252 only: any other cha
 patient reference may hold any) is printed as ``[U+XXXX]`` rather than lost.
 
 The patient's sheet comes first, the clinician's report starts on a new page; the page header
-draws the running line and, when the plan records overrides, the red box naming them, so that
-every page carries it.
+draws the running line, the red band of a superseded plan ("superseded by revision N - do not
+use") and, when the plan records overrides, the red box naming them, so that every page
+carries them.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from datetime import datetime
 from typing import cast
@@ -20,6 +22,7 @@ from fpdf import FPDF
 from fpdf.enums import XPos, YPos
 
 from service.render import plot
+from service.render.parts import Part
 from service.render.view import Cell, Prescription, Row, prescription
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
@@ -32,18 +35,24 @@ _FONT = "Helvetica"
 _MARGIN = 12.0
 _WIDTH = 186.0  # A4 210 mm less two margins
 _BOTTOM = 14.0
-_COLUMNS = (7.0, 24.0, 8.0, 15.0, 20.5, 20.5, 20.5, 20.5, 20.5, 20.5, 9.0)
-_ROW = 6.0
-_ROW_TAGGED = 8.6
+_COLUMNS = (7.5, 31.0, 9.0, 13.0, 19.6, 19.6, 19.6, 19.6, 19.6, 19.6, 7.9)
+_ROW = 7.0
+_ROW_TAGGED = 9.8
+#: Body text, pt (at least 11: a sheet read at arm's length), and its line height, mm.
+_BODY = 11.0
+_LINE = 5.2
+#: The clinician's report's two-column facts, pt (their names hold on one line).
+_REPORT = 8.5
 _HEAD = 11.0
 _RED = (192, 0, 0)
+_BAND = 10.0  # the superseded band's height with the gap below it, mm
 _RED_FILL = (255, 240, 240)
 _BLUE = (28, 93, 153)
 _BLUE_FILL = (231, 240, 250)
 
 _INK = (26, 26, 26)
 _MUTED = (85, 85, 85)
-_FAINT = (160, 160, 160)
+_FAINT = (89, 89, 89)  # #595959: 7:1 on white, the no-change figures
 _RULE = (187, 187, 187)
 _DARK_RULE = (85, 85, 85)
 _HEAD_FILL = (232, 232, 232)
@@ -80,7 +89,8 @@ class _Document(FPDF):
         super().__init__(orientation="portrait", unit="mm", format="A4")
         self.p = p
         self.core_fonts_encoding = "windows-1252"
-        self.top = 16.0 + (5.0 + 4.0 * len(p.overrides) if p.overrides else 0.0)
+        self.band = _BAND if p.superseded_banner else 0.0
+        self.top = 16.0 + self.band + (5.0 + 4.0 * len(p.overrides) if p.overrides else 0.0)
         self.set_margins(_MARGIN, self.top, _MARGIN)
         self.set_auto_page_break(True, margin=_BOTTOM)
         self.c_margin = 0.9
@@ -97,13 +107,19 @@ class _Document(FPDF):
         self.set_draw_color(*_RULE)
         self.set_line_width(0.2)
         self.line(_MARGIN, 11.5, _MARGIN + _WIDTH, 11.5)
+        if self.band:
+            self.set_fill_color(*_RED)
+            self.rect(_MARGIN, 13.0, _WIDTH, self.band - 1.5, style="F")
+            self.set_xy(_MARGIN, 13.0)
+            self.font(12.0, "B", (255, 255, 255))
+            self.cell(_WIDTH, self.band - 1.5, latin(self.p.superseded_banner.upper()), align="C")
         if self.p.overrides:
             height = 2.0 + 4.0 * (len(self.p.overrides) + 1)
             self.set_fill_color(*_RED_FILL)
             self.set_draw_color(*_RED)
             self.set_line_width(0.7)
-            self.rect(_MARGIN, 13.0, _WIDTH, height, style="DF")
-            self.set_xy(_MARGIN + 2.5, 14.0)
+            self.rect(_MARGIN, 13.0 + self.band, _WIDTH, height, style="DF")
+            self.set_xy(_MARGIN + 2.5, 14.0 + self.band)
             self.font(8.5, "B", _RED)
             lines = ["OVERRIDDEN BY THE SURGEON", *self.p.overrides]
             for line in lines:
@@ -137,8 +153,8 @@ class _Document(FPDF):
         if self.will_page_break(keep + 8.0):
             self.add_page()
         self.ln(2.5)
-        self.font(10.5, "B")
-        self.cell(_WIDTH, 5.5, latin(text), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+        self.font(13.0, "B")
+        self.cell(_WIDTH, 6.5, latin(text), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         self.set_draw_color(153, 153, 153)
         self.set_line_width(0.3)
         self.line(_MARGIN, self.get_y(), _MARGIN + _WIDTH, self.get_y())
@@ -157,25 +173,33 @@ class _Document(FPDF):
         self.rect(x, y, size, size, style="DF")
 
     def pairs(
-        self, x: float, width: float, items: tuple[tuple[str, str], ...], key: float = 34.0
+        self,
+        x: float,
+        width: float,
+        items: tuple[tuple[str, str], ...],
+        key: float = 34.0,
+        size: float = _BODY,
     ) -> float:
-        """Key-value lines in a column starting at the current y; returns the bottom."""
+        """Key-value lines in a column starting at the current y; returns the bottom (the
+        clinician's two-column facts are set smaller, ``size``, so that each name holds on
+        its line)."""
         y = self.get_y()
         for name, value in items:
+            line = _LINE if size >= _BODY else 4.2
             self.set_xy(x, y)
-            self.font(8.5, "", _MUTED)
-            self.cell(key, 4.2, latin(name))
-            self.font(8.5)
+            self.font(size, "", _MUTED)
+            self.cell(key, line, latin(name))
+            self.font(size)
             self.set_xy(x + key, y)
-            self.multi_cell(width - key, 4.2, latin(value), align="L")
+            self.multi_cell(width - key, line, latin(value), align="L")
             y = self.get_y()
         return y
 
     def boxed(self, title: str, items: list[str], empty: str, line: RGB, fill: RGB) -> None:
-        self.font(8.5)
+        self.font(_BODY)
         body = [f"{i + 1}. {t}" for i, t in enumerate(items)] if items else [empty]
         text = "\n".join(latin(t) for t in body)
-        height = 5.0 + self.text_height(_WIDTH - 6.0, 4.2, text)
+        height = 6.0 + self.text_height(_WIDTH - 6.0, _LINE, text)
         if self.will_page_break(height + 2.0):
             self.add_page()
         top = self.get_y() + 1.5
@@ -184,10 +208,10 @@ class _Document(FPDF):
         self.set_line_width(0.5)
         self.rect(_MARGIN, top, _WIDTH, height + 1.5, style="DF")
         self.set_xy(_MARGIN + 3.0, top + 1.2)
-        self.font(8.5, "B")
-        self.cell(_WIDTH - 6.0, 4.2, latin(title), new_x=XPos.LEFT, new_y=YPos.NEXT)
-        self.font(8.5)
-        self.multi_cell(_WIDTH - 6.0, 4.2, text, align="L", new_x=XPos.LMARGIN)
+        self.font(_BODY, "B")
+        self.cell(_WIDTH - 6.0, _LINE, latin(title), new_x=XPos.LEFT, new_y=YPos.NEXT)
+        self.font(_BODY)
+        self.multi_cell(_WIDTH - 6.0, _LINE, text, align="L", new_x=XPos.LMARGIN)
         self.set_y(top + height + 3.0)
 
     # --- sections ----------------------------------------------------------------------------
@@ -202,53 +226,60 @@ class _Document(FPDF):
             self.font(12, "B")
             self.cell(_WIDTH, 6.0, latin(p.limb), new_x=XPos.LMARGIN, new_y=YPos.NEXT)
         top = self.get_y()
-        self.pairs(_MARGIN, 90.0, (("Patient", p.patient_ref),), key=18.0)
+        self.pairs(_MARGIN, 90.0, (("Patient", p.patient_ref),), key=20.0)
         self.set_y(top)
-        self.pairs(_MARGIN + 96.0, 90.0, (("Sheet", f"revision {p.revision}"),), key=18.0)
+        self.pairs(_MARGIN + 96.0, 90.0, (("Sheet", f"revision {p.revision}"),), key=20.0)
 
     def when_and_clinic(self) -> None:
         p = self.p
         self.heading("When")
         top = self.get_y()
-        self.font(8.5)
-        for line in (*p.latency, *p.calendar):
+        self.font(_BODY)
+        visits = (p.checkup_dates,) if p.checkup_dates else ()
+        for line in (*p.latency, *p.calendar, *visits):
             self.set_x(_MARGIN)
-            self.multi_cell(88.0, 4.2, latin(line), align="L", new_x=XPos.LMARGIN)
+            self.multi_cell(88.0, _LINE, latin(line), align="L", new_x=XPos.LMARGIN)
         left = self.get_y()
         if p.clinic_name:
-            lines = [(p.clinic_name, 8.5, ""), (f"Phone {p.clinic_phone}", 12.0, "B")]
+            lines = [(p.clinic_name, _BODY, ""), (f"Phone {p.clinic_phone}", 14.0, "B")]
             if p.clinic_surgeon:
-                lines.append((f"Surgeon: {p.clinic_surgeon}", 8.5, ""))
+                lines.append((f"Surgeon: {p.clinic_surgeon}", _BODY, ""))
         else:
             lines = [
-                ("Ask the clinic to write its name and phone number here:", 8.5, ""),
-                ("Clinic: ______________________________", 8.5, ""),
-                ("Phone: ______________________________", 8.5, ""),
+                ("Ask the clinic to write its name and phone number here:", _BODY, ""),
+                ("Clinic: ________________________", _BODY, ""),
+                ("Phone: ________________________", _BODY, ""),
             ]
-        height = 6.0 + 5.5 * len(lines)
+        heights = []
+        for text, size, style in lines:
+            self.font(size, style)
+            heights.append(self.text_height(84.0, 6.0, latin(text)))
+        height = 8.0 + sum(heights)
         x = _MARGIN + 96.0
         self.set_fill_color(241, 246, 252)
         self.set_draw_color(*_BLUE)
         self.set_line_width(0.5)
         self.rect(x, top, 90.0, height, style="DF")
         self.set_xy(x + 3.0, top + 1.5)
-        self.font(8.5, "B")
-        self.cell(84.0, 4.5, "Your clinic", new_x=XPos.LEFT, new_y=YPos.NEXT)
+        self.font(_BODY, "B")
+        self.cell(84.0, 5.5, "Your clinic", new_x=XPos.LEFT, new_y=YPos.NEXT)
         for text, size, style in lines:
             self.font(size, style)
-            self.cell(84.0, 5.5, latin(text), new_x=XPos.LEFT, new_y=YPos.NEXT)
+            self.multi_cell(84.0, 6.0, latin(text), align="L", new_x=XPos.LEFT)
         self.set_y(max(left, top + height) + 1.0)
         self.boxed("Stop and call the clinic if", list(p.call_if), "", _ORANGE, _ORANGE_FILL)
 
     def sheet_struts(self) -> None:
         p = self.p
         self.heading("Your struts", keep=40.0)
-        widths = (20.0, 30.0, 30.0, 36.0)
+        widths = (24.0, 38.0, 40.0, 50.0)
         self._table_row(
             _MARGIN,
             widths,
             ("Strut", "Clip colour", "Size at the start", "Set at the operation"),
             bold=True,
+            size=_BODY,
+            height=6.5,
         )
         for s in p.struts:
             y = self.get_y()
@@ -261,8 +292,10 @@ class _Document(FPDF):
                     f"size {s.size}",
                     s.reading + ("*" if s.near_end else ""),
                 ),
+                size=_BODY,
+                height=6.5,
             )
-            self.swatch(_MARGIN + widths[0] + 1.2, y + 0.9, s.rgb)
+            self.swatch(_MARGIN + widths[0] + 1.2, y + 1.5, s.rgb, 3.5)
         self.ln(1.0)
         self.boxed(
             "Strut changes",
@@ -276,10 +309,10 @@ class _Document(FPDF):
         if not self.p.any_near_end:
             return
         self.ln(1.5)
-        self.font(8.0)
+        self.font(_BODY)
         self.multi_cell(
             _WIDTH,
-            3.8,
+            _LINE,
             "* Within 5 mm of the end of the strut's size: check the reading carefully; if the "
             "strut will not reach it, stop and call the clinic.",
             align="L",
@@ -297,7 +330,11 @@ class _Document(FPDF):
         )
         top = self.get_y()
         left = self.pairs(
-            _MARGIN, 90.0, (("Patient", p.patient_ref), ("Revision", revision)), key=18.0
+            _MARGIN,
+            90.0,
+            (("Patient", p.patient_ref), ("Revision", revision)),
+            key=18.0,
+            size=_REPORT,
         )
         self.set_y(top)
         right = self.pairs(
@@ -305,6 +342,7 @@ class _Document(FPDF):
             90.0,
             (("Plan", p.plan_id), ("Computed", f"{p.created_at} (gsfixator {p.software_version})")),
             key=18.0,
+            size=_REPORT,
         )
         self.set_y(max(left, right))
 
@@ -312,30 +350,30 @@ class _Document(FPDF):
         p = self.p
         self.heading("Frame, measurements and schedule")
         top = self.get_y()
-        self.font(8.5)
+        self.font(_BODY)
         for line in (*p.frame, f"Mounting case {p.mounting_case}"):
             self.set_x(_MARGIN)
-            self.multi_cell(88.0, 4.2, latin(line), align="L", new_x=XPos.LMARGIN)
+            self.multi_cell(88.0, _LINE, latin(line), align="L", new_x=XPos.LMARGIN)
 
         def symbols(title: str, entries: tuple[tuple[str, str], ...]) -> None:
-            self.font(8.0)
+            self.font(_BODY)
             self.set_x(_MARGIN)
-            self.cell(88.0, 4.0, title, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
-            self.font(7.5, "", _MUTED)
+            self.cell(88.0, _LINE, title, new_x=XPos.LMARGIN, new_y=YPos.NEXT)
+            self.font(_BODY, "", _MUTED)
             text = "   ".join(
                 f"{name}\N{NO-BREAK SPACE}{value.replace(' ', chr(0xA0))}"
                 for name, value in entries
             )
             self.set_x(_MARGIN)
-            self.multi_cell(88.0, 3.8, latin(text), align="L", new_x=XPos.LMARGIN)
+            self.multi_cell(88.0, _LINE, latin(text), align="L", new_x=XPos.LMARGIN)
 
         symbols("As measured:", p.measurements)
         if p.deformity:
-            self.font(8.0)
+            self.font(_BODY)
             self.set_x(_MARGIN)
             self.multi_cell(
                 88.0,
-                4.0,
+                _LINE,
                 latin("Deformity (clinical): " + "; ".join(p.deformity)),
                 align="L",
                 new_x=XPos.LMARGIN,
@@ -345,8 +383,8 @@ class _Document(FPDF):
         left = self.get_y()
         self.set_y(top)
         speeds = tuple(("Speed" if i == 0 else "", s) for i, s in enumerate(p.points))
-        self.pairs(_MARGIN + 96.0, 90.0, p.facts + speeds)
-        right = self.pairs(_MARGIN + 96.0, 90.0, p.path, key=42.0)
+        self.pairs(_MARGIN + 96.0, 90.0, p.facts + speeds, size=_REPORT)
+        right = self.pairs(_MARGIN + 96.0, 90.0, p.path, key=42.0, size=_REPORT)
         self.set_y(max(left, right))
 
     def struts(self) -> None:
@@ -380,18 +418,25 @@ class _Document(FPDF):
         self.set_y(max(left, self.get_y()) + 1.0)
 
     def _table_row(
-        self, x: float, widths: tuple[float, ...], texts: tuple[str, ...], *, bold: bool = False
+        self,
+        x: float,
+        widths: tuple[float, ...],
+        texts: tuple[str, ...],
+        *,
+        bold: bool = False,
+        size: float = 8.0,
+        height: float = 4.8,
     ) -> None:
         y = self.get_y()
         self.set_draw_color(*_RULE)
         self.set_line_width(0.2)
         self.set_fill_color(240, 240, 240)
-        self.font(8.0, "B" if bold else "")
+        self.font(size, "B" if bold else "")
         for width, text in zip(widths, texts, strict=True):
             self.set_xy(x, y)
-            self.cell(width, 4.8, latin(text), border=1, fill=bold)
+            self.cell(width, height, latin(text), border=1, fill=bold)
             x += width
-        self.set_xy(_MARGIN, y + 4.8)
+        self.set_xy(_MARGIN, y + height)
 
     def warnings_and_changes(self) -> None:
         p = self.p
@@ -409,7 +454,7 @@ class _Document(FPDF):
 
     def schedule(self) -> None:
         self.heading("Adjustments", keep=40.0)
-        self.font(7.5, "", (51, 51, 51))
+        self.font(_BODY, "", (51, 51, 51))
         star = (
             " * A reading with an asterisk is close to the end of its strut's range (within 5 "
             "mm): check it carefully."
@@ -418,7 +463,7 @@ class _Document(FPDF):
         )
         self.multi_cell(
             _WIDTH,
-            3.6,
+            _LINE,
             "One row per adjustment. Turn each strut until its scale shows the number in bold "
             "(for example, turn strut 3 to the number in the strut 3 column). The small number "
             "is how much it changed since the row before: + longer, - shorter. Each strut is "
@@ -441,7 +486,7 @@ class _Document(FPDF):
         heads = ["No.", "Date", "Day", "Adjustment\nof the day"]
         for width, text in zip(_COLUMNS[:4], heads, strict=True):
             self.set_xy(x, y)
-            self.font(6.5 if "\n" in text else 7.5, "B")
+            self.font(6.5 if "\n" in text else 9.0, "B")
             self.rect(x, y, width, _HEAD, style="DF")
             lines = text.split("\n")
             self.set_xy(x, y + (_HEAD - 3.4 * len(lines)) / 2)
@@ -455,16 +500,16 @@ class _Document(FPDF):
             self.rect(x, y, width, _HEAD, style="DF")
             self.swatch(x + 2.0, y + 1.5, c.rgb, 2.8)
             self.set_xy(x + 5.0, y + 1.2)
-            self.font(7.5, "B")
-            self.cell(width - 5.5, 3.6, f"Strut {c.strut}", align="C")
-            self.set_xy(x + 5.0, y + 5.2)
-            self.font(7.0)
-            self.cell(width - 5.5, 3.2, latin(c.colour), align="C")
+            self.font(10.0, "B")
+            self.cell(width - 5.5, 4.2, f"Strut {c.strut}", align="C")
+            self.set_xy(x + 5.0, y + 5.6)
+            self.font(9.0)
+            self.cell(width - 5.5, 3.6, latin(c.colour), align="C")
             x += width
         self.set_xy(x, y)
         self.set_fill_color(*_HEAD_FILL)
         self.set_draw_color(153, 153, 153)
-        self.font(7.5, "B")
+        self.font(9.0, "B")
         self.cell(_COLUMNS[-1], _HEAD, "Done", border=1, fill=True, align="C")
         self.set_xy(_MARGIN, y + _HEAD)
 
@@ -474,15 +519,15 @@ class _Document(FPDF):
             self.column_heads()
 
     def instruction_row(self, instruction: str) -> float:
-        self.font(8.0)
+        self.font(_BODY)
         text = latin(instruction)
-        return 5.4 + self.text_height(_WIDTH - 3.0, 3.8, text)
+        return 7.0 + self.text_height(_WIDTH - 3.0, _LINE, text)
 
     def schedule_row(self, row: Row) -> None:
         tagged = any(c.new_size for c in row.cells)
         height = _ROW_TAGGED if tagged else _ROW
         extra = [self.instruction_row(text) for text in row.patient_changes]
-        note = 6.0 if row.checkup else 0.0
+        note = 7.0 if row.checkup else 0.0
         self._break_for(height + sum(extra) + note)
         for text, box in zip(row.patient_changes, extra, strict=True):
             y = self.get_y()
@@ -491,16 +536,16 @@ class _Document(FPDF):
             self.set_line_width(0.4)
             self.rect(_MARGIN, y, _WIDTH, box, style="DF")
             self.set_xy(_MARGIN + 1.5, y + 0.8)
-            self.font(8.0, "B")
+            self.font(_BODY, "B")
             self.cell(
                 _WIDTH - 3.0,
-                3.8,
+                _LINE,
                 f"Strut change before adjustment {row.step}:",
                 new_x=XPos.LEFT,
                 new_y=YPos.NEXT,
             )
-            self.font(8.0)
-            self.multi_cell(_WIDTH - 3.0, 3.8, latin(text), align="L", new_x=XPos.LMARGIN)
+            self.font(_BODY)
+            self.multi_cell(_WIDTH - 3.0, _LINE, latin(text), align="L", new_x=XPos.LMARGIN)
             self.set_y(y + box)
         y = self.get_y()
         fill = _MOUNT_FILL if row.mounting else _SHADE if row.shade else None
@@ -518,7 +563,7 @@ class _Document(FPDF):
             self.set_line_width(0.45)
             self.line(_MARGIN, y, _MARGIN + _WIDTH, y)
         x = _MARGIN
-        self.font(8.5, "I" if row.mounting else "")
+        self.font(_BODY, "I" if row.mounting else "")
         self.set_xy(x, y)
         self.cell(_COLUMNS[0], height, str(row.step), align="C")
         x += _COLUMNS[0]
@@ -526,9 +571,9 @@ class _Document(FPDF):
             self.cell(sum(_COLUMNS[1:4]), height, "Set at the operation")
             x += sum(_COLUMNS[1:4])
         else:
-            self.font(8.0)
+            self.font(_BODY)
             self.cell(_COLUMNS[1], height, latin(row.plain_date))
-            self.font(8.5)
+            self.font(_BODY)
             self.cell(_COLUMNS[2], height, row.day, align="C")
             self.cell(_COLUMNS[3], height, row.adjustment, align="C")
             x += sum(_COLUMNS[1:4])
@@ -547,7 +592,7 @@ class _Document(FPDF):
             self.set_line_width(0.4)
             self.rect(_MARGIN, y, _WIDTH, note, style="DF")
             self.set_xy(_MARGIN + 1.5, y)
-            self.font(8.0, "B", _BLUE)
+            self.font(_BODY, "B", _BLUE)
             when = f" on {row.plain_date}" if row.plain_date else ""
             self.cell(
                 _WIDTH - 3.0,
@@ -579,16 +624,16 @@ class _Document(FPDF):
             self.rect(x + 1.9, y + 0.3, width - 2.2, height - 0.6)
         line = _ROW
         self.set_xy(x + 1.8, y)
-        self.font(9.5, "BI" if mounting else "B")
+        self.font(_BODY, "BI" if mounting else "B")
         reading = cell.reading + ("*" if cell.near_end else "")
-        self.cell(11.0, line, reading)
+        self.cell(11.5, line, reading)
         if not mounting:
-            self.set_xy(x + 11.5, y)
-            self.font(7.0, "", _INK if cell.moves else _FAINT)
-            self.cell(width - 11.5, line, cell.change, align="R")
+            self.set_xy(x + 12.0, y)
+            self.font(8.0, "", _INK if cell.moves else _FAINT)
+            self.cell(width - 12.0, line, cell.change, align="R")
         if cell.new_size:
             self.set_xy(x + 1.8, y + line - 1.2)
-            self.font(6.5, "", (138, 90, 0))
+            self.font(8.0, "", (138, 90, 0))
             self.cell(width - 2.2, 3.2, latin(f"new size {cell.size}"), align="R")
         self.set_text_color(*_INK)
 
@@ -657,9 +702,17 @@ class _Document(FPDF):
         self.set_y(top + height)
 
 
-def render_pdf(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> bytes:
-    """The PDF of a stored plan (with the check-ups recorded on it)."""
-    p = prescription(plan, checkups)
+def render_pdf(
+    plan: Plan,
+    checkups: Sequence[CheckupOut] = (),
+    *,
+    superseded_by: int | None = None,
+    part: Part = "both",
+) -> bytes:
+    """The PDF of a stored plan (with the check-ups recorded on it); ``superseded_by``: the
+    revision that replaces it, as the reader found it (every page then says so); ``part``:
+    the patient's sheet, the clinician's report or both (:mod:`service.render.parts`)."""
+    p = dataclasses.replace(prescription(plan, checkups), superseded_by=superseded_by)
     document = _Document(p)
     document.set_title(latin(f"Prescription {p.patient_ref} - plan {p.plan_id} rev {p.revision}"))
     document.set_subject("Strut adjustment prescription")
@@ -669,12 +722,15 @@ def render_pdf(plan: Plan, checkups: Sequence[CheckupOut] = ()) -> bytes:
         document.set_creation_date(datetime.fromisoformat(p.created_at.replace("Z", "+00:00")))
     except ValueError:
         pass
-    document.add_page()
-    document.sheet_title()
-    document.when_and_clinic()
-    document.sheet_struts()
-    document.schedule()
-    document.footnote()
+    if part != "clinician":
+        document.add_page()
+        document.sheet_title()
+        document.when_and_clinic()
+        document.sheet_struts()
+        document.schedule()
+        document.footnote()
+    if part == "patient":
+        return bytes(document.output())
     document.add_page()
     document.title_block()
     document.frame_and_schedule()

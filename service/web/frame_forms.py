@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any, Final
 
 from service.schemas.frame_offsets import FrameOffsets
@@ -194,10 +194,10 @@ def clinical_frame_values(request: Mapping[str, Any], values: dict[str, str]) ->
     return values
 
 
-def plan_form(*, revision: bool = False) -> PlanForm:
+def plan_form(*, revision: bool = False, strut_sizes: Sequence[str] = ()) -> PlanForm:
     """:func:`service.web.forms.plan_form` with the catalogue rings after the frame, the frame
     offsets after the mounting, and each structure at risk's anatomical position."""
-    base = forms.plan_form(revision=revision)
+    base = forms.plan_form(revision=revision, strut_sizes=strut_sizes)
     rings, offsets = clinical_frame_sections()
     sections: list[Section] = []
     for section in base.sections:

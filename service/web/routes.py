@@ -30,12 +30,13 @@ from service.plans.checkup_repository import CheckupRepository
 from service.plans.checkups import checkup_revision_start
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
-from service.plans.planning import Planner, checked_plan_content
+from service.plans.planning import Planner, checked_plan_content, strut_catalogue
 from service.plans.repository import PlanRepository
 from service.problems import HTTPProblem
 from service.render import html as html_render
 from service.render import pdf as pdf_render
 from service.render import plot
+from service.render.parts import Part
 from service.render.view import prescription
 from service.schemas import Plan, PlanContent, PlanRequest
 from service.schemas.checkup import CheckupOut
@@ -261,16 +262,26 @@ def record_read(
     )
 
 
-def _plan_context(plan: Plan) -> dict[str, Any]:
+def superseded_by(session: Session, plan_id: str) -> int | None:
+    """The revision of the newest plan that revises ``plan_id``, or ``None`` while none does
+    (looked up on every read: plans are never updated)."""
+    newer = PlanRepository(session).newest_revision_of(plan_id)
+    return None if newer is None else newer.revision
+
+
+def _plan_context(plan: Plan, newer: int | None = None) -> dict[str, Any]:
     data = views.scene(plan)
     return {
         "plan": plan,
+        "superseded_by": newer,
+        "warning_groups": summaries.warning_groups(plan),
+        "checkup_days": summaries.checkup_days(plan),
         "p": prescription(plan),
-        "facts": summaries.facts(plan, _today()),
+        "facts": summaries.facts(plan, _today(), superseded_by=newer),
         "uncertainty": summaries.uncertainty(plan),
         "mounting": summaries.mounting(plan),
         "scene": data,
-        "drawings": [views.drawing(data, 0, view) for view in views.VIEWS],
+        "drawings": [views.drawing(data, 0, view) for view in views.plan_views(plan)],
         "figures": (*plot.figures(plan), plot.speed_figure(plan)),
         "strut_colours": views.STRUT_COLOURS,
     }
@@ -279,7 +290,13 @@ def _plan_context(plan: Plan) -> dict[str, Any]:
 @router.get("/plans/new", name="web_new_plan")
 def new_plan(request: Request, caller: PlanFormReader) -> Response:
     """The form of a new plan."""
-    return _form_page(request, caller, frame_forms.plan_form(), forms.new_plan_values(), None)
+    spec = frame_forms.plan_form(strut_sizes=_size_names(request.app.state.settings))
+    return _form_page(request, caller, spec, forms.new_plan_values(), None)
+
+
+def _size_names(settings: Settings) -> tuple[str, ...]:
+    """The strut catalogue's size names, the choices of the form's struts as mounted."""
+    return tuple(size.name for size in strut_catalogue(settings).sizes)
 
 
 @router.post("/plans/new", name="web_create_plan")
@@ -301,7 +318,8 @@ def plan_page(request: Request, caller: PlanReader, plan_id: str, session: Sessi
     plan, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkups = _listed_checkups(request, caller, session, plan_id)
     record_read(request, caller, session, plan_id, text)
-    return render(request, "plan.html.j2", caller, {**_plan_context(plan), "checkups": checkups})
+    context = _plan_context(plan, superseded_by(session, plan_id))
+    return render(request, "plan.html.j2", caller, {**context, "checkups": checkups})
 
 
 def _listed_checkups(
@@ -352,9 +370,8 @@ def revise_form(
     # the parent's readings at its mounting are not the frame the revision starts from
     request_value.pop("frame_state", None)
     values = frame_forms.form_values(request_value)
-    return _form_page(
-        request, caller, frame_forms.plan_form(revision=True), values, parent, checkup=checkup
-    )
+    spec = frame_forms.plan_form(revision=True, strut_sizes=_size_names(request.app.state.settings))
+    return _form_page(request, caller, spec, values, parent, checkup=checkup)
 
 
 @router.post("/plans/{plan_id}/revise", name="web_create_revision")
@@ -421,7 +438,7 @@ def _post_plan_form(
     *,
     checkup: CheckupOut | None = None,
 ) -> Response:
-    spec = frame_forms.plan_form(revision=parent is not None)
+    spec = frame_forms.plan_form(revision=parent is not None, strut_sizes=_size_names(settings))
     # from a check-up, the revision starts at its readings on its day (as the API's)
     start = None if checkup is None else checkup_revision_start(checkup, settings)
     values = {name: value for name, value in form.items() if name != "csrf_token"}
@@ -430,8 +447,12 @@ def _post_plan_form(
     key = form.get("idempotency_key", "")
     key = key if _IDEMPOTENCY.match(key) else str(uuid.uuid4())
     data, own, rows = frame_forms.request_data(spec, values)
+    # what the form needs and was not given, all at once, in the form's own words
+    missing = [
+        m for m in forms.missing_fields(spec, values) if m.pointer not in {o.pointer for o in own}
+    ]
     plan_request, api_errors = forms.validate(data)
-    errors = forms.combined(own, api_errors, rows)
+    errors = forms.combined([*own, *missing], api_errors, rows)
     creating = form.get("action") == "create"
     action = "plan.create" if parent is None else "plan.revise"
     origin = request_origin(request, caller.principal)
@@ -510,7 +531,9 @@ def compare(
         "first": first,
         "second": second,
         "comparison": summaries.compare(first, second, _today()),
-        "overlays": [views.overlay(first_scene, second_scene, view) for view in views.VIEWS],
+        "overlays": [
+            views.overlay(first_scene, second_scene, view) for view in views.plan_views(first)
+        ],
         "strut_colours": views.STRUT_COLOURS,
     }
     return render(request, "compare.html.j2", caller, context)
@@ -533,12 +556,17 @@ def _filename(plan_id: str, suffix: str) -> str:
 
 @router.get("/plans/{plan_id}/prescription.pdf", name="web_prescription_pdf")
 def prescription_pdf(
-    request: Request, caller: PrescriptionReader, plan_id: str, session: SessionDep
+    request: Request,
+    caller: PrescriptionReader,
+    plan_id: str,
+    session: SessionDep,
+    part: Part = "both",
 ) -> Response:
-    """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``)."""
+    """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``):
+    ``part`` the patient's sheet, the clinician's report or both."""
     plan = _prescription_plan(request, caller, session, plan_id)
     return Response(
-        pdf_render.render_pdf(plan),
+        pdf_render.render_pdf(plan, superseded_by=superseded_by(session, plan_id), part=part),
         media_type=pdf_render.MEDIA_TYPE,
         headers={
             "Content-Disposition": f'inline; filename="{_filename(plan.id, "prescription.pdf")}"',
@@ -550,12 +578,16 @@ def prescription_pdf(
 
 @router.get("/plans/{plan_id}/prescription.html", name="web_prescription_html")
 def prescription_html(
-    request: Request, caller: PrescriptionReader, plan_id: str, session: SessionDep
+    request: Request,
+    caller: PrescriptionReader,
+    plan_id: str,
+    session: SessionDep,
+    part: Part = "both",
 ) -> Response:
-    """The printable prescription as an A4 HTML page."""
+    """The printable prescription as an A4 HTML page (``part`` as for the PDF)."""
     plan = _prescription_plan(request, caller, session, plan_id)
     return Response(
-        html_render.render_html(plan),
+        html_render.render_html(plan, superseded_by=superseded_by(session, plan_id), part=part),
         media_type=html_render.MEDIA_TYPE,
         headers={
             "Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY,
