@@ -21,6 +21,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any, Final
 
 from service.schemas.frame_offsets import FrameOffsets
+from service.schemas.measurements import OFFSET_FIELDS
 from service.schemas.plan import ANATOMICAL_PAIRS
 from service.web import forms
 from service.web.forms import Field, FieldError, Group, PlanForm, Section
@@ -31,6 +32,7 @@ __all__ = [
     "clinical_frame_sections",
     "clinical_frame_values",
     "form_values",
+    "missing_fields",
     "plan_form",
     "request_data",
 ]
@@ -221,9 +223,37 @@ def request_data(
     """:func:`service.web.forms.request_data`, its holes and anatomical words as the request
     takes them (:func:`clinical_frame_data`)."""
     data, errors, rows = forms.request_data(form, posted)
+    if "frame_offsets" in data:
+        # the offsets replace them: the zeros a new form is filled with are not given twice
+        prefilled = forms.new_plan_values()
+        for name in OFFSET_FIELDS:
+            pointer = f"/measurements/{name}"
+            if pointer in prefilled and posted.get(pointer, "").strip() == prefilled[pointer]:
+                data.get("measurements", {}).pop(name, None)
     return clinical_frame_data(data), errors, rows
 
 
 def form_values(request: Mapping[str, Any]) -> dict[str, str]:
     """:func:`service.web.forms.form_values` with the texts of :func:`clinical_frame_values`."""
     return clinical_frame_values(request, forms.form_values(request))
+
+
+def missing_fields(form: PlanForm, posted: Mapping[str, str]) -> list[FieldError]:
+    """:func:`service.web.forms.missing_fields`, but for what the parts typed here give
+    instead: the ring triangles or joints when catalogue rings are typed, ``b``, ``b_L``,
+    ``q_x`` and ``q_y`` when frame offsets are."""
+
+    def typed(prefix: str) -> bool:
+        return any(name.startswith(prefix) and text.strip() for name, text in posted.items())
+
+    given_instead: tuple[str, ...] = ()
+    if typed("/frame/proximal_ring/") or typed("/frame/distal_ring/"):
+        given_instead += ("/frame/proximal_ring_sides_mm", "/frame/distal_ring_sides_mm")
+        given_instead += ("/frame/proximal_joints_mm", "/frame/distal_joints_mm")
+    if typed("/frame_offsets/"):
+        given_instead += tuple(f"/measurements/{name}" for name in OFFSET_FIELDS)
+    return [
+        error
+        for error in forms.missing_fields(form, posted)
+        if not error.pointer.startswith(given_instead)
+    ]

@@ -449,7 +449,9 @@ def _post_plan_form(
     data, own, rows = frame_forms.request_data(spec, values)
     # what the form needs and was not given, all at once, in the form's own words
     missing = [
-        m for m in forms.missing_fields(spec, values) if m.pointer not in {o.pointer for o in own}
+        m
+        for m in frame_forms.missing_fields(spec, values)
+        if m.pointer not in {o.pointer for o in own}
     ]
     plan_request, api_errors = forms.validate(data)
     errors = forms.combined([*own, *missing], api_errors, rows)
