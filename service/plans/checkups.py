@@ -31,9 +31,9 @@ from gsfixator_core.mounting import Mounting
 from gsfixator_core.options import RevisionStart
 from gsfixator_core.rotation import FloatArray
 from service.db.engine import write_transaction
-from service.kinematics.inputs import core_frame
+from service.kinematics.inputs import planned_frame
 from service.plans.checkup_repository import CheckupRepository
-from service.plans.planning import plan_measurements, strut_catalogue
+from service.plans.planning import plan_measurements, ring_a1_angle_deg, strut_catalogue
 from service.plans.words import CLINICAL_COMPONENTS, deformity_parts
 from service.schemas import Plan
 from service.schemas.checkup import (
@@ -156,7 +156,7 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
         grad,
         [[catalogue.index_of(name) for name in s.strut_sizes] for s in rows],
     )
-    frame = core_frame(plan.request.frame)
+    frame = planned_frame(plan)
     measurements, _ = plan_measurements(plan.request)
     mounting = mounting_solution(frame, measurements)
     report = checkup_report(
@@ -241,7 +241,8 @@ def _residual(plan: Plan, checkup: CheckupRequest) -> ResidualDeformity | None:
     paper = PaperDeformity(**checkup.measurements.model_dump())
     clinical = None
     if known is not None:
-        c = clinical_deformity(paper, known.side, known.a1_angle)
+        a1 = ring_a1_angle_deg(plan.request)  # the rotary frame offset applied
+        c = clinical_deformity(paper, known.side, known.a1_angle if a1 is None else a1)
         clinical = {name: float(getattr(c, name)) for name in CLINICAL_COMPONENTS}
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
 

@@ -23,28 +23,35 @@ from gsfixator_core import Frame, Measurements
 from gsfixator_core.anatomy import (
     ClinicalDeformity,
     PaperDeformity,
+    anatomical_position_mm,
     clinical_deformity,
     paper_deformity,
     proximal_bone_rotation,
 )
 from gsfixator_core.errors import FixatorError, InvalidInputError, RevisionMismatchError
+from gsfixator_core.frame_offsets import FrameOffsets, PaperMounting, paper_mounting
+from gsfixator_core.frame_offsets import ring_a1_angle_deg as ring_a1_angle
 from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
+from gsfixator_core.rings import RingCatalogue
+from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
 from gsfixator_core.struts import StrutCatalogue, StrutChange
 from service.kinematics.documents import float_list
-from service.kinematics.inputs import core_frame, core_measurements
+from service.kinematics.inputs import coordinate_frame, core_frame, core_measurements
 from service.plans.limits import check_limits
 from service.plans.words import CLINICAL_COMPONENTS, deformity_words
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
-from service.schemas.measurements import DEFORMITY_FIELDS
+from service.schemas.measurements import DEFORMITY_FIELDS, OFFSET_FIELDS
 from service.schemas.plan import (
     CheckupDay,
     MountingConsistencyOut,
     PaperMeasurements,
+    PaperMountingOut,
     PatientOut,
     PercentilesOut,
     PointOfInterestOut,
     ScheduleSummary,
+    StructureAtRisk,
     StrutChangeOut,
     StrutSizeOut,
     UncertaintyOut,
@@ -57,9 +64,14 @@ __all__ = [
     "checked_plan_content",
     "core_options",
     "plan_content",
+    "plan_measurements",
+    "plan_mounting",
     "revision_start",
+    "ring_a1_angle_deg",
+    "ring_catalogue",
     "schedule_content",
     "strut_catalogue",
+    "structure_position_mm",
 ]
 
 
@@ -85,6 +97,27 @@ def _catalogue_from(path: str | None) -> StrutCatalogue:
         ref = resources.files("gsfixator_core") / "data" / "generic_struts.json"
         return StrutCatalogue.from_mapping(json.loads(ref.read_text("utf-8")))
     return StrutCatalogue.from_file(Path(path))
+
+
+@lru_cache(maxsize=8)
+def _rings_from(path: str | None) -> RingCatalogue:
+    if path is None:
+        ref = resources.files("gsfixator_core") / "data" / "generic_rings.json"
+        return RingCatalogue.from_mapping(json.loads(ref.read_text("utf-8")))
+    return RingCatalogue.from_file(Path(path))
+
+
+def ring_catalogue(settings: Settings) -> RingCatalogue:
+    """The ring catalogue the settings point to (cached per file). Production plans with the
+    hospital's own only: the shipped generic one is illustrative."""
+    if settings.ring_catalogue is None and settings.env == "production":
+        raise InvalidInputError(
+            "this service has no ring catalogue (GSFIXATOR_RING_CATALOGUE): the shipped "
+            "generic one is illustrative and production does not plan with it; give the ring "
+            "triangles or the joints instead",
+            field="frame.proximal_ring.ring",
+        )
+    return _rings_from(None if settings.ring_catalogue is None else str(settings.ring_catalogue))
 
 
 def strut_catalogue(settings: Settings) -> StrutCatalogue:
@@ -149,11 +182,7 @@ def core_options(
         adjustments_per_day=c.adjustments_per_day,
         trajectory=c.trajectory,
         structures_at_risk=tuple(
-            PointOfInterest(
-                s.name,
-                (s.position_mm[0], s.position_mm[1], s.position_mm[2]),
-                s.max_rate_mm_per_day,
-            )
+            PointOfInterest(s.name, structure_position_mm(request, s), s.max_rate_mm_per_day)
             for s in c.structures_at_risk
         ),
         start_date=c.start_date,
@@ -171,6 +200,22 @@ def clinic_weekdays(request: PlanRequest, settings: Settings) -> list[Weekday]:
     if clinic is not None and clinic.weekdays is not None:
         return list(clinic.weekdays)
     return list(settings.clinic_weekdays)
+
+
+def structure_position_mm(
+    request: PlanRequest, structure: StructureAtRisk
+) -> tuple[float, float, float]:
+    """Where a structure at risk lies in the distal fragment frame, mm: as given, or its
+    anatomical position there (:func:`gsfixator_core.anatomy.anatomical_position_mm`, read with
+    the deformity's side and A1 turned by the rotary frame offset)."""
+    if structure.position is None:
+        assert structure.position_mm is not None
+        x, y, z = structure.position_mm
+        return (x, y, z)
+    a1, d = ring_a1_angle_deg(request), request.deformity
+    assert a1 is not None and d is not None  # the request's validator saw to it
+    p = anatomical_position_mm(d.side, a1, **structure.position.signed())
+    return (float(p[0]), float(p[1]), float(p[2]))
 
 
 def _instruction(change: StrutChange, day: int, date: dt.date | None, *, by_patient: bool) -> str:
@@ -354,9 +399,9 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
     clinical = None
     d = request.deformity
     if d is not None:
-        implied = clinical_deformity(
-            mc.implied_deformity, d.side, d.a1_angle, mc.proximal_bone_rotation
-        )
+        a1 = ring_a1_angle_deg(request)
+        assert a1 is not None
+        implied = clinical_deformity(mc.implied_deformity, d.side, a1, mc.proximal_bone_rotation)
         clinical = {name: float(getattr(implied, name)) for name in CLINICAL_COMPONENTS}
     return MountingConsistencyOut(
         distance_mm=mc.distance_mm,
@@ -373,7 +418,8 @@ def schedule_content(
     the six deformity measurements ``used``."""
     m = s.mounting
     d = request.deformity
-    return PlanContent(
+    placed = plan_mounting(request)
+    content = PlanContent(
         paper_measurements=_paper(used),
         patient=None if d is None else PatientOut(side=d.side, bone=d.bone),
         overrides=list(s.overrides),
@@ -394,6 +440,15 @@ def schedule_content(
         points_of_interest=_points_of_interest(s),
         steps=_steps(frame, s),
     )
+    if placed is None:  # other plans stay as they were, byte for byte (no null member)
+        return content
+    mounting = PaperMountingOut(
+        b_mm=placed.b_mm,
+        q_x_mm=placed.q_x_mm,
+        q_y_mm=placed.q_y_mm,
+        a1_angle_deg=placed.a1_angle_deg,
+    )
+    return content.model_copy(update={"paper_mounting": mounting})
 
 
 def plan_content(
@@ -406,7 +461,11 @@ def plan_content(
     """The plan the core computes for ``request`` (``parent``: the plan a revision
     continues, from ``start`` when given — a check-up's readings — else from its last step);
     raises ``FixatorError``."""
-    frame = core_frame(request.frame)
+    given = request.frame
+    frame_in = (
+        given if given.proximal_ring is None else coordinate_frame(given, ring_catalogue(settings))
+    )
+    frame = core_frame(frame_in)
     measurements, used = plan_measurements(request)
     options = core_options(request, settings, parent, start=start)
     try:
@@ -418,6 +477,8 @@ def plan_content(
     except FixatorError as exc:
         if request.deformity is not None and exc.field in DEFORMITY_FIELDS:
             exc.field = "deformity"  # the request gave it in clinical terms
+        if request.frame_offsets is not None and exc.field in OFFSET_FIELDS:
+            exc.field = "frame_offsets"  # the request placed the ring by its offsets
         raise
     content = schedule_content(request, frame, schedule, used)
     illustrative = settings.strut_catalogue is None  # the catalogue shipped, not a hospital's
@@ -426,7 +487,9 @@ def plan_content(
     if start is not None:
         checkup = CheckupDay(day=start.last_day, date=start.last_date)
         content = content.model_copy(update={"start_checkup": checkup})
-    return content
+    if frame_in is given:
+        return content
+    return content.model_copy(update={"catalogue_frame": frame_in})
 
 
 def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: RevisionStart) -> None:
@@ -438,15 +501,11 @@ def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: Rev
         for k, v in exc.values.items()
         if k.startswith("agreeing_")
     }
-    d = request.deformity
-    if d is None or len(agreeing) != 6:
+    d, a1 = request.deformity, ring_a1_angle_deg(request)
+    if d is None or a1 is None or len(agreeing) != 6:
         return
-    proximal = None
-    given = request.measurements
-    if request.mounting_case == 3:
-        assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
-        proximal = proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
-    clinical = clinical_deformity(PaperDeformity(**agreeing), d.side, d.a1_angle, proximal)
+    proximal = _proximal_rotation(request)
+    clinical = clinical_deformity(PaperDeformity(**agreeing), d.side, a1, proximal)
     signed = {name: float(getattr(clinical, name)) for name in CLINICAL_COMPONENTS}
     gap = float(exc.values.get("ring_position_difference_mm", 0.0))
     exc.reason = (
@@ -457,10 +516,43 @@ def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: Rev
     exc.values = {**exc.values, **{f"agreeing_{k}": v for k, v in signed.items()}}
 
 
+def plan_mounting(request: PlanRequest) -> PaperMounting | None:
+    """The paper's ``b``, ``q_x``, ``q_y`` and A1's angle that the request's ``frame_offsets``
+    give (:func:`gsfixator_core.frame_offsets.paper_mounting`, along the proximal bone frame in
+    mounting case 3), or ``None`` when the request gives the paper's measurements."""
+    offsets, d = request.frame_offsets, request.deformity
+    if offsets is None or d is None:
+        return None
+    return paper_mounting(
+        FrameOffsets(**offsets.signed()), d.side, d.a1_angle, _proximal_rotation(request)
+    )
+
+
+def ring_a1_angle_deg(request: PlanRequest) -> float | None:
+    """Where A1 points on the patient (from anterior, positive towards lateral, deg), the rotary
+    frame offset applied; ``None`` without a clinical deformity."""
+    d = request.deformity
+    if d is None:
+        return None
+    if request.frame_offsets is None or request.frame_offsets.rotary is None:
+        return d.a1_angle
+    return ring_a1_angle(d.a1_angle, request.frame_offsets.signed()["external_rotation_deg"])
+
+
+def _proximal_rotation(request: PlanRequest) -> FloatArray | None:
+    """The proximal bone frame of mounting case 3 (``None`` in cases 1 and 2)."""
+    if request.mounting_case != 3:
+        return None
+    given = request.measurements
+    assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
+    return proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
+
+
 def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformity]:
     """The core's measurements of ``request`` and the six deformity measurements among them:
     as given, or from the clinical ``deformity`` (:func:`gsfixator_core.anatomy.paper_deformity`;
-    relative to the proximal bone frame in mounting case 3)."""
+    relative to the proximal bone frame in mounting case 3), the proximal ring placed by the
+    measurements or by the ``frame_offsets`` (:func:`plan_mounting`)."""
     given = request.measurements
     d = request.deformity
     if d is None:
@@ -473,18 +565,19 @@ def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformit
             e_y_mm=m.e_y_mm,  # type: ignore[arg-type]
             e_z_mm=m.e_z_mm,  # type: ignore[arg-type]
         )
-    proximal = None
-    if request.mounting_case == 3:
-        assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
-        proximal = proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
+    proximal = _proximal_rotation(request)
+    mounting = plan_mounting(request)
+    a1 = d.a1_angle if mounting is None else mounting.a1_angle_deg
     try:
         paper = paper_deformity(
-            ClinicalDeformity(side=d.side, a1_angle_deg=d.a1_angle, **d.signed()), proximal
+            ClinicalDeformity(side=d.side, a1_angle_deg=a1, **d.signed()), proximal
         )
     except FixatorError as exc:
         exc.field = "deformity"
         raise
     values = {**given.model_dump(), **dataclasses.asdict(paper)}
+    if mounting is not None:
+        values.update(b_mm=mounting.b_mm, q_x_mm=mounting.q_x_mm, q_y_mm=mounting.q_y_mm)
     return Measurements(mounting_case=request.mounting_case, **values), paper
 
 

@@ -4,11 +4,19 @@ from __future__ import annotations
 
 import datetime as dt
 from datetime import datetime
-from typing import Annotated, Literal
+from typing import Annotated, Final, Literal, Self
 
-from pydantic import BeforeValidator, Field, StringConstraints, ValidationInfo, field_validator
+from pydantic import (
+    BeforeValidator,
+    Field,
+    StringConstraints,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
 
 from service.schemas.base import (
+    MAX_LENGTH_MM,
     MAX_PATIENT_REF_LENGTH,
     PATIENT_REF_PATTERN,
     FiniteFloat,
@@ -20,16 +28,19 @@ from service.schemas.base import (
     Vec3,
     integral_as_int,
     integral_literal,
+    raise_field_errors,
 )
 from service.schemas.clinic import Clinic
 from service.schemas.deformity import Deformity
 from service.schemas.frame import Frame
+from service.schemas.frame_offsets import FrameOffsets
 from service.schemas.measurements import Measurements, MountingCase, check_case_fields
 from service.settings import STEPS_HARD_LIMIT, Weekday
 
 __all__ = [
     "MAX_RATE_MM_PER_DAY",
     "MAX_STRUCTURES",
+    "AnatomicalPosition",
     "Correction",
     "PatientRef",
     "Plan",
@@ -67,18 +78,76 @@ _CASE_DOC = (
 _MEASUREMENTS_DOC = "Radiographic and clinical measurements; which ones depends on mounting_case."
 
 
+_Offset = Annotated[float, Field(ge=0, le=MAX_LENGTH_MM, allow_inf_nan=False)] | None
+
+#: The pairs of words of an anatomical position, the first of each positive.
+ANATOMICAL_PAIRS: Final = (
+    ("lateral_mm", "medial_mm"),
+    ("anterior_mm", "posterior_mm"),
+    ("distal_mm", "proximal_mm"),
+)
+
+
+class AnatomicalPosition(InputModel):
+    """Where a structure lies on the distal fragment, in the patient's words: across from the
+    bone axis and along it from the osteotomy (each pair one word or none: zero), mm. Read
+    with the deformity's side and A1 direction (and the rotary frame offset)."""
+
+    medial_mm: _Offset = Field(None, description="Medial of the bone axis, mm.")
+    lateral_mm: _Offset = Field(None, description="Lateral of the bone axis, mm.")
+    anterior_mm: _Offset = Field(None, description="Anterior of the bone axis, mm.")
+    posterior_mm: _Offset = Field(None, description="Posterior of the bone axis, mm.")
+    proximal_mm: _Offset = Field(None, description="Proximal of the osteotomy, mm.")
+    distal_mm: _Offset = Field(None, description="Distal of (below) the osteotomy, mm.")
+
+    @model_validator(mode="after")
+    def _one_word_a_pair(self) -> Self:
+        raise_field_errors(
+            "AnatomicalPosition",
+            [
+                (
+                    (other,),
+                    "opposite_words",
+                    f"give {first} or {other}, not both: they point opposite ways",
+                    {},
+                )
+                for first, other in ANATOMICAL_PAIRS
+                if getattr(self, first) is not None and getattr(self, other) is not None
+            ],
+        )
+        return self
+
+    def signed(self) -> dict[str, float]:
+        """``lateral_mm``, ``anterior_mm``, ``distal_mm``, each negative the other way."""
+        out = {}
+        for first, other in ANATOMICAL_PAIRS:
+            plus, minus = getattr(self, first), getattr(self, other)
+            out[first] = float(plus) if plus is not None else -float(minus or 0.0)
+        return out
+
+
 class StructureAtRisk(InputModel):
     """A point whose speed the schedule limits (a nerve, a vessel, a skin bridge)."""
 
     name: Annotated[str, StringConstraints(min_length=1, max_length=64)] = Field(
         ..., description="How the prescription names it, e.g. 'common peroneal nerve'."
     )
-    position_mm: InputVec3 = Field(
-        ...,
+    position_mm: InputVec3 | None = Field(
+        None,
         description=(
             "The point in the distal fragment frame: origin at the distal fragment end G1' "
             "(the fracture or osteotomy), axes u'v'w' of the distal bone frame, w' along the "
-            "fragment axis towards the distal ring (docs/conventions.md), mm."
+            "fragment axis towards the distal ring (docs/conventions.md), mm. Give this or "
+            "position."
+        ),
+    )
+    position: AnatomicalPosition | None = Field(
+        None,
+        description=(
+            "The point in the patient's words (e.g. lateral_mm 20, posterior_mm 15, distal_mm "
+            "30: 20 mm lateral and 15 mm posterior of the bone axis, 30 mm below the "
+            "osteotomy), with a clinical deformity; the plan gives it in the distal fragment "
+            "frame. Give this or position_mm."
         ),
     )
     max_rate_mm_per_day: float | None = Field(
@@ -88,6 +157,23 @@ class StructureAtRisk(InputModel):
         allow_inf_nan=False,
         description="Its own speed limit, mm/day; default the correction's max_rate_mm_per_day.",
     )
+
+    @model_validator(mode="after")
+    def _one_position(self) -> Self:
+        if (self.position_mm is None) == (self.position is None):
+            raise_field_errors(
+                "StructureAtRisk",
+                [
+                    (
+                        ("position_mm",),
+                        "structure_position",
+                        "give the structure's position_mm (distal fragment frame) or its "
+                        "position in anatomical words, exactly one",
+                        {},
+                    )
+                ],
+            )
+        return self
 
 
 #: The checks a surgeon may override by name.
@@ -249,6 +335,17 @@ class PlanRequest(InputModel):
             "both forms is refused."
         ),
     )
+    frame_offsets: FrameOffsets | None = Field(
+        None,
+        description=(
+            "Where the proximal ring sits on the proximal fragment as the four frame offsets "
+            "(the ring centre relative to the proximal fragment's end at the osteotomy on the "
+            "AP view, on the lateral view, along the bone, and the ring's rotary offset from "
+            "deformity.a1_direction), in place of b_mm, q_x_mm and q_y_mm (b_L_mm in case 3) "
+            "in measurements; needs the deformity in clinical terms, whose side and A1 "
+            "direction give the directions (docs/conventions.md); giving both forms is refused."
+        ),
+    )
     measurements: Measurements = Field(..., description=_MEASUREMENTS_DOC)
     correction: Correction = Field(..., description="How the correction is delivered.")
     clinic: Clinic | None = Field(
@@ -276,6 +373,40 @@ class PlanRequest(InputModel):
     @classmethod
     def _case_fields(cls, value: Measurements, info: ValidationInfo) -> Measurements:
         return check_case_fields(value, info)
+
+    @model_validator(mode="after")
+    def _offsets_need_the_anatomy(self) -> Self:
+        if self.deformity is None:
+            raise_field_errors(
+                "PlanRequest",
+                [
+                    (
+                        ("correction", "structures_at_risk", k, "position"),
+                        "needs_deformity",
+                        "a position in anatomical words needs the deformity in clinical terms "
+                        "(its side and a1_direction say where medial and anterior lie); give "
+                        "position_mm in the distal fragment frame instead",
+                        {},
+                    )
+                    for k, s in enumerate(self.correction.structures_at_risk)
+                    if s.position is not None
+                ],
+            )
+        if self.frame_offsets is not None and self.deformity is None:
+            raise_field_errors(
+                "PlanRequest",
+                [
+                    (
+                        ("frame_offsets",),
+                        "needs_deformity",
+                        "the frame offsets are in the patient's words: give the deformity in "
+                        "clinical terms (its side and a1_direction say where medial and "
+                        "anterior lie), or give b_mm, q_x_mm and q_y_mm in measurements instead",
+                        {},
+                    )
+                ],
+            )
+        return self
 
 
 class PlanWarning(OutputModel):
@@ -535,6 +666,25 @@ class PaperMeasurements(OutputModel):
     e_z_mm: FiniteFloat | None = Field(..., description="e_z, mm.")
 
 
+class PaperMountingOut(OutputModel):
+    """Where the frame offsets put the proximal ring, in the paper's symbols (Gxyz)."""
+
+    b_mm: FiniteFloat = Field(
+        ..., description="b, proximal fragment length from the ring plane to K (eq 12), mm."
+    )
+    q_x_mm: FiniteFloat = Field(
+        ..., description="q_x, proximal fragment centre G' from the ring centre G along x, mm."
+    )
+    q_y_mm: FiniteFloat = Field(..., description="q_y, the same along y, mm.")
+    a1_angle_deg: FiniteFloat = Field(
+        ...,
+        description=(
+            "Where A1 points with the rotary offset applied: from anterior, positive towards "
+            "lateral, deg (the deformity and the structures at risk are read with it)."
+        ),
+    )
+
+
 class PercentilesOut(OutputModel):
     """Median and 95th percentile."""
 
@@ -647,6 +797,21 @@ class PlanContent(OutputModel):
         description=(
             "The six deformity measurements the plan used, in the paper's symbols: as given, "
             "or as the clinical deformity became."
+        ),
+    )
+    catalogue_frame: Frame | None = Field(
+        None,
+        description=(
+            "The frame the request's catalogue rings and holes became, as it was planned: the "
+            "ring triangles' sides (3-3) or the joints (6-6), mm; absent when the request gave "
+            "those itself."
+        ),
+    )
+    paper_mounting: PaperMountingOut | None = Field(
+        None,
+        description=(
+            "The b, q_x and q_y (and A1's angle) the request's frame_offsets became; absent "
+            "when the request gave b_mm, q_x_mm and q_y_mm."
         ),
     )
     patient: PatientOut | None = Field(

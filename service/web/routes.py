@@ -50,7 +50,7 @@ from service.trust.auth import request_origin
 from service.trust.canonical import sha256_hex
 from service.trust.limits import WindowCounter
 from service.trust.refusals import client_address, record_refusal
-from service.web import forms, sessions, summaries, views
+from service.web import forms, frame_forms, sessions, summaries, views
 from service.web.access import Caller, FormDep, PageRefusal, page, visitor
 from service.web.pages import PREFIX, clear_session_cookie, render, set_session_cookie
 from service.web.roles import (
@@ -313,7 +313,7 @@ def _plan_context(plan: Plan, newer: int | None = None) -> dict[str, Any]:
 @router.get("/plans/new", name="web_new_plan")
 def new_plan(request: Request, caller: PlanFormReader) -> Response:
     """The form of a new plan."""
-    spec = forms.plan_form(strut_sizes=_size_names(request.app.state.settings))
+    spec = frame_forms.plan_form(strut_sizes=_size_names(request.app.state.settings))
     return _form_page(request, caller, spec, forms.new_plan_values(), None)
 
 
@@ -401,8 +401,8 @@ def revise_form(
     else:
         # the deformity left at the check-up: the one its readings hold
         request_value = revision_request(parent, checkup)
-    values = forms.form_values(request_value)
-    spec = forms.plan_form(revision=True, strut_sizes=_size_names(request.app.state.settings))
+    values = frame_forms.form_values(request_value)
+    spec = frame_forms.plan_form(revision=True, strut_sizes=_size_names(request.app.state.settings))
     return _form_page(request, caller, spec, values, parent, checkup=checkup)
 
 
@@ -470,7 +470,7 @@ def _post_plan_form(
     *,
     checkup: CheckupOut | None = None,
 ) -> Response:
-    spec = forms.plan_form(revision=parent is not None, strut_sizes=_size_names(settings))
+    spec = frame_forms.plan_form(revision=parent is not None, strut_sizes=_size_names(settings))
     # from a check-up, the revision starts at its readings on its day (as the API's)
     start = None if checkup is None else checkup_revision_start(checkup, settings)
     values = {name: value for name, value in form.items() if name != "csrf_token"}
@@ -478,10 +478,12 @@ def _post_plan_form(
         values["/patient_ref"] = parent.patient_ref
     key = form.get("idempotency_key", "")
     key = key if _IDEMPOTENCY.match(key) else str(uuid.uuid4())
-    data, own, rows = forms.request_data(spec, values)
+    data, own, rows = frame_forms.request_data(spec, values)
     # what the form needs and was not given, all at once, in the form's own words
     missing = [
-        m for m in forms.missing_fields(spec, values) if m.pointer not in {o.pointer for o in own}
+        m
+        for m in frame_forms.missing_fields(spec, values)
+        if m.pointer not in {o.pointer for o in own}
     ]
     plan_request, api_errors = forms.validate(data)
     errors = forms.combined([*own, *missing], api_errors, rows)

@@ -32,7 +32,7 @@ import numpy as np
 
 from gsfixator_core import rot_matrix
 from gsfixator_core.rotation import FloatArray
-from service.kinematics.inputs import core_frame
+from service.kinematics.inputs import planned_frame
 from service.render.directions import LimbDirections, limb_directions
 from service.render.view import rows
 from service.schemas import Plan
@@ -191,7 +191,7 @@ def scene(plan: Plan) -> dict[str, Any]:
     axes scaled to its radius), ``readings`` (struts 1-6 as the schedule prints them) and
     ``changes`` (the struts swapped before this adjustment).
     """
-    frame = core_frame(plan.request.frame)
+    frame = planned_frame(plan)
     proximal = np.asarray(frame.proximal_joints_mm, dtype=np.float64)
     distal_radius = float(np.max(np.linalg.norm(frame.distal_joints_mm[:, :2], axis=-1)))
     proximal_radius = float(np.max(np.linalg.norm(proximal[:, :2], axis=-1)))
