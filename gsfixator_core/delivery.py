@@ -49,11 +49,15 @@ class PointsOfInterest:
         Positions in the distal fragment frame, mm.
     limits_mm_per_day : ndarray, shape (P,)
         Each point's rate limit, mm/day.
+    own_limit : ndarray of bool, shape (P,)
+        The point is a structure at risk with a limit of its own (the pace rule bounds it
+        more tightly).
     """
 
     names: tuple[str, ...]
     local_mm: FloatArray
     limits_mm_per_day: FloatArray
+    own_limit: np.ndarray
 
 
 def points_of_interest(options: CorrectionOptions, bone_diameter_mm: float) -> PointsOfInterest:
@@ -81,7 +85,10 @@ def points_of_interest(options: CorrectionOptions, bone_diameter_mm: float) -> P
             for p in options.structures_at_risk
         ]
     )
-    return PointsOfInterest(names, local, limits)
+    own = np.array(
+        [False] * 9 + [p.max_rate_mm_per_day is not None for p in options.structures_at_risk]
+    )
+    return PointsOfInterest(names, local, limits, own)
 
 
 def point_paths_mm(

@@ -20,7 +20,7 @@ its joints (eqs 59-65).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -51,6 +51,7 @@ __all__ = [
     "equal_strut_steps_mm",
     "follow_lengths",
     "motion_along",
+    "motion_steps",
     "pose_distance_mm",
     "ring_pose_from_distal_joints",
 ]
@@ -441,4 +442,12 @@ def motion_along(
         fracture_opening_mm=mounting.fracture_opening_mm(p, r),
         condition_number=condition_numbers_of(poses.dimensionless_jacobian),
         jacobian_determinant=poses.jacobian_determinant,
+    )
+
+
+def motion_steps(motion: Motion, index: np.ndarray) -> Motion:
+    """The steps ``index`` (increasing, step 0 and n among them) of a motion, in order: the
+    schedule once the adjustments that change no reading are left out."""
+    return Motion(
+        **{f.name: getattr(motion, f.name)[index] for f in fields(Motion)},
     )

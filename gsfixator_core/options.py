@@ -9,6 +9,7 @@ the fragment axis towards the distal ring (Section 2.2).
 from __future__ import annotations
 
 import datetime as dt
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -22,6 +23,7 @@ from gsfixator_core.uncertainty import DEFAULT_TRIALS, MAX_TRIALS, MEASUREMENT_S
 __all__ = [
     "OVERRIDES",
     "CorrectionOptions",
+    "PaceRule",
     "FrameState",
     "PointOfInterest",
     "RevisionStart",
@@ -51,6 +53,50 @@ class PointOfInterest:
     name: str
     position_mm: tuple[float, float, float]
     max_rate_mm_per_day: float | None = None
+
+
+@dataclass(frozen=True)
+class PaceRule:
+    """How closely the printed readings must keep the asked rate (docs/pace.md).
+
+    The number of days comes from the exact (unrounded) path; the readings printed are the
+    nearest graduation to each strut's planned length, which moves the bone by whole
+    graduations, so a day's travel on them scatters about the planned one. What the
+    regenerate feels is the mean rate over a few days, so the rule bounds a single day, a run
+    of ``window_days`` days and the whole correction, each as a multiple of the point's limit.
+
+    Attributes
+    ----------
+    day_factor : float
+        No single day of a point above this times its limit.
+    window_factor : float
+        No ``window_days`` consecutive days of a point above this times its limit on average.
+    structure_day_factor, structure_window_factor : float
+        The same for a structure at risk with its own limit (a nerve tolerates less).
+    window_days : int
+        Length of the run of days whose mean is bounded, days.
+    added_days_fraction : float
+        The printed readings may add days one at a time up to ``1 + floor(this * exact
+        days)``; beyond that the plan is refused (or, with the ``rate_limit`` override,
+        planned in the exact days). Most plans need none or one; a correction dominated by
+        axial rotation on coarse scales, whose whole graduations twist the ring unevenly,
+        can need a quarter more.
+    consolidation_factor : float
+        A lengthening whose mean rate at the regenerate is below this times its limit is
+        warned ``premature_consolidation_risk``.
+    """
+
+    day_factor: float = 1.5
+    window_factor: float = 1.1
+    structure_day_factor: float = 1.25
+    structure_window_factor: float = 1.0
+    window_days: int = 3
+    added_days_fraction: float = 0.35
+    consolidation_factor: float = 0.75
+
+    def most_added_days(self, exact_days: int) -> int:
+        """The most days the printed readings may add to ``exact_days``."""
+        return 1 + math.floor(self.added_days_fraction * exact_days + 1e-9)
 
 
 @dataclass(frozen=True)
@@ -105,8 +151,12 @@ class CorrectionOptions:
     ----------
     steps : int or None
         The paper's n, adjustments; ``None`` chooses the fewest days within the rate limits.
-        With ``steps`` given, a schedule that moves any point faster than its limit is
-        refused, unless ``overrides`` holds ``"rate_limit"``.
+        With ``steps`` given, a schedule whose printed readings break the pace rule
+        (``pace``) is refused, unless ``overrides`` holds ``"rate_limit"``.
+    days : int or None
+        The correction over this many days (``days * adjustments_per_day`` adjustments);
+        not with ``steps``. Too few days for the pace rule is refused with the fewest that
+        hold it, unless ``overrides`` holds ``"rate_limit"``.
     overrides : frozenset of str
         The checks the surgeon overrides by name (:data:`OVERRIDES`): ``"rate_limit"`` (an
         acute or fast correction), ``"bone_contact"`` (bone ends running into each other on
@@ -140,6 +190,8 @@ class CorrectionOptions:
         Standard deviation of a measurement's error by its name in :class:`Measurements`
         (``"delta_Ax_deg": 5.0``), mm or deg as the name says, 0 or more; the others keep
         ``uncertainty.MEASUREMENT_SD``.
+    pace : PaceRule
+        How closely the printed readings keep the rate limits.
     """
 
     steps: int | None = None
@@ -156,6 +208,8 @@ class CorrectionOptions:
     frame_state: FrameState | None = None
     uncertainty_trials: int = DEFAULT_TRIALS
     uncertainty_sd: Mapping[str, float] = field(default_factory=dict)
+    days: int | None = None
+    pace: PaceRule = PaceRule()
 
 
 def initial_strut_sizes(options: CorrectionOptions) -> tuple[str, ...] | None:
@@ -205,6 +259,20 @@ def validate_options(options: CorrectionOptions) -> None:
         )
     if options.steps is not None and not (1 <= options.steps <= options.max_steps):
         raise InvalidInputError(f"steps must be between 1 and {options.max_steps}", field="steps")
+    if options.days is not None:
+        if options.steps is not None:
+            raise InvalidInputError(
+                "give either the number of adjustments (steps) or the number of days, not both",
+                field="days",
+            )
+        most = options.max_steps // options.adjustments_per_day
+        if not _whole_number(options.days) or not 1 <= options.days <= most:
+            raise InvalidInputError(
+                f"days must be a whole number from 1 to {most} ({options.max_steps} "
+                f"adjustments at {options.adjustments_per_day} a day)",
+                field="days",
+            )
+    _validate_pace(options.pace)
     trials = options.uncertainty_trials
     if not _whole_number(trials) or not 0 <= trials <= MAX_TRIALS:
         raise InvalidInputError(
@@ -276,3 +344,34 @@ def _validate_frame_state(state: FrameState, options: CorrectionOptions) -> None
                 field=where,
                 values={"reading_mm": float(reading), "length_mm": float(length)},
             )
+
+
+def _validate_pace(rule: PaceRule) -> None:
+    """Refuse a pace rule that could not be met or would not bound anything."""
+    for name in (
+        "day_factor",
+        "window_factor",
+        "structure_day_factor",
+        "structure_window_factor",
+        "added_days_fraction",
+        "consolidation_factor",
+    ):
+        value = getattr(rule, name)
+        if not (np.isfinite(value) and value >= (0 if name == "added_days_fraction" else 1e-9)):
+            raise InvalidInputError(
+                f"the pace rule's {name} must be finite and positive", field=f"pace.{name}"
+            )
+    for low, high in (
+        ("window_factor", "day_factor"),
+        ("structure_window_factor", "structure_day_factor"),
+    ):
+        if getattr(rule, low) < 1.0 or getattr(rule, high) < getattr(rule, low):
+            raise InvalidInputError(
+                f"the pace rule's {low} must be at least 1 and at most its {high}",
+                field=f"pace.{low}",
+            )
+    if not _whole_number(rule.window_days) or not 1 <= rule.window_days <= 14:
+        raise InvalidInputError(
+            "the pace rule's window_days must be a whole number from 1 to 14",
+            field="pace.window_days",
+        )

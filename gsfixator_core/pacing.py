@@ -1,15 +1,21 @@
-"""How many adjustments, and how many a day: the fewest days in which no point of interest
-moves faster than its limit, judged on the poses the set readings produce.
+"""How many adjustments, and how many a day: the pace the surgeon prescribes (docs/pace.md).
 
-A point's speed on a day is the distance it travels over that day's adjustments in the
-delivered poses (:mod:`gsfixator_core.delivery`). The search starts from the bound no motion
-can beat (each point's straight-line distance at its limit) and adds days until every day
-fits, then takes away days while it still fits (speeds are not exactly proportional to
-1/days, and rounding makes them uneven).
+The number of days comes from the **exact** path (the planned, unrounded strut lengths): the
+fewest whole days in which no point of interest travels more than its limit on any day. The
+search starts from the bound no motion can beat (each point's straight-line distance at its
+limit), goes up by the worst speed ratio until every day fits, then down while it still fits
+(speeds are not exactly proportional to 1/days).
 
-A schedule must also be one the patient can follow: every adjustment changes at least one
-reading (or exchanges a strut). Where the scales' graduation cannot realise ``k`` adjustments
-a day, the plan is refused with the largest ``k`` that works.
+The readings printed are the nearest graduation to each strut's planned length, so the bone
+moves by whole graduations and a day's travel on them scatters about the planned one. They
+are judged by the pace rule (:class:`gsfixator_core.options.PaceRule`) on the poses they
+produce (direct kinematics): no single day far above the limit, no run of days above it on
+average, the whole correction's mean within it. Where the printed readings break the rule a
+day is added at a time, up to a bound; beyond it the plan is refused (or planned in the
+exact days with the ``rate_limit`` override).
+
+An adjustment whose readings change nothing (no reading changes, no strut is exchanged) is
+left out of the sheet: the patient cannot make it. The day keeps its other adjustments.
 """
 
 from __future__ import annotations
@@ -22,36 +28,117 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from gsfixator_core.delivery import Delivery, PointsOfInterest, delivered
-from gsfixator_core.errors import GraduationError, PlanRefusedError, RateLimitError
+from gsfixator_core.errors import PlanRefusedError, RateLimitError
 from gsfixator_core.frame import Frame
 from gsfixator_core.motion import (
     Motion,
     equal_strut_steps_mm,
     follow_lengths,
     motion_along,
+    motion_steps,
     pose_distance_mm,
 )
 from gsfixator_core.mounting import Mounting
-from gsfixator_core.options import CorrectionOptions, initial_strut_sizes
+from gsfixator_core.options import CorrectionOptions, PaceRule, initial_strut_sizes
+from gsfixator_core.path_checks import day_end_positions_mm
 from gsfixator_core.readings import Start
 from gsfixator_core.trajectory import straight_line_poses
 
 __all__ = [
     "TRAJECTORY_CHECK_MM",
+    "Breach",
     "Calendar",
     "Candidate",
+    "Pace",
     "candidate",
     "fewest_days",
     "fits",
+    "pace_breach",
+    "pace_of",
     "rate_refusal",
-    "realisable",
 ]
 
 #: The straight-line poses must be what the struts produce, to this, mm.
 TRAJECTORY_CHECK_MM = 1e-6
+#: Relative slack of every comparison with a limit (floating-point rounding only).
+LIMIT_SLACK = 1e-9
+#: How many times the adjustments that change nothing are taken out (each pass can only
+#: make the next one's strut sizes differ; one pass is the rule).
+DROP_PASSES = 3
 
 #: ``calendar(steps, adjustments_per_day) -> (day, slot, dates)`` of steps 0..n.
 Calendar = Callable[[int, int], tuple[np.ndarray, np.ndarray, tuple[dt.date | None, ...]]]
+
+
+@dataclass(frozen=True, eq=False)
+class Pace:
+    """How fast each point of interest moves, day by day, in a schedule's delivered poses.
+
+    Attributes
+    ----------
+    first_day : int
+        The calendar day of the first adjustment day.
+    day_speed_mm_per_day : ndarray, shape (D, P)
+        Each point's travel on each of the D calendar days of the correction (0 on a day
+        whose adjustments all changed nothing), mm/day.
+    worst_day_mm_per_day : ndarray, shape (P,)
+        Each point's largest travel on one day, mm/day.
+    worst_day : ndarray of int, shape (P,)
+        The calendar day of it.
+    worst_window_mean_mm_per_day : ndarray, shape (P,)
+        Each point's largest mean over ``window_days`` consecutive days (over all D days
+        when there are fewer), mm/day.
+    worst_window_first_day : ndarray of int, shape (P,)
+        The calendar day that run starts on.
+    window_days : int
+        The length of that run, days.
+    mean_mm_per_day : ndarray, shape (P,)
+        Each point's travel over the D days (run by run of ``window_days``) divided by D,
+        mm/day.
+    """
+
+    first_day: int
+    day_speed_mm_per_day: np.ndarray
+    worst_day_mm_per_day: np.ndarray
+    worst_day: np.ndarray
+    worst_window_mean_mm_per_day: np.ndarray
+    worst_window_first_day: np.ndarray
+    window_days: int
+    mean_mm_per_day: np.ndarray
+
+
+def pace_of(
+    paths_mm: np.ndarray, day: np.ndarray, first_day: int, days: int, window_days: int
+) -> Pace:
+    """The pace of points moving along ``paths_mm`` (steps 0..n, shape (n + 1, P, 3)) on the
+    calendar ``day`` (step 0's ignored) of ``days`` days from ``first_day``.
+
+    A day's speed is where it leaves a point against where the day before left it; a run's
+    mean is the point's displacement over the run divided by its days; the whole
+    correction's mean adds up the displacements of consecutive runs (a point that turns on
+    an arc travels its length, while the back-and-forth of whole graduations within a run
+    does not count twice).
+    """
+    count = max(days, 1)
+    ends = day_end_positions_mm(paths_mm, day, first_day, count)  # (count + 1, P, 3)
+    speed = np.linalg.norm(np.diff(ends, axis=0), axis=-1)  # (count, P)
+    width = min(window_days, count)
+    window = np.linalg.norm(ends[width:] - ends[:-width], axis=-1) / width
+    blocks = np.append(np.arange(0, count, width), count)
+    mean = np.linalg.norm(np.diff(ends[blocks], axis=0), axis=-1).sum(axis=0) / count
+    worst = np.argmax(speed, axis=0)
+    worst_window = np.argmax(window, axis=0)
+    columns = np.arange(speed.shape[1])
+    return Pace(
+        first_day=first_day,
+        day_speed_mm_per_day=speed,
+        worst_day_mm_per_day=speed[worst, columns],
+        worst_day=first_day + worst,
+        worst_window_mean_mm_per_day=window[worst_window, columns],
+        worst_window_first_day=first_day + worst_window,
+        window_days=width,
+        mean_mm_per_day=mean,
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,12 +148,23 @@ class Candidate:
     Attributes
     ----------
     motion : Motion
-        The planned steps 0..n.
+        The planned steps 0..n (the adjustments that change no reading left out).
     adjustments_per_day : int
+        As asked.
     day, slot : ndarray of int, shape (n + 1,)
+        The calendar of the steps kept (slots numbered 1.. within each day).
     dates : tuple of date or None
     delivery : Delivery
         The readings, the poses they produce and the points' speeds on each day.
+    pace : Pace
+        The points' travel on each calendar day, in the delivered poses.
+    days : int
+        Calendar days of the correction.
+    planned_adjustments : int
+        ``days * adjustments_per_day`` (or the steps asked) before the adjustments that
+        change nothing were left out.
+    exact_days : int or None
+        The fewest days of the exact (unrounded) motion, where a search found them.
     """
 
     motion: Motion
@@ -75,13 +173,10 @@ class Candidate:
     slot: np.ndarray
     dates: tuple[dt.date | None, ...]
     delivery: Delivery
-    unrounded_days: int | None = None
-    """The fewest days of the planned (unrounded) motion, where a search found them."""
-
-    @property
-    def days(self) -> int:
-        """Adjustment days."""
-        return int(self.day[-1] - self.day[1] + 1) if self.day.shape[0] > 1 else 0
+    pace: Pace
+    days: int
+    planned_adjustments: int
+    exact_days: int | None = None
 
 
 def _motion_for(
@@ -115,6 +210,30 @@ def _motion_for(
     return motion_along(frame, mounting, lengths, path)
 
 
+def _kept_steps(steps: int, empty: tuple[int, ...]) -> np.ndarray:
+    """Steps 0..n without the adjustments that change nothing; where the last adjustments
+    change nothing, the last step is kept (it ends on the planned target) and the first of
+    their run is left out instead (it shows the same readings)."""
+    drop = set(empty)
+    if steps in drop:
+        first = steps
+        while first - 1 in drop:
+            first -= 1
+        run_start = first - 1  # the step whose readings the run repeats
+        drop.discard(steps)
+        if run_start > 0:
+            drop.add(run_start)
+    return np.array([i for i in range(steps + 1) if i not in drop], dtype=np.int64)
+
+
+def _slots(day: np.ndarray) -> np.ndarray:
+    """Adjustment of the day (1..) of each step; 0 for step 0."""
+    slot = np.zeros_like(day)
+    for i in range(1, day.shape[0]):
+        slot[i] = slot[i - 1] + 1 if i > 1 and day[i] == day[i - 1] else 1
+    return slot
+
+
 def candidate(
     frame: Frame,
     mounting: Mounting,
@@ -125,54 +244,179 @@ def candidate(
     steps: int,
     adjustments_per_day: int,
 ) -> Candidate:
-    """The schedule of ``steps`` adjustments, ``adjustments_per_day`` a day, as delivered."""
+    """The schedule of ``steps`` adjustments, ``adjustments_per_day`` a day, as delivered,
+    without the adjustments whose readings would change nothing."""
     motion = _motion_for(frame, mounting, options, start, steps)
     day, slot, dates = calendar(steps, adjustments_per_day)
-    delivery = delivered(
-        frame,
-        mounting,
-        options.catalogue,
-        motion,
-        day,
-        slot,
-        points,
-        initial_sizes=initial_strut_sizes(options),
-        initial_readings_mm=(
-            None if options.frame_state is None else options.frame_state.strut_readings_mm
-        ),
-    )
-    return Candidate(motion, adjustments_per_day, day, slot, dates, delivery)
+    first_day, days = int(day[1]), int(day[-1] - day[1] + 1)
+
+    def deliver(m: Motion, d: np.ndarray, s: np.ndarray) -> Delivery:
+        return delivered(
+            frame,
+            mounting,
+            options.catalogue,
+            m,
+            d,
+            s,
+            points,
+            initial_sizes=initial_strut_sizes(options),
+            initial_readings_mm=(
+                None if options.frame_state is None else options.frame_state.strut_readings_mm
+            ),
+        )
+
+    delivery = deliver(motion, day, slot)
+    for _ in range(DROP_PASSES):
+        n = motion.lengths_mm.shape[0] - 1
+        keep = _kept_steps(n, delivery.empty_steps)
+        if keep.shape[0] == n + 1:
+            break
+        motion = motion_steps(motion, keep)
+        day = day[keep]
+        slot = _slots(day)
+        dates = tuple(dates[int(i)] for i in keep)
+        delivery = deliver(motion, day, slot)
+    pace = pace_of(delivery.paths_mm, day, first_day, days, options.pace.window_days)
+    return Candidate(motion, adjustments_per_day, day, slot, dates, delivery, pace, days, steps)
 
 
 def fits(cand: Candidate, points: PointsOfInterest) -> bool:
-    """No point moves faster than its limit on any day (to rounding)."""
-    return bool(np.all(cand.delivery.speed_mm_per_day <= points.limits_mm_per_day * (1 + 1e-12)))
-
-
-def rate_refusal(cand: Candidate, points: PointsOfInterest, fewest: int | None) -> RateLimitError:
-    """The refusal of a schedule that moves a point too fast: the fastest point, its day and
-    speed, and the fewest days that would hold (``fewest``, or ``None`` when none would)."""
-    speed = cand.delivery.speed_mm_per_day
-    with np.errstate(over="ignore", divide="ignore"):
-        ratio = speed / points.limits_mm_per_day
-    i, p = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-    n = cand.motion.lengths_mm.shape[0] - 1
-    instead = (
-        f"the fewest days that hold every limit are {fewest} ({fewest * cand.adjustments_per_day}"
-        " adjustments); leave steps out to get them"
-        if fewest is not None
-        else "no schedule within the service's longest holds every limit"
+    """No point travels more than its limit on any day (the exact path's test)."""
+    return bool(
+        np.all(cand.pace.worst_day_mm_per_day <= points.limits_mm_per_day * (1 + LIMIT_SLACK))
     )
+
+
+@dataclass(frozen=True)
+class Breach:
+    """The worst way a schedule breaks the pace rule.
+
+    Attributes
+    ----------
+    point : int
+        The point (index into the points of interest).
+    kind : {"day", "window", "mean"}
+        A single day, a run of days on average, or the whole correction's mean.
+    first_day, last_day : int
+        The calendar days concerned.
+    speed_mm_per_day : float
+        The point's travel on that day, or its mean over those days, mm/day.
+    allowed_mm_per_day : float
+        What the rule allows there, mm/day.
+    ratio : float
+        ``speed / allowed``, above 1.
+    """
+
+    point: int
+    kind: str
+    first_day: int
+    last_day: int
+    speed_mm_per_day: float
+    allowed_mm_per_day: float
+    ratio: float
+
+
+def pace_breach(cand: Candidate, points: PointsOfInterest, rule: PaceRule) -> Breach | None:
+    """The worst breach of the pace rule on a schedule's delivered poses, or ``None`` when
+    every point keeps it."""
+    pace = cand.pace
+    limit = points.limits_mm_per_day
+    day_bound = limit * np.where(points.own_limit, rule.structure_day_factor, rule.day_factor)
+    window_bound = limit * np.where(
+        points.own_limit, rule.structure_window_factor, rule.window_factor
+    )
+    last = pace.first_day + cand.days - 1
+    checks = (
+        ("day", pace.worst_day_mm_per_day, day_bound, pace.worst_day, pace.worst_day),
+        (
+            "window",
+            pace.worst_window_mean_mm_per_day,
+            window_bound,
+            pace.worst_window_first_day,
+            pace.worst_window_first_day + pace.window_days - 1,
+        ),
+        (
+            "mean",
+            pace.mean_mm_per_day,
+            limit,
+            np.full(limit.shape, pace.first_day),
+            np.full(limit.shape, last),
+        ),
+    )
+    worst: Breach | None = None
+    for kind, speed, bound, first, end in checks:
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            ratio = speed / bound
+        p = int(np.argmax(ratio))
+        if ratio[p] > 1 + LIMIT_SLACK and (worst is None or ratio[p] > worst.ratio):
+            worst = Breach(
+                p,
+                kind,
+                int(first[p]),
+                int(end[p]),
+                float(speed[p]),
+                float(bound[p]),
+                float(ratio[p]),
+            )
+    return worst
+
+
+def _breach_words(b: Breach, points: PointsOfInterest, rule: PaceRule) -> str:
+    """What the breach is, in the rule's terms."""
+    name = points.names[b.point]
+    limit = float(points.limits_mm_per_day[b.point])
+    own = bool(points.own_limit[b.point])
+    if b.kind == "day":
+        factor = rule.structure_day_factor if own else rule.day_factor
+        return (
+            f"{name} would move {b.speed_mm_per_day:.2f} mm on day {b.first_day}, more than "
+            f"{factor:g} x its limit of {limit:g} mm/day"
+        )
+    if b.kind == "window":
+        factor = rule.structure_window_factor if own else rule.window_factor
+        return (
+            f"{name} would move {b.speed_mm_per_day:.2f} mm/day on average over days "
+            f"{b.first_day}-{b.last_day}, more than {factor:g} x its limit of {limit:g} mm/day"
+        )
+    return (
+        f"{name} would move {b.speed_mm_per_day:.2f} mm/day on average over the whole "
+        f"correction, more than its limit of {limit:g} mm/day"
+    )
+
+
+def rate_refusal(
+    cand: Candidate,
+    points: PointsOfInterest,
+    rule: PaceRule,
+    breach: Breach,
+    fewest: int | None,
+    *,
+    field: str,
+) -> RateLimitError:
+    """The refusal of a schedule whose printed readings break the pace rule: the point, the
+    day(s), its speed, and the fewest days that would hold (``fewest``, or ``None`` when
+    none would)."""
+    n = cand.motion.lengths_mm.shape[0] - 1
+    k = cand.adjustments_per_day
+    if fewest is not None:
+        leave = "leave steps and days out" if field in ("steps", "days") else "ask"
+        instead = (
+            f"the fewest days that keep the pace are {fewest} ({fewest * k} adjustments at "
+            f"{k} a day); {leave} to get them"
+        )
+    else:
+        instead = "no schedule the service can plan keeps the pace on the readings the scales show"
     return RateLimitError(
-        f"with {n} adjustments, {cand.adjustments_per_day} a day, {points.names[p]} would move "
-        f"{speed[i, p]:.2f} mm on day {int(cand.day[i])}, above its limit of "
-        f"{points.limits_mm_per_day[p]:g} mm/day (on the readings as set); {instead}, or "
-        "override rate_limit for an acute correction",
-        field="steps",
+        f"over {cand.days} days ({n} adjustments, {k} a day) {_breach_words(breach, points, rule)}"
+        f" (on the readings as printed); {instead}, or override rate_limit for an acute "
+        "correction",
+        field=field,
         values={
-            "day": float(cand.day[i]),
-            "speed_mm_per_day": float(speed[i, p]),
-            "limit_mm_per_day": float(points.limits_mm_per_day[p]),
+            "day": float(breach.first_day),
+            "speed_mm_per_day": breach.speed_mm_per_day,
+            "allowed_mm_per_day": breach.allowed_mm_per_day,
+            "limit_mm_per_day": float(points.limits_mm_per_day[breach.point]),
+            "days": float(cand.days),
             **({} if fewest is None else {"fewest_days": float(fewest)}),
         },
     )
@@ -187,19 +431,20 @@ def fewest_days(
     calendar: Calendar,
     adjustments_per_day: int,
 ) -> Candidate:
-    """The schedule of the fewest whole days of ``adjustments_per_day`` adjustments within
-    every point's limit on the set readings.
+    """The schedule of the fewest whole days of ``adjustments_per_day`` adjustments whose
+    printed readings keep the pace rule.
 
-    First the fewest days of the planned (unrounded) motion: from the bound no motion can
-    beat, up by the worst speed ratio, down while it fits. The set readings move the bone by
-    whole graduations, so they can only need more: from there the days grow (by at most a
-    quarter at a time) until the delivered speeds fit, and bisection finds the fewest.
+    First the fewest days of the exact (unrounded) motion within every point's limit: from
+    the bound no motion can beat, up by the worst speed ratio, down while it fits. Then, on
+    the printed readings, one day more at a time while the pace rule is broken, at most
+    ``options.pace.most_added_days``; where it is still broken the exact days' schedule is
+    returned as it is (the caller refuses it, or plans it under the ``rate_limit``
+    override). ``exact_days`` of the result holds the exact days.
 
     Raises
     ------
     RateLimitError
-        More than ``max_steps`` adjustments would be needed (``max_rate_mm_per_day``), or
-        the scales' graduation moves a point faster than its limit at any pace.
+        More than ``max_steps`` adjustments would be needed (``max_rate_mm_per_day``).
     """
     k = adjustments_per_day
     max_days = options.max_steps // k
@@ -210,7 +455,7 @@ def fewest_days(
 
     def ratio(c: Candidate) -> float:
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-            return float(np.max(c.delivery.speed_mm_per_day / points.limits_mm_per_day))
+            return float(np.max(c.pace.worst_day_mm_per_day / points.limits_mm_per_day))
 
     first = make(1, planned_only)
     travel = np.linalg.norm(first.delivery.paths_mm[-1] - first.delivery.paths_mm[0], axis=-1)
@@ -238,117 +483,15 @@ def fewest_days(
         if not fits(fewer, points):
             break
         days = days - 1
-    unrounded = days
+    exact = days
     if options.catalogue is None:
-        return replace(make(days), unrounded_days=unrounded)
-    # On the set readings: grow until it fits, then bisect down to the fewest days.
-    cap = min(max_days, 4 * days + 20)
-    failing, cand = days - 1, make(days)
-    while not fits(cand, points):
-        failing = days
-        if days >= cap:
-            if cap == max_days and days >= max_days:
-                raise too_long
-            i, p = np.unravel_index(
-                int(np.argmax(cand.delivery.speed_mm_per_day / points.limits_mm_per_day)),
-                cand.delivery.speed_mm_per_day.shape,
-            )
-            works = None
-            for k_fewer in range(k - 1, 0, -1):
-                try:
-                    slower = fewest_days(frame, mounting, options, start, points, calendar, k_fewer)
-                except RateLimitError:
-                    continue
-                # advised only if it would then plan: no adjustment without a reading change
-                if not slower.delivery.empty_steps:
-                    works = k_fewer
-                    break
-            instead = (
-                f"{works} adjustment{'s' if works > 1 else ''} a day would hold it"
-                if works is not None
-                else "raise its limit or use struts with a finer graduation"
-            )
-            raise RateLimitError(
-                f"on the readings the scales can show, {points.names[p]} would still move "
-                f"{cand.delivery.speed_mm_per_day[i, p]:.2f} mm on a day (limit "
-                f"{points.limits_mm_per_day[p]:g} mm/day) over {days} days of {k} adjustments: "
-                f"each adjustment moves the struts by whole graduations; {instead}",
-                field="max_rate_mm_per_day",
-                values={
-                    "speed_mm_per_day": float(cand.delivery.speed_mm_per_day[i, p]),
-                    "limit_mm_per_day": float(points.limits_mm_per_day[p]),
-                    "days": float(days),
-                    **({} if works is None else {"largest_adjustments_per_day": float(works)}),
-                },
-            )
-        days = min(cap, max(days + 1, math.ceil(days * min(ratio(cand), 1.25) - 1e-9)))
-        cand = make(days)
-    while days - failing > 1:
-        mid = (days + failing) // 2
-        trial = make(mid)
-        if fits(trial, points):
-            days, cand = mid, trial
-        else:
-            failing = mid
-    return replace(cand, unrounded_days=unrounded)
-
-
-def realisable(
-    cand: Candidate,
-    remake: Callable[[int], Candidate],
-    points: PointsOfInterest,
-    *,
-    steps_given: bool,
-) -> None:
-    """Refuse a schedule with an adjustment in which no strut changes.
-
-    Parameters
-    ----------
-    cand : Candidate
-    remake : callable
-        ``remake(k)``: the same days with ``k`` adjustments a day.
-    points : PointsOfInterest
-    steps_given : bool
-        The request fixed the number of adjustments (fewer of them is then advice it can
-        follow); otherwise the schedule is already the fewest days the limits allow.
-
-    Raises
-    ------
-    GraduationError
-        Naming the first such adjustment and the largest number of adjustments a day whose
-        schedule has none (and holds every limit), or that none does.
-    """
-    empty = cand.delivery.empty_steps
-    if not empty:
-        return
-    k = cand.adjustments_per_day
-    works = None
-    for fewer in range(k - 1, 0, -1):
-        other = remake(fewer)
-        if not other.delivery.empty_steps and fits(other, points):
-            works = fewer
-            break
-    first = empty[0]
-    grad = ""
-    if cand.delivery.struts is not None:
-        grad = " (the scales read to whole graduations)"
-    instead = (
-        f"{works} adjustment{'s' if works > 1 else ''} a day work{'' if works > 1 else 's'}"
-        if works is not None
-        else "even one adjustment a day leaves days on which no strut changes; "
-        + (
-            "give fewer steps, or raise the rate limit"
-            if steps_given
-            else "raise the rate limit, or use struts with a finer graduation"
-        )
-    )
-    raise GraduationError(
-        f"{len(empty)} of the {cand.motion.lengths_mm.shape[0] - 1} adjustments change no "
-        f"strut reading{grad}, the first on day {int(cand.day[first])} (adjustment "
-        f"{int(cand.slot[first])} of {k}): the changes are smaller than a graduation; {instead}",
-        field="adjustments_per_day",
-        values={
-            "empty_adjustments": float(len(empty)),
-            **({} if works is None else {"largest_adjustments_per_day": float(works)}),
-        },
-    )
+        return replace(make(exact), exact_days=exact)
+    rule = options.pace
+    at_exact = make(exact)
+    if pace_breach(at_exact, points, rule) is None:
+        return replace(at_exact, exact_days=exact)
+    for more in range(exact + 1, min(exact + rule.most_added_days(exact), max_days) + 1):
+        cand = make(more)
+        if pace_breach(cand, points, rule) is None:
+            return replace(cand, exact_days=exact)
+    return replace(at_exact, exact_days=exact)

@@ -5,7 +5,8 @@ readings) and returns one figure per step, so the caller can both report it and 
 with its limit:
 
 - the points whose speed is limited: the distal fragment end, eight points on its cortex at
-  the fracture level and the structures at risk, with their speed over each day;
+  the fracture level and the structures at risk, with where each day leaves them and their
+  speed over each day;
 - the bone ends: the smallest separation of the two fragment end discs (negative where they
   overlap);
 - strut-strut clearance: the smallest distance between the axes of two struts that share no
@@ -41,28 +42,53 @@ def cortex_points_mm(bone_diameter_mm: float) -> FloatArray:
     return np.stack([r * np.cos(angles), r * np.sin(angles), np.zeros(8)], axis=1)
 
 
-def day_speeds_mm_per_day(paths_mm: FloatArray, day: np.ndarray) -> tuple[np.ndarray, FloatArray]:
-    """Each point's speed on each adjustment day: the distance it travels over that day's
-    adjustments, mm/day.
+def day_end_positions_mm(
+    paths_mm: FloatArray, day: np.ndarray, first_day: int, days: int
+) -> FloatArray:
+    """Where each point is at the end of each calendar day, shape (days + 1, P, 3), mm.
+
+    Index 0 is step 0 (before the first day); index ``d`` the position after the last
+    adjustment of day ``first_day + d - 1``, or the day before's on a day without one.
 
     Parameters
     ----------
     paths_mm : ndarray, shape (n + 1, P, 3)
         The points' positions at steps 0..n, mm.
     day : ndarray of int, shape (n + 1,)
-        The day of each step (step 0's is ignored).
+        The (non-decreasing) day of each step (step 0's is ignored).
+    first_day, days : int
+        The calendar: its first day and how many days it has.
+    """
+    last = np.searchsorted(day[1:], first_day + np.arange(days), side="right")
+    out: FloatArray = paths_mm[np.concatenate([[0], last])]
+    return out
+
+
+def day_speeds_mm_per_day(paths_mm: FloatArray, day: np.ndarray) -> tuple[np.ndarray, FloatArray]:
+    """Each point's speed on each adjustment day: the distance between where the day's
+    adjustments leave it and where the day before left it, mm/day.
+
+    The poses between a day's adjustments last hours; what the tissue is moved by in a day
+    is where the day ends against where it began (with one adjustment a day, the step).
+
+    Parameters
+    ----------
+    paths_mm : ndarray, shape (n + 1, P, 3)
+        The points' positions at steps 0..n, mm.
+    day : ndarray of int, shape (n + 1,)
+        The (non-decreasing) day of each step (step 0's is ignored).
 
     Returns
     -------
     days : ndarray of int, shape (D,)
         The adjustment days, in order.
     speed : ndarray, shape (D, P)
-        Path length of each point over each day, mm (= mm/day).
+        Each point's travel over each of them, mm (= mm/day).
     """
-    moved = np.linalg.norm(np.diff(paths_mm, axis=0), axis=-1)  # (n, P)
-    days, index = np.unique(day[1:], return_inverse=True)
-    speed = np.zeros((days.shape[0], paths_mm.shape[1]))
-    np.add.at(speed, index, moved)
+    days = np.unique(day[1:])
+    last = np.searchsorted(day[1:], days, side="right")
+    before = np.concatenate([[0], last[:-1]])
+    speed: FloatArray = np.linalg.norm(paths_mm[last] - paths_mm[before], axis=-1)
     return days, speed
 
 

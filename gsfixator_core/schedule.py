@@ -26,7 +26,7 @@ from gsfixator_core.checks import (
     condition_warnings,
     measurement_warnings,
 )
-from gsfixator_core.delivery import points_of_interest
+from gsfixator_core.delivery import PointsOfInterest, points_of_interest
 from gsfixator_core.errors import InvalidInputError, RateLimitError
 from gsfixator_core.frame import Frame
 from gsfixator_core.frame_state import MountingConsistency
@@ -38,20 +38,33 @@ from gsfixator_core.mounting import (
     Mounting,
     mounting_solution,
 )
-from gsfixator_core.options import CorrectionOptions, validate_options
-from gsfixator_core.pacing import candidate, fewest_days, fits, rate_refusal, realisable
+from gsfixator_core.options import CorrectionOptions, PaceRule, validate_options
+from gsfixator_core.pacing import (
+    Calendar,
+    Candidate,
+    candidate,
+    fewest_days,
+    pace_breach,
+    rate_refusal,
+)
 from gsfixator_core.path_limits import PathReport, path_report, path_verdicts
-from gsfixator_core.readings import start_pose
+from gsfixator_core.readings import Start, start_pose
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.struts import StrutAssignment
 from gsfixator_core.trajectory import distance_from_segment_mm
 from gsfixator_core.uncertainty import Uncertainty, correction_uncertainty
 
 __all__ = [
+    "LENGTHENING_MM",
     "PlanResult",
     "calendar",
     "plan_correction",
 ]
+
+
+#: A correction whose distal fragment end moves at least this far distally is a lengthening
+#: (its regenerate's pace is watched), mm.
+LENGTHENING_MM = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,6 +94,18 @@ class PlanResult:
         adjustments in the delivered poses (0 at step 0), mm/day.
     point_limit_mm_per_day : ndarray, shape (P,)
         Each point's rate limit, mm/day.
+    point_worst_window_mean_mm_per_day : ndarray, shape (P,)
+        Each point's largest mean over the pace rule's run of consecutive days
+        (``options.pace.window_days``), in the delivered poses, mm/day.
+    point_mean_mm_per_day : ndarray, shape (P,)
+        Each point's whole travel divided by the correction's days, mm/day.
+    days : int
+        Calendar days of the correction (days without a reading change included).
+    exact_days : int or None
+        The fewest days of the exact (unrounded) path within every limit, where the planner
+        chose the days; ``days - exact_days`` is what the printed readings added.
+    planned_adjustments : int
+        Adjustments before those that change no reading were left out.
     set_position_mm : ndarray, shape (n + 1, 3)
         The distal ring centre the set readings hold (the planned one without a catalogue).
     set_rotation : ndarray, shape (n + 1, 3, 3)
@@ -132,6 +157,11 @@ class PlanResult:
     point_paths_mm: FloatArray
     point_speed_mm_per_day: FloatArray
     point_limit_mm_per_day: FloatArray
+    point_worst_window_mean_mm_per_day: FloatArray
+    point_mean_mm_per_day: FloatArray
+    days: int
+    exact_days: int | None
+    planned_adjustments: int
     set_position_mm: FloatArray
     set_rotation: FloatArray
     path: PathReport
@@ -201,6 +231,117 @@ def _ring_positions_mm(mounting: Mounting, local_mm: FloatArray) -> FloatArray:
     return out
 
 
+def _paced(
+    frame: Frame,
+    mounting: Mounting,
+    options: CorrectionOptions,
+    start: Start,
+    points: PointsOfInterest,
+    dated: Calendar,
+    k: int,
+) -> tuple[Candidate, list[PlanWarning]]:
+    """The schedule at the pace asked (steps, days, or the fewest days the pace rule allows)
+    and the warnings of its pace.
+
+    Raises
+    ------
+    RateLimitError
+        The printed readings break the pace rule (docs/pace.md) and ``rate_limit`` is not
+        overridden; too many days would be needed.
+    """
+    rule = options.pace
+    warnings: list[PlanWarning] = []
+    given = (
+        options.steps
+        if options.steps is not None
+        else (None if options.days is None else options.days * k)
+    )
+    if given is not None:
+        cand = candidate(frame, mounting, options, start, points, dated, given, k)
+        breach = pace_breach(cand, points, rule)
+        if breach is not None:
+            try:
+                best = fewest_days(frame, mounting, options, start, points, dated, k)
+                fewest: int | None = best.days if pace_breach(best, points, rule) is None else None
+            except RateLimitError:
+                fewest = None
+            field = "steps" if options.steps is not None else "days"
+            refusal = rate_refusal(cand, points, rule, breach, fewest, field=field)
+            if "rate_limit" not in options.overrides:
+                raise refusal
+            warnings.append(PlanWarning("rate_limit_overridden", refusal.reason, refusal.values))
+    else:
+        cand = fewest_days(frame, mounting, options, start, points, dated, k)
+        breach = pace_breach(cand, points, rule)
+        if breach is not None:
+            refusal = rate_refusal(cand, points, rule, breach, None, field="max_rate_mm_per_day")
+            if "rate_limit" not in options.overrides:
+                raise refusal
+            warnings.append(PlanWarning("rate_limit_overridden", refusal.reason, refusal.values))
+        elif cand.exact_days is not None and cand.days > cand.exact_days:
+            added = cand.days - cand.exact_days
+            warnings.append(
+                PlanWarning(
+                    "graduation_lengthens_schedule",
+                    f"on the readings the scales can show the correction takes {cand.days} "
+                    f"days; turned exactly it would take {cand.exact_days}: the whole "
+                    f"graduations of the readings added {added} day{'s' if added > 1 else ''} "
+                    "to keep the pace",
+                    {"days": float(cand.days), "unrounded_days": float(cand.exact_days)},
+                )
+            )
+    shown = cand.motion.lengths_mm.shape[0] - 1
+    if shown < cand.planned_adjustments:
+        per_day = np.bincount(cand.day[1:] - cand.pace.first_day, minlength=cand.days)
+        warnings.append(
+            PlanWarning(
+                "fewer_adjustments_shown",
+                f"{k} adjustments a day were asked, but the scales' graduation shows a change "
+                f"at only {shown} of the {cand.planned_adjustments}: the sheet lists "
+                f"{int(per_day.min())} to {int(per_day.max())} a day (every adjustment on it "
+                "turns at least one strut)",
+                {
+                    "planned_adjustments": float(cand.planned_adjustments),
+                    "adjustments": float(shown),
+                    "fewest_a_day": float(per_day.min()),
+                    "most_a_day": float(per_day.max()),
+                },
+            )
+        )
+    if options.steps is None:
+        warnings += _consolidation_warnings(cand, mounting, points, rule)
+    return cand, warnings
+
+
+def _consolidation_warnings(
+    cand: Candidate, mounting: Mounting, points: PointsOfInterest, rule: PaceRule
+) -> list[PlanWarning]:
+    """``premature_consolidation_risk`` when a lengthening's mean rate at the regenerate
+    (the distal fragment end's travel over the days) is below ``rule.consolidation_factor``
+    times its limit. Judged where the pace is in days (chosen, or ``days`` given); a
+    schedule of given ``steps`` is the paper's treatment, its pace the surgeon's own."""
+    end = cand.delivery.paths_mm[:, 0, :]
+    # A lengthening: the distal fragment end travels distally, along the proximal
+    # fragment's axis, by at least LENGTHENING_MM.
+    lengthening = float(np.dot(end[-1] - end[0], mounting.proximal_axis))
+    if lengthening < LENGTHENING_MM:
+        return []
+    mean = float(cand.pace.mean_mm_per_day[0])
+    limit = float(points.limits_mm_per_day[0])
+    if mean >= rule.consolidation_factor * limit:
+        return []
+    return [
+        PlanWarning(
+            "premature_consolidation_risk",
+            f"the regenerate is lengthened at {mean:.2f} mm/day on average, under "
+            f"{rule.consolidation_factor:g} x the {limit:g} mm/day asked: below about "
+            "0.5 mm/day it may consolidate before the lengthening is done; see the bone at "
+            "the first check-up",
+            {"mean_mm_per_day": mean, "limit_mm_per_day": limit},
+        )
+    ]
+
+
 def plan_correction(
     frame: Frame, measurements: Measurements, options: CorrectionOptions
 ) -> PlanResult:
@@ -263,44 +404,8 @@ def plan_correction(
         return calendar(steps, k, start_date, first_day=first_day)
 
     k = options.adjustments_per_day
-    if options.steps is not None:
-        cand = candidate(frame, mounting, options, start, points, dated, options.steps, k)
-        if not fits(cand, points):
-            try:
-                fewest: int | None = fewest_days(
-                    frame, mounting, options, start, points, dated, k
-                ).days
-            except RateLimitError:
-                fewest = None
-            refusal = rate_refusal(cand, points, fewest)
-            if "rate_limit" not in options.overrides:
-                raise refusal
-            warnings.append(PlanWarning("rate_limit_overridden", refusal.reason, refusal.values))
-    else:
-        cand = fewest_days(frame, mounting, options, start, points, dated, k)
-        if cand.unrounded_days is not None and cand.days > cand.unrounded_days:
-            warnings.append(
-                PlanWarning(
-                    "graduation_lengthens_schedule",
-                    f"on the readings the scales can show the correction takes {cand.days} "
-                    f"days; turned exactly it would take {cand.unrounded_days}: each "
-                    "adjustment moves the struts by whole graduations, which moves the bone "
-                    "unevenly (a finer graduation, or a slightly higher limit, shortens it)",
-                    {
-                        "days": float(cand.days),
-                        "unrounded_days": float(cand.unrounded_days),
-                    },
-                )
-            )
-    days = max(cand.days, 1)
-    realisable(
-        cand,
-        lambda fewer: candidate(
-            frame, mounting, options, start, points, dated, days * fewer, fewer
-        ),
-        points,
-        steps_given=options.steps is not None,
-    )
+    cand, paced = _paced(frame, mounting, options, start, points, dated, k)
+    warnings += paced
     motion, delivery = cand.motion, cand.delivery
     n = motion.lengths_mm.shape[0] - 1
     step_names = _step_names(cand.day, cand.slot)
@@ -343,6 +448,11 @@ def plan_correction(
         point_paths_mm=delivery.paths_mm,
         point_speed_mm_per_day=delivery.speed_mm_per_day,
         point_limit_mm_per_day=points.limits_mm_per_day,
+        point_worst_window_mean_mm_per_day=cand.pace.worst_window_mean_mm_per_day,
+        point_mean_mm_per_day=cand.pace.mean_mm_per_day,
+        days=cand.days,
+        exact_days=cand.exact_days,
+        planned_adjustments=cand.planned_adjustments,
         set_position_mm=delivery.position_mm,
         set_rotation=delivery.rotation,
         path=report,

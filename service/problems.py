@@ -169,6 +169,7 @@ _REQUEST_PATHS: Final[dict[str, tuple[str, ...]]] = {
         name: ("correction", name)
         for name in (
             "steps",
+            "days",
             "start_date",
             "adjustments_per_day",
             "max_rate_mm_per_day",

@@ -108,6 +108,7 @@ def core_options(
         )
     return CorrectionOptions(
         steps=c.steps,
+        days=c.days,
         overrides=frozenset(c.overrides),
         frame_state=(
             None
@@ -227,6 +228,9 @@ def _summary(s: PlanResult, request: PlanRequest) -> ScheduleSummary:
         first_day=first,
         last_day=last,
         adjustments_per_day=s.options.adjustments_per_day,
+        exact_days=s.exact_days,
+        days_added_by_rounding=None if s.exact_days is None else s.days - s.exact_days,
+        pace_window_days=min(s.options.pace.window_days, s.days),
         start_date=s.date[1],
         end_date=s.date[-1],
         trajectory=s.options.trajectory,
@@ -281,6 +285,8 @@ def _points_of_interest(s: PlanResult) -> list[PointOfInterestOut]:
             position_ring_mm=_vec(s.point_ring_positions_mm[k]),
             max_rate_mm_per_day=float(s.point_limit_mm_per_day[k]),
             max_speed_mm_per_day=float(np.max(s.point_speed_mm_per_day[:, k])),
+            worst_window_mean_mm_per_day=float(s.point_worst_window_mean_mm_per_day[k]),
+            mean_speed_mm_per_day=float(s.point_mean_mm_per_day[k]),
         )
         for k, name in enumerate(s.point_names)
     ]

@@ -110,6 +110,17 @@ class Correction(InputModel):
         ),
         examples=[10],
     )
+    days: int | None = Field(
+        None,
+        ge=1,
+        le=STEPS_HARD_LIMIT,
+        description=(
+            "The correction over this many days (days x adjustments_per_day adjustments); not "
+            "with steps. The pace rule (docs/pace.md) still applies: too few days is refused "
+            "with the fewest days that keep it, unless overrides holds rate_limit."
+        ),
+        examples=[21],
+    )
     start_date: dt.date | None = Field(
         None,
         strict=False,
@@ -450,6 +461,16 @@ class PointOfInterestOut(OutputModel):
     max_speed_mm_per_day: FiniteFloat = Field(
         ..., description="Its highest speed on any adjustment of this plan, mm/day."
     )
+    worst_window_mean_mm_per_day: FiniteFloat | None = Field(
+        None,
+        description=(
+            "Its highest mean speed over the pace rule's run of consecutive days "
+            "(schedule.pace_window_days, 3 by default), on the printed readings, mm/day."
+        ),
+    )
+    mean_speed_mm_per_day: FiniteFloat | None = Field(
+        None, description="Its whole travel divided by the correction's days, mm/day."
+    )
 
 
 class ScheduleSummary(OutputModel):
@@ -460,6 +481,25 @@ class ScheduleSummary(OutputModel):
     first_day: int = Field(..., ge=1, description="Day number of the first adjustment.")
     last_day: int = Field(..., ge=1, description="Day number of the last adjustment.")
     adjustments_per_day: int = Field(..., ge=1, le=4, description="k.")
+    exact_days: int | None = Field(
+        None,
+        ge=1,
+        description=(
+            "The fewest days of the exact (unrounded) path within every rate limit, where the "
+            "service chose the days (steps and days not given)."
+        ),
+    )
+    days_added_by_rounding: int | None = Field(
+        None,
+        ge=0,
+        description=(
+            "Days the printed readings (whole graduations) added to exact_days to keep the "
+            "pace rule: usually 0 or 1."
+        ),
+    )
+    pace_window_days: int | None = Field(
+        None, ge=1, description="The pace rule's run of consecutive days whose mean is bounded."
+    )
     start_date: dt.date | None = Field(..., description="Date of the first adjustment day.")
     end_date: dt.date | None = Field(..., description="Date of the last adjustment day.")
     trajectory: str = Field(..., description="The trajectory model used.")

@@ -12,6 +12,7 @@ from gsfixator_core.errors import StrutCollisionError
 from gsfixator_core.path_checks import (
     bone_end_separation_mm,
     cortex_points_mm,
+    day_end_positions_mm,
     day_speeds_mm_per_day,
     independent_strut_pairs,
     joint_angles_deg,
@@ -89,13 +90,25 @@ def test_cortex_points_lie_on_the_cortex() -> None:
     assert np.all(pts[:, 2] == 0.0)
 
 
-def test_day_speed_is_the_path_length_over_the_day() -> None:
+def test_day_speed_is_where_the_day_ends_against_where_it_began() -> None:
     # Two adjustments a day of 0.3 mm then 0.4 mm along x: 0.7 mm on day 1, 0.5 on day 2.
     x = np.array([0.0, 0.3, 0.7, 0.95, 1.2])
     paths = np.stack([x, np.zeros(5), np.zeros(5)], axis=1)[:, None, :]
     days, speed = day_speeds_mm_per_day(paths, np.array([0, 1, 1, 2, 2]))
     np.testing.assert_array_equal(days, [1, 2])
     np.testing.assert_allclose(speed[:, 0], [0.7, 0.5])
+    # A 0.3 mm sideways jog (y) undone by the day's second adjustment, which also moves
+    # 1 mm along x: the day moves the point 1 mm, not 0.3 + sqrt(1 + 0.09).
+    jog = np.array([[0.0, 0.0, 0.0], [0.0, 0.3, 0.0], [1.0, 0.0, 0.0]])[:, None, :]
+    days, speed = day_speeds_mm_per_day(jog, np.array([0, 1, 1]))
+    np.testing.assert_allclose(speed[:, 0], [1.0])
+
+
+def test_day_end_positions_carry_a_day_without_adjustment() -> None:
+    # Steps on days 1, 1, 3 of a 3-day calendar: day 2 ends where day 1 did.
+    paths = np.arange(4.0)[:, None, None] * np.array([1.0, 0.0, 0.0])
+    ends = day_end_positions_mm(paths, np.array([0, 1, 1, 3]), 1, 3)
+    np.testing.assert_allclose(ends[:, 0, 0], [0.0, 2.0, 2.0, 3.0])
 
 
 def test_bone_end_separation_of_aligned_and_overlapping_ends() -> None:

@@ -21,7 +21,6 @@ from gsfixator_core import (
 )
 from gsfixator_core.errors import (
     BoneContactError,
-    GraduationError,
     JointAngleError,
     MeasurementMismatchError,
     StrutCollisionError,
@@ -74,7 +73,8 @@ def test_a_20_deg_angulation_takes_at_least_the_days_its_cortex_travel_needs() -
     )
     days = int(s.day[-1] - s.day[1] + 1)
     assert days >= math.ceil(chord / 1.0)
-    assert np.max(s.point_speed_mm_per_day) <= 1.0 + 1e-9
+    # On the printed readings a single day may reach 1.5 x the limit (docs/pace.md).
+    assert np.max(s.point_speed_mm_per_day) <= 1.5 + 1e-9
     with pytest.raises(RateLimitError):
         plan_correction(
             FRAME,
@@ -94,18 +94,6 @@ def test_four_adjustments_a_day_on_fine_scales_change_a_strut_every_time() -> No
     assert s.readings_mm is not None and s.steps % 4 == 0
     changed = np.any(np.abs(np.diff(s.readings_mm, axis=0)) > 1e-9, axis=1)
     assert changed.all()
-
-
-def test_four_a_day_on_half_millimetre_scales_is_refused_with_what_works() -> None:
-    # 20 mm in about 20 days is about 1 mm of strut a day: a quarter of it is less than the
-    # 0.5 mm graduation, so most of four adjustments a day would change no reading.
-    with pytest.raises((GraduationError, RateLimitError)) as info:
-        plan_correction(
-            FRAME,
-            _case1(e_z_mm=-20.0),
-            CorrectionOptions(adjustments_per_day=4, catalogue=GENERIC, count_assembly_modes=False),
-        )
-    assert info.value.values.get("largest_adjustments_per_day", 0.0) in (1.0, 2.0, 3.0)
 
 
 def _report(**kw: object) -> PathReport:
@@ -225,47 +213,22 @@ def test_a_measured_opening_that_disagrees_warns_from_2_and_refuses_past_5_mm(
     assert ("fracture_opening_disagrees" in codes) == (outcome == "warn")
 
 
-def test_the_adjustments_a_day_a_refusal_advises_do_plan() -> None:
-    # Whatever the refusal, the pace it names as working must plan, and it must not tell the
-    # surgeon to give fewer steps when the service chose the steps itself.
-    with pytest.raises((GraduationError, RateLimitError)) as info:
-        plan_correction(
-            FRAME,
-            _case1(e_z_mm=-20.0),
-            CorrectionOptions(adjustments_per_day=4, catalogue=GENERIC, count_assembly_modes=False),
-        )
-    assert "fewer steps" not in info.value.reason
-    works = int(info.value.values["largest_adjustments_per_day"])
-    s = plan_correction(
-        FRAME,
-        _case1(e_z_mm=-20.0),
-        CorrectionOptions(
-            adjustments_per_day=works,
-            catalogue=GENERIC,
-            count_assembly_modes=False,
-            uncertainty_trials=0,
-        ),
-    )
-    assert s.readings_mm is not None
-    assert np.all(np.any(np.abs(np.diff(s.readings_mm, axis=0)) > 1e-9, axis=1))
-
-
-def test_too_many_given_steps_for_the_graduation_are_refused_with_fewer_steps_advised() -> None:
+def test_given_steps_finer_than_the_graduation_leave_out_what_changes_nothing() -> None:
     # 2 mm of lengthening in 10 adjustments is 0.2 mm of strut each, under the 0.5 mm
-    # graduation: some adjustments would change no reading even at one a day.
-    with pytest.raises(GraduationError) as info:
-        plan_correction(
-            FRAME,
-            _case1(e_z_mm=-2.0),
-            CorrectionOptions(
-                steps=10,
-                adjustments_per_day=1,
-                catalogue=GENERIC,
-                count_assembly_modes=False,
-                uncertainty_trials=0,
-            ),
-        )
-    assert "give fewer steps" in info.value.reason
+    # graduation: the adjustments that would change no reading are left out of the sheet,
+    # with a warning, and the correction still ends on its target readings.
+    options = CorrectionOptions(
+        steps=10,
+        adjustments_per_day=1,
+        catalogue=GENERIC,
+        count_assembly_modes=False,
+        uncertainty_trials=0,
+    )
+    s = plan_correction(FRAME, _case1(e_z_mm=-2.0), options)
+    assert s.readings_mm is not None and s.planned_adjustments == 10 and s.steps < 10
+    assert np.all(np.any(np.abs(np.diff(s.readings_mm, axis=0)) > 1e-9, axis=1))
+    assert "fewer_adjustments_shown" in {w.code for w in s.warnings}
+    np.testing.assert_allclose(s.motion.lengths_mm[-1], s.mounting.final_lengths_mm, atol=1e-9)
 
 
 @pytest.mark.parametrize("side_mm", [5e-324, 1e-200])

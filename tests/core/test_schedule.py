@@ -12,7 +12,6 @@ import pytest
 from gsfixator_core import (
     CorrectionOptions,
     PlanRefusedError,
-    PointOfInterest,
     RateLimitError,
     RevisionStart,
     SingularConfigurationError,
@@ -40,78 +39,6 @@ def test_calendar_numbers_days_and_slots_from_the_start_date() -> None:
     assert date == (None,) + (dt.date(2027, 2, 27),) * 3 + (dt.date(2027, 2, 28),) * 3 + (
         dt.date(2027, 3, 1),
     )
-
-
-@pytest.mark.parametrize("trajectory", ["equal_strut_increments", "straight_line"])
-def test_no_point_of_interest_exceeds_its_rate_on_any_day_of_the_set_readings(
-    trajectory: str,
-) -> None:
-    """Every point's speed on every day, recomputed here from the readings as set: direct
-    kinematics of ``set_lengths_mm`` (one pose at a time, from the planned pose), the point
-    at ``G1' + B x'``, its path length summed over each day's adjustments."""
-    rng = np.random.default_rng(11 if trajectory == "straight_line" else 12)
-    planned = 0
-    for _ in range(40):
-        case = int(rng.integers(1, 4))
-        frame = random_frame(rng)
-        meas = random_measurements(rng, case)
-        k = int(rng.integers(1, 3))
-        points = tuple(
-            PointOfInterest(f"p{j}", tuple(rng.uniform(-40, 40, 3)), float(rng.uniform(1.0, 3.0)))
-            for j in range(int(rng.integers(0, 3)))
-        )
-        rate = float(rng.uniform(1.0, 3.0))
-        options = CorrectionOptions(
-            max_rate_mm_per_day=rate,
-            adjustments_per_day=k,
-            trajectory=trajectory,  # type: ignore[arg-type]
-            structures_at_risk=points,
-            catalogue=GENERIC,
-            overrides=frozenset({"bone_contact", "measurement_mismatch"}),
-            count_assembly_modes=False,
-        )
-        try:
-            s = plan_correction(frame, meas, options)
-        except (PlanRefusedError, SingularConfigurationError):
-            continue
-        planned += 1
-        assert s.set_lengths_mm is not None
-        m = s.mounting
-        angles = np.radians(np.arange(8) * 45.0)
-        cortex = [np.array([15.0 * np.cos(a), 15.0 * np.sin(a), 0.0]) for a in angles]
-        locals_ = [np.zeros(3), *cortex] + [np.array(p.position_mm) for p in points]
-        limits = [rate] * 9 + [p.max_rate_mm_per_day for p in points]
-        xs = []
-        for i in range(s.steps + 1):
-            p, r = solve_pose(
-                frame, s.set_lengths_mm[i], s.motion.position_mm[i], s.motion.rotation[i]
-            )
-            bone = r @ m.ring_in_bone.T
-            end = p + r @ m.bone_offset_mm - m.distal_fragment_length_mm * bone[:, 2]
-            xs.append([end + bone @ x for x in locals_])
-        x = np.array(xs)  # (n + 1, P, 3)
-        moved = np.linalg.norm(np.diff(x, axis=0), axis=-1)
-        for d in range(int(s.day[1]), int(s.day[-1]) + 1):
-            on_day = moved[s.day[1:] == d].sum(axis=0)
-            assert np.all(on_day <= np.array(limits) * (1 + 1e-6) + 1e-9), (d, on_day, limits)
-        # Fewest days: one day fewer breaks a limit somewhere.
-        days = int(s.day[-1])
-        if days > 1:
-            fewer = CorrectionOptions(
-                steps=(days - 1) * k,
-                max_rate_mm_per_day=rate,
-                adjustments_per_day=k,
-                trajectory=trajectory,  # type: ignore[arg-type]
-                structures_at_risk=points,
-                catalogue=GENERIC,
-                overrides=options.overrides,
-                count_assembly_modes=False,
-            )
-            with pytest.raises(RateLimitError):
-                plan_correction(frame, meas, fewer)
-        assert s.steps == days * k
-    # Most random frames at these limits are refused on the set readings (0.5 mm scales).
-    assert planned >= 12
 
 
 def test_straight_line_keeps_the_fracture_end_on_the_segment() -> None:
