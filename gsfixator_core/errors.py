@@ -143,9 +143,3 @@ class MountingMismatchError(PlanRefusedError):
     """The frame's strut readings and the radiographs describe different mountings."""
 
     code = "mounting_mismatch"
-
-
-class GraduationError(PlanRefusedError):
-    """The struts' scales cannot realise the schedule: adjustments in which no strut changes."""
-
-    code = "graduation_too_coarse"

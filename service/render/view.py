@@ -27,7 +27,7 @@ from pydantic import TypeAdapter
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
-from service.schemas.plan import MountingConsistencyOut, UncertaintyOut
+from service.schemas.plan import MountingConsistencyOut, PointOfInterestOut, UncertaintyOut
 
 __all__ = [
     "DEFAULT_CALL_IF",
@@ -500,13 +500,30 @@ def _facts(plan: Plan) -> tuple[tuple[str, str], ...]:
 def _schedule_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
     s = plan.schedule
     per_day = s.adjustments_per_day
+    counts = set(adjustments_by_day(plan).values())
     start = "not given (days only)" if s.start_date is None else s.start_date.isoformat()
     end = f"day {s.last_day}" if s.end_date is None else s.end_date.isoformat()
+    a_day = f"{per_day} (slots 1-{per_day})" if per_day > 1 else "1"
+    if counts and counts != {per_day}:
+        a_day = (
+            f"{per_day} asked; {min(counts)} to {max(counts)} on the sheet (an adjustment "
+            "that would change no reading is left out)"
+        )
+    exact: tuple[tuple[str, str], ...] = ()
+    if s.exact_days is not None and s.days_added_by_rounding is not None:
+        exact = (
+            (
+                "Days",
+                f"{s.days}: {s.exact_days} turned exactly, {s.days_added_by_rounding} added "
+                "for the whole graduations of the readings",
+            ),
+        )
     return (
         ("Start date (day 1)", start),
         ("Last adjustment", end),
         ("Adjustments", f"{s.adjustments} on days {s.first_day}-{s.last_day}"),
-        ("Adjustments a day", f"{per_day} (slots 1-{per_day})" if per_day > 1 else "1"),
+        *exact,
+        ("Adjustments a day", a_day),
         ("Trajectory", s.trajectory.replace("_", " ")),
         ("Strut catalogue", s.strut_catalogue),
         ("Largest rounding error", f"{fmt_fixed(s.max_rounding_error_mm)} mm"),
@@ -605,9 +622,13 @@ def _consistency_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
 def _calendar(plan: Plan) -> tuple[str, ...]:
     """The schedule in the patient's words."""
     s = plan.schedule
-    per_day = {1: "once a day", 2: "twice a day"}.get(
-        s.adjustments_per_day, f"{s.adjustments_per_day} times a day"
-    )
+    counts = set(adjustments_by_day(plan).values()) or {s.adjustments_per_day}
+    words = {1: "once a day", 2: "twice a day"}
+    if len(counts) == 1:
+        (count,) = counts
+        per_day = words.get(count, f"{count} times a day")
+    else:
+        per_day = f"{min(counts)} to {max(counts)} times a day (each day's rows below say how many)"
     span = f"days {s.first_day} to {s.last_day}"
     if s.start_date is not None and s.end_date is not None:
         span += f" ({plain_date(s.start_date)} to {plain_date(s.end_date)})"
@@ -782,11 +803,27 @@ def _struts(plan: Plan, mounted: tuple[Cell, ...]) -> tuple[StrutEntry, ...]:
 
 
 def _points(plan: Plan) -> tuple[str, ...]:
+    """Each point's worst day, worst run of days and limit (docs/pace.md)."""
+    window = plan.schedule.pace_window_days
+
+    def run(p: PointOfInterestOut) -> str:
+        if p.worst_window_mean_mm_per_day is None or window is None:
+            return ""
+        return f", {fmt_fixed(p.worst_window_mean_mm_per_day)} mm/day over its worst {window} days"
+
     return tuple(
-        f"{p.name}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm/day "
+        f"{p.name}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm on a day{run(p)} "
         f"(limit {fmt_fixed(p.max_rate_mm_per_day)} mm/day)"
         for p in plan.points_of_interest
     )
+
+
+def adjustments_by_day(plan: Plan) -> dict[int, int]:
+    """How many adjustments each adjustment day of the plan has (its rows), by day."""
+    counts: dict[int, int] = {}
+    for step in plan.steps[1:]:
+        counts[step.day] = counts.get(step.day, 0) + 1
+    return counts
 
 
 def _changes(plan: Plan) -> tuple[ChangeEntry, ...]:

@@ -91,8 +91,8 @@ def revision_body(rng: random.Random, patient_ref: str) -> bytes:
     for name, spread in residual.items():
         body["measurements"][name] = round(rng.uniform(-spread, spread), 3)
     body["measurements"]["delta_Ax_deg"] = 0
-    # a residual this small changes no strut reading on some days of a longer schedule
-    # (graduation_too_coarse): one or two adjustments
+    # a residual this small changes no strut reading on most days of a longer schedule:
+    # one or two adjustments
     body["correction"] = {**PAPER_CORRECTION, "steps": rng.randint(1, 2)}
     return json.dumps(body).encode()
 

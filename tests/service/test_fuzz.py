@@ -91,7 +91,6 @@ UNEXPRESSED_REFUSALS = {
     "measurement_mismatch": "measurements contradicting each other beyond measuring error",
     "mounting_mismatch": "strut readings and radiographs describing different mountings",
     "revision_mismatch": "a revision that does not describe the frame its parent left",
-    "graduation_too_coarse": "strut scales too coarse for the schedule's steps",
 }
 #: How often each of them refused a positive plan request (printed at the end).
 REFUSED: Counter[str] = Counter()

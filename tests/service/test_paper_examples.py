@@ -130,12 +130,12 @@ def test_the_paper_examples_in_ten_steps_are_refused_for_their_speed(
     assert problem["values"]["speed_mm_per_day"] > 1.0
 
 
-def test_example1_is_refused_at_any_pace(real_client: TestClient) -> None:
-    """Without steps the service looks for a pace; on the 100 mm rings the whole graduations
-    move the cortex faster than 1 mm/day at every one."""
+def test_example1_at_the_chosen_pace_is_refused_for_its_bone_ends(real_client: TestClient) -> None:
+    """Without steps the service finds a pace the printed readings keep (docs/pace.md); the
+    paper's path then still presses a 30 mm bone's ends into each other on the way."""
     body = paper_example_request(1, patient_ref="PAPER-pace", correction={})
-    problem = refusal(real_client.post("/v1/plans", json=body), "rate_limit_exceeded")
-    assert [e["pointer"] for e in problem["errors"]] == ["/correction/max_rate_mm_per_day"]
+    problem = refusal(real_client.post("/v1/plans", json=body), "bone_contact")
+    assert problem["values"]["worse_than_ends_mm"] > BONE_CONTACT_MM
 
 
 def test_example1_plans_only_when_the_surgeon_overrides_the_rate_and_the_bone_contact(

@@ -623,7 +623,10 @@ def assert_patient_sheet(
     for note in ("a pin site is red, hot, swollen or discharging", "a strut is loose"):
         assert note in sheet, note
     checkups = [s for s in plan["steps"] if s["checkup"]]
-    assert checkups and [s["step"] for s in checkups] == [7, 14, 21, 28, 35, 42]
+    # every 7 days: the last adjustment of days 7, 14, ... of the correction
+    last_of_day = {s["day"]: s["step"] for s in plan["steps"][1:]}
+    every = [last_of_day[d] for d in sorted(last_of_day) if d % 7 == 0]
+    assert checkups and [s["step"] for s in checkups] == every
     for step in checkups:
         note = (
             f"CHECK-UP after adjustment {step['step']}: come to the clinic on "
@@ -659,7 +662,11 @@ def assert_patient_sheet(
     ):
         assert words in report or words in laid_out, words
     for point in plan["points_of_interest"]:
-        assert f"{point['name']}: at most {point['max_speed_mm_per_day']:.2f} mm/day" in report
+        assert (
+            f"{point['name']}: at most {point['max_speed_mm_per_day']:.2f} mm on a day, "
+            f"{point['worst_window_mean_mm_per_day']:.2f} mm/day over its worst "
+            f"{plan['schedule']['pace_window_days']} days"
+        ) in report
 
 
 def test_tibia_printed_by_chromium_is_a_patient_sheet_and_a_report(
