@@ -62,6 +62,11 @@ class Measurements:
         Diameter of the bone at the level of the fracture or osteotomy, mm: the size of the
         fragment end discs and of the cortex whose speed is limited (not in the paper);
         ``None`` assumes ``ASSUMED_BONE_DIAMETER_MM`` with a warning.
+    final_gap_mm : float
+        The gap to leave between the bone ends at the end of the correction, along the
+        proximal fragment axis, mm (not in the paper, whose correction closes the opening:
+        0). A lengthening from ends touching at mounting ends with the ends this far apart;
+        negative presses them into each other (refused as bone contact).
     """
 
     mounting_case: int
@@ -83,6 +88,7 @@ class Measurements:
     beta_L_prox_deg: float | None = None
     beta_AP_prox_deg: float | None = None
     bone_diameter_mm: float | None = None
+    final_gap_mm: float = 0.0
 
     @property
     def measured_opening_mm(self) -> FloatArray | None:

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.frame import Frame
 from gsfixator_core.measurements import Measurements, case_values
 from gsfixator_core.radiographs import fragment_axis, fragment_length_mm
@@ -239,12 +240,14 @@ def case_1_corrected_pose(
     b_mm: ArrayLike,
     c_mm: ArrayLike,
     delta_0_rad: ArrayLike,
+    gap_mm: ArrayLike = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
     """Corrected pose of case 1, eqs 30-32: the rings parallel, turned by ``delta_0``,
     broadcast.
 
     ``GG1 = (q_x - r_x, q_y - r_y, b + c)`` and ``[A]_2 = Rz(delta_0)``; eqs 30-32 are the
-    joints ``B_js`` of that pose (eqs 16-21).
+    joints ``B_js`` of that pose (eqs 16-21). A gap left between the bone ends (``gap_mm``,
+    not in the paper) adds to the height: ``b + c + gap``.
 
     Parameters
     ----------
@@ -256,6 +259,8 @@ def case_1_corrected_pose(
         ``b`` and ``c`` (eq 10), mm.
     delta_0_rad : float or array_like, shape (...)
         ``delta_0``, rad.
+    gap_mm : float or array_like, shape (...)
+        The gap between the bone ends at the corrected pose, mm (0: the paper's).
 
     Returns
     -------
@@ -264,7 +269,7 @@ def case_1_corrected_pose(
     position = _vector(
         q_mm[..., 0] - np.asarray(r_x_mm),
         q_mm[..., 1] - np.asarray(r_y_mm),
-        np.asarray(b_mm) + np.asarray(c_mm),
+        np.asarray(b_mm) + np.asarray(c_mm) + np.asarray(gap_mm),
     )
     return position, rot_z(delta_0_rad)
 
@@ -334,12 +339,14 @@ def corrected_position_mm(
     proximal_axis: FloatArray,
     rotation: FloatArray,
     offset_mm: FloatArray,
+    gap_mm: ArrayLike = 0.0,
 ) -> FloatArray:
     """``GG1 = GG' + G'G1'' - G1G1''`` at the corrected pose of cases 2, 3, eqs 41-44, mm.
 
     ``GG' = (q_x, q_y, 0)`` (eq 42), ``G'G1'' = (b + c) a`` with ``a = k`` (eq 43) or
     ``e_z'`` in case 3 (NOTES.md item 9), and ``G1G1'' = [A]_2 (r_u, r_v, 0)`` along the
-    corrected ring axes (eq 44 as NOTES.md item 6 reads it).
+    corrected ring axes (eq 44 as NOTES.md item 6 reads it). A gap left between the bone
+    ends (``gap_mm``, not in the paper) lengthens ``G'G1''`` to ``(b + c + gap) a``.
 
     Parameters
     ----------
@@ -353,12 +360,14 @@ def corrected_position_mm(
         ``[A]_2``.
     offset_mm : ndarray, shape (..., 3)
         ``(r_u, r_v, 0)`` (eqs 45-46), mm.
+    gap_mm : float or array_like, shape (...)
+        The gap between the bone ends at the corrected pose, mm (0: the paper's).
 
     Returns
     -------
     ndarray, shape (..., 3)
     """
-    b_plus_c = np.asarray(b_mm) + np.asarray(c_mm)
+    b_plus_c = np.asarray(b_mm) + np.asarray(c_mm) + np.asarray(gap_mm)
     out: FloatArray = q_mm + b_plus_c[..., None] * proximal_axis - _apply(rotation, offset_mm)
     return out
 
@@ -389,7 +398,8 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
     """The equation groups of a mounting case applied to measurement values, broadcast.
 
     No check: ``values`` are those :func:`gsfixator_core.measurements.case_values` gives for
-    ``case`` (field names of :class:`Measurements`, mm and deg), each a float or an array of
+    ``case``, and ``final_gap_mm`` where a gap is left between the bone ends (field names of
+    :class:`Measurements`, mm and deg), each a float or an array of
     one leading shape (a batch of perturbed measurements). Values no physical mounting has
     give non-finite numbers, not errors; :func:`mounting_solution` checks first.
 
@@ -415,6 +425,7 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
     # eqs 8-9 (in every case: NOTES.md item 3).
     bone_1 = rotation_from_axis(distal_axis, np.radians(v("delta_Ax_deg")))
     proximal_axis = _K
+    gap = v("final_gap_mm") if "final_gap_mm" in values else 0.0
 
     # Configuration 1, the frame as mounted.
     if case == 1:
@@ -428,7 +439,7 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
 
     # Configuration 2, the corrected position.
     if case == 1:
-        pos_2, rot_2 = case_1_corrected_pose(q, v("r_x_mm"), v("r_y_mm"), b, c, delta_0)
+        pos_2, rot_2 = case_1_corrected_pose(q, v("r_x_mm"), v("r_y_mm"), b, c, delta_0, gap)
     else:
         if case == 2:
             b = v("b_mm")
@@ -441,7 +452,7 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
             b = fragment_length_mm(v("b_L_mm"), proximal_axis) if "b_L_mm" in values else v("b_mm")
         k_end = proximal_fragment_end_mm(q, b, proximal_axis)
         rot_2 = corrected_rotation(bone_2, ring_in_bone)
-        pos_2 = corrected_position_mm(q, b, c, proximal_axis, rot_2, offset)
+        pos_2 = corrected_position_mm(q, b, c, proximal_axis, rot_2, offset, gap)
 
     return MountingGeometry(
         initial_position_mm=pos_1,
@@ -483,7 +494,10 @@ def mounting_solution(frame: Frame, m: Measurements) -> Mounting:
         A fragment axis at or beyond 89 deg from z; the error names the angle (the proximal
         angles as ``beta_L_prox_deg``, ``beta_AP_prox_deg``).
     """
-    g = mounting_geometry(m.mounting_case, case_values(m))
+    values = case_values(m)
+    if m.final_gap_mm != 0.0:
+        values["final_gap_mm"] = _finite_gap(m.final_gap_mm)
+    g = mounting_geometry(m.mounting_case, values)
     return Mounting(
         mounting_case=m.mounting_case,
         initial_position_mm=g.initial_position_mm,
@@ -500,3 +514,12 @@ def mounting_solution(frame: Frame, m: Measurements) -> Mounting:
         proximal_axis=g.proximal_axis,
         distal_axis_initial=g.distal_axis_initial,
     )
+
+
+def _finite_gap(gap_mm: float) -> float:
+    """The final gap between the bone ends, checked finite."""
+    if not np.isfinite(gap_mm):
+        raise InvalidInputError(
+            "the final gap between the bone ends must be finite", field="final_gap_mm"
+        )
+    return float(gap_mm)

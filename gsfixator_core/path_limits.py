@@ -148,8 +148,9 @@ def path_verdicts(
     if excess > BONE_CONTACT_WARNING_MM:
         message = (
             f"at {step_names[worst]} the bone ends come {excess:.1f} mm closer than at the "
-            f"start or the end of the correction (separation {sep[worst]:.1f} mm; negative "
-            "means they overlap): they would be pressed into each other on the way"
+            f"start or the end of the correction (gap between the bone ends "
+            f"{sep[worst]:.1f} mm; negative means they overlap): they would be pressed into "
+            "each other on the way"
         )
         if excess > BONE_CONTACT_LIMIT_MM and "bone_contact" not in overrides:
             raise BoneContactError(

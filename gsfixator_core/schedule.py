@@ -27,7 +27,7 @@ from gsfixator_core.checks import (
     measurement_warnings,
 )
 from gsfixator_core.delivery import PointsOfInterest, points_of_interest
-from gsfixator_core.errors import InvalidInputError, RateLimitError
+from gsfixator_core.errors import BoneContactError, InvalidInputError, RateLimitError
 from gsfixator_core.frame import Frame
 from gsfixator_core.frame_state import MountingConsistency
 from gsfixator_core.modes import assembly_mode_counts
@@ -62,6 +62,9 @@ __all__ = [
 ]
 
 
+#: A final gap between the bone ends below minus this presses them together, mm (rounding
+#: of the sum of a gap and a correction given to the hundredth).
+GAP_SLACK_MM = 1e-6
 #: A correction whose distal fragment end moves at least this far distally is a lengthening
 #: (its regenerate's pace is watched), mm.
 LENGTHENING_MM = 1.0
@@ -342,6 +345,27 @@ def _consolidation_warnings(
     ]
 
 
+def _final_gap_warnings(measurements: Measurements, overrides: frozenset[str]) -> list[PlanWarning]:
+    """Refuse a correction that ends with the bone ends pressed into each other (a negative
+    ``final_gap_mm``), unless ``bone_contact`` is overridden (then a warning)."""
+    gap = measurements.final_gap_mm
+    if gap >= -GAP_SLACK_MM:
+        return []
+    message = (
+        f"the correction would end with the bone ends pressed {-gap:.1f} mm into each other: "
+        "it closes more than the gap between them"
+    )
+    values = {"final_gap_mm": float(gap)}
+    if "bone_contact" not in overrides:
+        raise BoneContactError(
+            f"{message}; measure the gap between the bone ends (bone_end_gap_mm), correct "
+            f"{-gap:.1f} mm less, or override bone_contact for a compression",
+            field="final_gap_mm",
+            values=values,
+        )
+    return [PlanWarning("bone_contact_overridden", message, values)]
+
+
 def plan_correction(
     frame: Frame, measurements: Measurements, options: CorrectionOptions
 ) -> PlanResult:
@@ -374,10 +398,13 @@ def plan_correction(
         error names the quantity it concerns.
     """
     validate_options(options)
+    warnings: list[PlanWarning] = []
+    warnings += _final_gap_warnings(measurements, options.overrides)
     mounting = mounting_solution(frame, measurements)
     check_reachable(frame, mounting)
     check_conditioning(frame, mounting)
-    start, warnings, consistency = start_pose(frame, mounting, options)
+    start, started, consistency = start_pose(frame, mounting, options)
+    warnings += started
     warnings += measurement_warnings(frame, mounting, measurements, options.overrides)
     diameter = measurements.bone_diameter_mm
     if diameter is None:

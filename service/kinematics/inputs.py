@@ -42,4 +42,4 @@ def triangle_frame(
 
 def core_measurements(mounting_case: int, m: schemas.Measurements) -> Measurements:
     """The core's measurements (same names and units as the request's fields)."""
-    return Measurements(mounting_case=mounting_case, **m.model_dump())
+    return Measurements(mounting_case=mounting_case, **m.model_dump(exclude={"bone_end_gap_mm"}))

@@ -344,6 +344,10 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
                 "short_mm",
             )
         }
+        # The readings' opening along the bone is the gap at mounting; the shortening asked
+        # is what the correction leaves as a gap at the end beyond it.
+        gap = request.measurements.bone_end_gap_mm or 0.0
+        clinical["short_mm"] += gap + d.signed()["short_mm"]
     return MountingConsistencyOut(
         distance_mm=mc.distance_mm,
         angle_deg=mc.angle_deg,
@@ -402,6 +406,8 @@ def plan_content(
     except FixatorError as exc:
         if request.deformity is not None and exc.field in DEFORMITY_FIELDS:
             exc.field = "deformity"  # the request gave it in clinical terms
+        if exc.field == "final_gap_mm":
+            exc.field = "deformity.axial_translation"
         raise
     return schedule_content(request, frame, schedule, used)
 
@@ -426,15 +432,31 @@ def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformit
     if request.mounting_case == 3:
         assert given.beta_L_prox_deg is not None and given.beta_AP_prox_deg is not None
         proximal = proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
+    signed = d.signed()
     try:
         paper = paper_deformity(
-            ClinicalDeformity(side=d.side, a1_angle_deg=d.a1_angle, **d.signed()), proximal
+            ClinicalDeformity(side=d.side, a1_angle_deg=d.a1_angle, **signed), proximal
         )
     except FixatorError as exc:
         exc.field = "deformity"
         raise
-    values = {**given.model_dump(), **dataclasses.asdict(paper)}
-    return Measurements(mounting_case=request.mounting_case, **values), paper
+    # The bone ends as they are: the gap at mounting along the proximal fragment axis
+    # (touching by default), and the shortening left as a gap at the end.
+    gap = 0.0 if given.bone_end_gap_mm is None else given.bone_end_gap_mm
+    final_gap = gap + signed["short_mm"]
+    axis = np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
+    opening = np.array([paper.e_x_mm, paper.e_y_mm, paper.e_z_mm]) + final_gap * axis
+    paper = dataclasses.replace(
+        paper,
+        e_x_mm=float(opening[0]),
+        e_y_mm=float(opening[1]),
+        e_z_mm=float(opening[2]),
+    )
+    values = {**given.model_dump(exclude={"bone_end_gap_mm"}), **dataclasses.asdict(paper)}
+    measurements = Measurements(
+        mounting_case=request.mounting_case, final_gap_mm=final_gap, **values
+    )
+    return measurements, paper
 
 
 def checked_plan_content(

@@ -710,7 +710,8 @@ def _paper_measurements(plan: Plan) -> tuple[tuple[str, str], ...]:
 
 
 def _path(plan: Plan) -> tuple[tuple[str, str], ...]:
-    """The path figures: smallest bone-end separation and strut clearance, largest joint angle."""
+    """The path figures: smallest gap between the bone ends and strut clearance, largest
+    joint angle."""
     s = plan.schedule
     entries: list[tuple[str, str]] = []
     if plan.bone_diameter_mm is not None:
@@ -730,10 +731,18 @@ def _path(plan: Plan) -> tuple[tuple[str, str], ...]:
         lowest=True,
     )
     if separation is not None:
+        overlap = " (negative: the ends overlap)" if separation[0] < 0 else ""
+        first, last = plan.steps[0], plan.steps[-1]
+        ends = ""
+        if first.bone_end_separation_mm is not None and last.bone_end_separation_mm is not None:
+            ends = (
+                f"; {fmt_fixed(first.bone_end_separation_mm)} mm at mounting, "
+                f"{fmt_fixed(last.bone_end_separation_mm)} mm at the end"
+            )
         entries.append(
             (
-                "Smallest bone-end separation",
-                f"{fmt_fixed(separation[0])} mm at step {separation[1]} (negative: overlap)",
+                "Smallest gap between the bone ends",
+                f"{fmt_fixed(separation[0])} mm at step {separation[1]}{overlap}{ends}",
             )
         )
     clearance = extreme(

@@ -40,6 +40,8 @@ __all__ = [
 MountingCase = Literal[1, 2, 3]
 #: A bone's diameter at the fracture, mm (a finger phalanx to a femoral shaft and beyond).
 BoneDiameter = Annotated[float, Field(ge=5, le=80, allow_inf_nan=False)]
+#: The gap between the bone ends at mounting: within a fragment length either way, mm.
+BoneEndGap = Annotated[float, Field(ge=-100, le=100, allow_inf_nan=False)]
 #: The six measurements a clinical ``deformity`` replaces.
 DEFORMITY_FIELDS: Final = (
     "beta_AP_deg",
@@ -194,6 +196,16 @@ class Measurements(InputModel):
             "whose speed is limited. When absent, 30 mm is assumed and the plan warns. All cases."
         ),
     )
+    bone_end_gap_mm: BoneEndGap | None = Field(
+        None,
+        description=(
+            "The gap between the bone ends at mounting, along the bone, mm (not in the paper; "
+            "only with the deformity in clinical terms): 0 (the default) the ends touch, as "
+            "after an osteotomy; negative they overlap, as in a shortened fracture. 'short X' "
+            "ends the correction with the ends X mm further apart; 'long X' closes X mm of the "
+            "gap and is refused as bone_contact where that presses the ends together."
+        ),
+    )
 
 
 _COMMON: Final = (
@@ -220,6 +232,8 @@ REQUIRED: Final[dict[int, tuple[str, ...]]] = {
 B_ALTERNATIVES: Final = ("b_mm", "b_L_mm")
 #: Measurements every case allows and none requires.
 _OPTIONAL: Final = ("bone_diameter_mm",)
+#: Measurements only the deformity in clinical terms allows.
+CLINICAL_ONLY: Final = ("bone_end_gap_mm",)
 
 
 def case_field_errors(
@@ -247,8 +261,25 @@ def case_field_errors(
             return both
         given |= set(DEFORMITY_FIELDS)
     allowed = (
-        set(REQUIRED[case]) | (set(B_ALTERNATIVES) if case == 3 else set()) | {"bone_diameter_mm"}
+        set(REQUIRED[case])
+        | (set(B_ALTERNATIVES) if case == 3 else set())
+        | {"bone_diameter_mm"}
+        | (set(CLINICAL_ONLY) if clinical_deformity else set())
     )
+    if not clinical_deformity:
+        clinical_only: list[FieldError] = [
+            (
+                (name,),
+                "clinical_form_only",
+                f"{name} goes with the deformity in clinical terms; with the paper's "
+                "measurements the fracture opening e_x_mm, e_y_mm, e_z_mm gives the bone ends",
+                {"mounting_case": case},
+            )
+            for name in CLINICAL_ONLY
+            if name in given
+        ]
+        if clinical_only:
+            return clinical_only
     errors: list[FieldError] = [
         (
             (name,),
@@ -314,6 +345,8 @@ def required_fields(case: int, *, clinical: bool, b_field: str | None = None) ->
 
 def _why_absent(name: str, needed: frozenset[str], case: int) -> str:
     """Why a measurement has no place in a variant (its JSON schema's description)."""
+    if name in CLINICAL_ONLY:
+        return "Only with the deformity in clinical terms"
     if name in B_ALTERNATIVES and case == 3:
         (given,) = needed & set(B_ALTERNATIVES)
         return f"{given} is given instead"
@@ -339,10 +372,11 @@ def case_measurements(
     needed = required_fields(case, clinical=clinical, b_field=b_field)
     what = "the deformity in clinical terms" if clinical else "the six deformity measurements"
     b_doc = f", {b_field}" if b_field is not None else ""
+    optional = (*_OPTIONAL, *(CLINICAL_ONLY if clinical else ()))
     absent = {
         name: f"{_why_absent(name, needed, case)}: leave it out."
         for name in Measurements.model_fields
-        if name not in needed and name not in _OPTIONAL
+        if name not in needed and name not in optional
     }
     return narrowed_model(
         Measurements,

@@ -396,8 +396,11 @@ class Step(OutputModel):
     bone_end_separation_mm: FiniteFloat | None = Field(
         None,
         description=(
-            "Smallest separation of the two fragment end discs (diameter bone_diameter_mm) in "
-            "the pose the set readings produce, mm; negative where they overlap."
+            "The gap between the bone ends: the smallest separation of the two fragment end "
+            "discs (diameter bone_diameter_mm) in the pose the set readings produce, mm; "
+            "negative where they overlap. With the deformity in clinical terms the ends are "
+            "as they are (measurements.bone_end_gap_mm at mounting, 0 touching): a lengthening "
+            "opens it."
         ),
     )
     strut_clearance_mm: FiniteFloat | None = Field(

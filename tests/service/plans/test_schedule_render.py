@@ -654,7 +654,7 @@ def assert_patient_sheet(
         "beta_L -10.00",
         "e_z -15.00 mm",
         "Bone diameter 28 mm",
-        "Smallest bone-end separation",
+        "Smallest gap between the bone ends",
         "Smallest strut clearance",
         "Largest joint angle",
         "Latency 7 days",
