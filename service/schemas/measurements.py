@@ -199,8 +199,8 @@ class Measurements(InputModel):
     bone_end_gap_mm: BoneEndGap | None = Field(
         None,
         description=(
-            "The gap between the bone ends at mounting, along the bone, mm (not in the paper; "
-            "only with the deformity in clinical terms): 0 (the default) the ends touch, as "
+            "The gap between the bone ends at mounting, along the bone, mm (not in the paper), "
+            "only with the deformity in clinical terms: 0 (the default) the ends touch, as "
             "after an osteotomy; negative they overlap, as in a shortened fracture. 'short X' "
             "ends the correction with the ends X mm further apart; 'long X' closes X mm of the "
             "gap and is refused as bone_contact where that presses the ends together."

@@ -80,7 +80,7 @@ def test_every_input_field_is_described_with_its_unit() -> None:
 def test_measurement_descriptions_cite_the_paper_symbol_and_equations() -> None:
     for name, field in Measurements.model_fields.items():
         description = field.description or ""
-        if name == "bone_diameter_mm":  # the one measurement the paper's model has not
+        if name in ("bone_diameter_mm", "bone_end_gap_mm"):  # not in the paper's model
             assert "(not in the paper)" in description, description
             continue
         symbol = name.rsplit("_", 1)[0].replace("_prox", "'")

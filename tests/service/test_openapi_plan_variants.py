@@ -97,7 +97,7 @@ def _variant_sets(name: str) -> tuple[int, bool, frozenset[str], frozenset[str]]
 def _expected_sets() -> set[tuple[int, bool, frozenset[str], frozenset[str]]]:
     """The same, from the rule: ``REQUIRED`` of the case, less the six deformity fields when the
     deformity is clinical; in case 3 one of ``b_mm`` / ``b_L_mm``; ``bone_diameter_mm`` always
-    allowed."""
+    allowed, ``bone_end_gap_mm`` with the clinical deformity."""
     expected = set()
     for case, names in REQUIRED.items():
         for clinical in (False, True):
@@ -105,6 +105,7 @@ def _expected_sets() -> set[tuple[int, bool, frozenset[str], frozenset[str]]]:
                 required = set(names) - (set(DEFORMITY_FIELDS) if clinical else set())
                 required |= {b_field} if b_field else set()
                 allowed = required | {"bone_diameter_mm"}
+                allowed |= {"bone_end_gap_mm"} if clinical else set()
                 expected.add((case, clinical, frozenset(required), frozenset(allowed)))
     return expected
 

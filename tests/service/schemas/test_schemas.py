@@ -50,8 +50,9 @@ def pointers_of(request: dict[str, Any]) -> list[str]:
 
 
 def test_the_table_covers_every_measurement() -> None:
-    # b_L_mm: case 3's alternative to b_mm; bone_diameter_mm: optional in every case
-    used = set().union(*REQUIRED.values()) | {"b_L_mm", "bone_diameter_mm"}
+    # b_L_mm: case 3's alternative to b_mm; bone_diameter_mm: optional in every case;
+    # bone_end_gap_mm: optional with the deformity in clinical terms only
+    used = set().union(*REQUIRED.values()) | {"b_L_mm", "bone_diameter_mm", "bone_end_gap_mm"}
     assert used == set(Measurements.model_fields)
 
 
