@@ -67,6 +67,12 @@ class Measurements:
         proximal fragment axis, mm (not in the paper, whose correction closes the opening:
         0). A lengthening from ends touching at mounting ends with the ends this far apart;
         negative presses them into each other (refused as bone contact).
+    hinge_mm : tuple of 3 float or None
+        Where the correction turns (not in the paper): the hinge ``H - K`` from the
+        proximal fragment end, in ``Gxyz``, mm; the fragment end faces are then the one
+        osteotomy cut (:func:`gsfixator_core.mounting.hinged_correction`). ``None`` keeps
+        the paper's model: the correction turns about the distal fragment end, each end
+        face square to its fragment's axis.
     """
 
     mounting_case: int
@@ -89,6 +95,7 @@ class Measurements:
     beta_AP_prox_deg: float | None = None
     bone_diameter_mm: float | None = None
     final_gap_mm: float = 0.0
+    hinge_mm: tuple[float, float, float] | None = None
 
     @property
     def measured_opening_mm(self) -> FloatArray | None:

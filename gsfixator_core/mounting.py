@@ -24,7 +24,7 @@ Errors name the measurement they concern as :class:`Measurements` spells it (``b
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -48,6 +48,7 @@ __all__ = [
     "mounting_geometry",
     "mounting_solution",
     "parallel_mounting_pose",
+    "hinged_correction",
     "proximal_fragment_end_mm",
     "ring_in_bone_rotation",
 ]
@@ -97,6 +98,17 @@ class Mounting:
         Unit vector of the proximal fragment axis: ``k`` (cases 1, 2) or ``e_z'`` (case 3).
     distal_axis_initial : ndarray, shape (3,)
         Unit vector of the distal fragment axis at mounting (eq 5).
+    distal_face_normal : ndarray, shape (3,)
+        The normal of the distal fragment's end face in the distal bone frame ``u'v'w'``:
+        ``w'`` (the paper's fragment ends, each face square to its axis), or, where the
+        correction hinges (``Measurements.hinge_mm``), the proximal fragment axis at
+        mounting (one osteotomy cut: the two faces lie on each other at mounting).
+    hinge_local_mm : ndarray, shape (3,)
+        Where the correction turns, from the distal fragment end ``G1'`` in the distal bone
+        frame, mm: zero (the paper's, about ``G1'``), or ``B_0^T (H - G1'_0)``.
+    ends_as_cut : bool
+        The bone ends are as the osteotomy left them (a hinge was given): an overlap of
+        them is real wherever it is, not only where it is worse than at mounting.
     """
 
     mounting_case: int
@@ -113,6 +125,9 @@ class Mounting:
     proximal_fragment_end_mm: FloatArray
     proximal_axis: FloatArray
     distal_axis_initial: FloatArray
+    distal_face_normal: FloatArray = field(default_factory=lambda: _K.copy())
+    hinge_local_mm: FloatArray = field(default_factory=lambda: np.zeros(3))
+    ends_as_cut: bool = False
 
     @property
     def proximal_bone_rotation(self) -> FloatArray:
@@ -498,14 +513,18 @@ def mounting_solution(frame: Frame, m: Measurements) -> Mounting:
     if m.final_gap_mm != 0.0:
         values["final_gap_mm"] = _finite_gap(m.final_gap_mm)
     g = mounting_geometry(m.mounting_case, values)
+    final_position = g.final_position_mm
+    face, hinge = _K.copy(), np.zeros(3)
+    if m.hinge_mm is not None:
+        final_position, face, hinge = hinged_correction(g, _finite_hinge(m.hinge_mm))
     return Mounting(
         mounting_case=m.mounting_case,
         initial_position_mm=g.initial_position_mm,
         initial_rotation=g.initial_rotation,
-        final_position_mm=g.final_position_mm,
+        final_position_mm=final_position,
         final_rotation=g.final_rotation,
         initial_lengths_mm=frame.strut_lengths_mm(g.initial_position_mm, g.initial_rotation),
-        final_lengths_mm=frame.strut_lengths_mm(g.final_position_mm, g.final_rotation),
+        final_lengths_mm=frame.strut_lengths_mm(final_position, g.final_rotation),
         proximal_fragment_length_mm=float(g.proximal_fragment_length_mm),
         distal_fragment_length_mm=float(g.distal_fragment_length_mm),
         bone_offset_mm=g.bone_offset_mm,
@@ -513,7 +532,58 @@ def mounting_solution(frame: Frame, m: Measurements) -> Mounting:
         proximal_fragment_end_mm=g.proximal_fragment_end_mm,
         proximal_axis=g.proximal_axis,
         distal_axis_initial=g.distal_axis_initial,
+        distal_face_normal=face,
+        hinge_local_mm=hinge,
+        ends_as_cut=m.hinge_mm is not None,
     )
+
+
+def hinged_correction(
+    g: MountingGeometry, hinge_mm: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The corrected ring position of a correction that turns about a hinge, and the distal
+    end face's normal in the distal bone frame (not in the paper, whose correction turns
+    about the distal fragment end ``G1'``).
+
+    The hinge ``H = K + hinge_mm`` is a point of both fragments at mounting (the cortex an
+    opening wedge turns about). The correction turns the distal fragment by ``R = B_n
+    B_0^T`` (its bone frames at mounting and corrected); turning about ``H`` instead of
+    ``G1'_0`` moves the corrected fragment, and its ring, by ``(I - R)(H - G1'_0)``: the
+    hinge stays where it was (but for the translations corrected), the far side opens. The
+    two end faces are the one osteotomy cut: the distal face's normal is the proximal axis
+    at mounting, ``B_0^T a``, fixed in the distal fragment.
+
+    Parameters
+    ----------
+    g : MountingGeometry
+        Of one set of measurements.
+    hinge_mm : ndarray, shape (3,)
+        ``H - K`` in ``Gxyz``, mm.
+
+    Returns
+    -------
+    (final_position_mm (3,), distal_face_normal (3,), hinge_local_mm (3,))
+        The last: ``B_0^T (H - G1'_0)``, the hinge in the distal bone frame from ``G1'``.
+    """
+    bone_0 = g.initial_rotation @ g.ring_in_bone.T
+    bone_n = g.final_rotation @ g.ring_in_bone.T
+    centre_0 = g.initial_position_mm + g.initial_rotation @ g.bone_offset_mm
+    end_0 = centre_0 - g.distal_fragment_length_mm * bone_0[:, 2]
+    turn = bone_n @ bone_0.T
+    arm = g.proximal_fragment_end_mm + hinge_mm - end_0
+    shift = (np.eye(3) - turn) @ arm
+    face: FloatArray = bone_0.T @ g.proximal_axis
+    out: FloatArray = g.final_position_mm + shift
+    local: FloatArray = bone_0.T @ arm
+    return out, face, local
+
+
+def _finite_hinge(hinge_mm: tuple[float, float, float]) -> FloatArray:
+    """The hinge of a correction, checked finite."""
+    h = np.asarray(hinge_mm, dtype=np.float64)
+    if h.shape != (3,) or not np.all(np.isfinite(h)):
+        raise InvalidInputError("the hinge must be a finite point", field="hinge_mm")
+    return h
 
 
 def _finite_gap(gap_mm: float) -> float:

@@ -92,7 +92,7 @@ def path_report(
         np.broadcast_to(mounting.proximal_fragment_end_mm, (n1, 3)),
         mounting.proximal_axis,
         mounting.distal_fragment_end_mm(p, r),
-        mounting.distal_bone_rotation(r)[:, :, 2],
+        mounting.distal_bone_rotation(r) @ mounting.distal_face_normal,
         bone_diameter_mm,
     )
     joint_length = 0.0 if catalogue is None else catalogue.joint_length_mm
@@ -119,6 +119,7 @@ def path_verdicts(
     overrides: frozenset[str],
     *,
     step_names: list[str],
+    ends_as_cut: bool = False,
 ) -> list[PlanWarning]:
     """Refuse a path that breaks a limit, and the warnings of one that comes near.
 
@@ -131,6 +132,11 @@ def path_verdicts(
         ``"bone_contact"`` plans a path whose bone ends run into each other, with a warning.
     step_names : list of str
         How errors name each step ("step 4 (day 2, adjustment 2)").
+    ends_as_cut : bool
+        The bone ends are as they are (:attr:`Mounting.ends_as_cut`): an overlap is judged
+        against touching ends (or the overlap already there at mounting), at every step;
+        otherwise against the worse of the path's two ends (the paper's model, whose ends
+        may overlap at mounting by construction).
 
     Raises
     ------
@@ -139,7 +145,9 @@ def path_verdicts(
     warnings: list[PlanWarning] = []
     sep = report.bone_end_separation_mm
     worst = int(np.argmin(sep))
-    excess = float(min(sep[0], sep[-1]) - sep[worst])
+    # Real ends: against touching, or the overlap a shortened fracture has at mounting.
+    reference = min(0.0, float(sep[0])) if ends_as_cut else min(float(sep[0]), float(sep[-1]))
+    excess = float(reference - sep[worst])
     values = {
         "step": float(worst),
         "bone_end_separation_mm": float(sep[worst]),
@@ -147,16 +155,26 @@ def path_verdicts(
     }
     if excess > BONE_CONTACT_WARNING_MM:
         message = (
-            f"at {step_names[worst]} the bone ends come {excess:.1f} mm closer than at the "
-            f"start or the end of the correction (gap between the bone ends "
+            f"at {step_names[worst]} the bone ends would overlap by {excess:.1f} mm (gap "
+            f"between the bone ends {sep[worst]:.1f} mm): they would be pressed into each "
+            "other"
+            if ends_as_cut
+            else f"at {step_names[worst]} the bone ends come {excess:.1f} mm closer than at "
+            f"the start or the end of the correction (gap between the bone ends "
             f"{sep[worst]:.1f} mm; negative means they overlap): they would be pressed into "
             "each other on the way"
         )
         if excess > BONE_CONTACT_LIMIT_MM and "bone_contact" not in overrides:
+            advice = (
+                "turn the angulation about the cortex on its convex side (hinge: opening), "
+                "plan the straight_line trajectory"
+                if ends_as_cut
+                else "plan the straight_line trajectory"
+            )
             raise BoneContactError(
-                f"{message}, beyond the {BONE_CONTACT_LIMIT_MM:g} mm allowed; plan the "
-                "straight_line trajectory, distract before correcting the angulation, or "
-                "override bone_contact if the contact is intended",
+                f"{message}, beyond the {BONE_CONTACT_LIMIT_MM:g} mm allowed; {advice}, "
+                "distract before correcting the angulation, or override bone_contact if the "
+                "contact is intended",
                 field="trajectory",
                 values=values,
             )

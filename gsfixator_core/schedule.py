@@ -242,6 +242,7 @@ def _paced(
     points: PointsOfInterest,
     dated: Calendar,
     k: int,
+    final_gap_mm: float,
 ) -> tuple[Candidate, list[PlanWarning]]:
     """The schedule at the pace asked (steps, days, or the fewest days the pace rule allows)
     and the warnings of its pace.
@@ -312,24 +313,30 @@ def _paced(
             )
         )
     if options.steps is None:
-        warnings += _consolidation_warnings(cand, mounting, points, rule)
+        warnings += _consolidation_warnings(cand, mounting, points, rule, final_gap_mm)
     return cand, warnings
 
 
 def _consolidation_warnings(
-    cand: Candidate, mounting: Mounting, points: PointsOfInterest, rule: PaceRule
+    cand: Candidate,
+    mounting: Mounting,
+    points: PointsOfInterest,
+    rule: PaceRule,
+    final_gap_mm: float,
 ) -> list[PlanWarning]:
     """``premature_consolidation_risk`` when a lengthening's mean rate at the regenerate
-    (the distal fragment end's travel over the days) is below ``rule.consolidation_factor``
-    times its limit. Judged where the pace is in days (chosen, or ``days`` given); a
-    schedule of given ``steps`` is the paper's treatment, its pace the surgeon's own."""
-    end = cand.delivery.paths_mm[:, 0, :]
-    # A lengthening: the distal fragment end travels distally, along the proximal
-    # fragment's axis, by at least LENGTHENING_MM.
-    lengthening = float(np.dot(end[-1] - end[0], mounting.proximal_axis))
+    (its lengthening over the days: from the opening at mounting to ``final_gap_mm``) is
+    below ``rule.consolidation_factor`` times its limit. Judged where the pace is in days
+    (chosen, or ``days`` given); a schedule of given ``steps`` is the paper's treatment, its
+    pace the surgeon's own."""
+    # A lengthening: the gap between the bone ends grows by at least LENGTHENING_MM, from
+    # the opening at mounting along the proximal axis to the gap left at the end (the wedge
+    # an angulation opens about its hinge is no lengthening of the regenerate's).
+    opening = float(np.dot(cand.motion.fracture_opening_mm[0], mounting.proximal_axis))
+    lengthening = final_gap_mm - opening
     if lengthening < LENGTHENING_MM:
         return []
-    mean = float(cand.pace.mean_mm_per_day[0])
+    mean = lengthening / cand.days
     limit = float(points.limits_mm_per_day[0])
     if mean >= rule.consolidation_factor * limit:
         return []
@@ -431,13 +438,21 @@ def plan_correction(
         return calendar(steps, k, start_date, first_day=first_day)
 
     k = options.adjustments_per_day
-    cand, paced = _paced(frame, mounting, options, start, points, dated, k)
+    cand, paced = _paced(
+        frame, mounting, options, start, points, dated, k, measurements.final_gap_mm
+    )
     warnings += paced
     motion, delivery = cand.motion, cand.delivery
     n = motion.lengths_mm.shape[0] - 1
     step_names = _step_names(cand.day, cand.slot)
     report = path_report(frame, mounting, delivery, options.catalogue, diameter)
-    warnings += path_verdicts(report, options.catalogue, options.overrides, step_names=step_names)
+    warnings += path_verdicts(
+        report,
+        options.catalogue,
+        options.overrides,
+        step_names=step_names,
+        ends_as_cut=mounting.ends_as_cut,
+    )
     end = motion.distal_fragment_end_mm
     deviation = distance_from_segment_mm(end, end[0], end[-1])
     warnings += condition_warnings(motion)

@@ -38,7 +38,9 @@ def straight_line_poses(
     """Ring poses of the straight-line model at steps 0..n.
 
     With ``s = i / n``: the distal bone rotation is ``exp(s w) B_0`` where
-    ``B_n = exp(w) B_0`` (slerp), the distal fragment end is ``G1'_0 + s (K - G1'_0)``, and
+    ``B_n = exp(w) B_0`` (slerp), the distal fragment end is ``G1'_0 + s (K - G1'_0)`` (or,
+    where the correction hinges, the hinge ``H_i = G1'_i + B_i h`` moves so, ``h`` the
+    mounting's ``hinge_local_mm``: the fragment turns about it), and
     the ring follows from the fixed bone-to-ring relation (eqs 33, 69-74):
     ``A_i = B_i [A^{G1uvw}_{G1''u'v'w'}]``, ``GG1_i = G1'_i + c e_w'_i - A_i (r_u, r_v, 0)``.
 
@@ -58,13 +60,17 @@ def straight_line_poses(
     r0 = mounting.initial_rotation if start_rotation is None else start_rotation
     bone_0 = mounting.distal_bone_rotation(r0)
     bone_n = mounting.distal_bone_rotation(mounting.final_rotation)
-    end_0 = mounting.distal_fragment_end_mm(p0, r0)
-    end_n = mounting.distal_fragment_end_mm(mounting.final_position_mm, mounting.final_rotation)
+    hinge = mounting.hinge_local_mm
+    hinge_0 = mounting.distal_fragment_end_mm(p0, r0) + bone_0 @ hinge
+    hinge_n = (
+        mounting.distal_fragment_end_mm(mounting.final_position_mm, mounting.final_rotation)
+        + bone_n @ hinge
+    )
     s = np.arange(steps + 1, dtype=np.float64) / steps
     w = relative_rotation_vectors(bone_0, bone_n)
     bone = exp_so3(s[:, None] * w) @ bone_0
     bone[-1] = bone_n
-    end = end_0 + s[:, None] * (end_n - end_0)
+    end = hinge_0 + s[:, None] * (hinge_n - hinge_0) - bone @ hinge
     ring = bone @ mounting.ring_in_bone
     centre = end + mounting.distal_fragment_length_mm * bone[:, :, 2]
     position = centre - ring @ mounting.bone_offset_mm

@@ -23,18 +23,22 @@ from gsfixator_core import Frame, Measurements
 from gsfixator_core.anatomy import (
     ClinicalDeformity,
     PaperDeformity,
+    anatomical_axes,
     clinical_deformity,
     paper_deformity,
     proximal_bone_rotation,
 )
 from gsfixator_core.errors import FixatorError, InvalidInputError
+from gsfixator_core.mounting import ASSUMED_BONE_DIAMETER_MM
 from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
+from gsfixator_core.radiographs import fragment_axis
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
 from gsfixator_core.struts import StrutCatalogue, StrutChange
 from service.kinematics.inputs import core_frame, core_measurements
 from service.plans.limits import check_limits
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
+from service.schemas.deformity import HingePoint
 from service.schemas.measurements import DEFORMITY_FIELDS
 from service.schemas.plan import (
     MountingConsistencyOut,
@@ -453,10 +457,50 @@ def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformit
         e_z_mm=float(opening[2]),
     )
     values = {**given.model_dump(exclude={"bone_end_gap_mm"}), **dataclasses.asdict(paper)}
+    diameter = (
+        ASSUMED_BONE_DIAMETER_MM if given.bone_diameter_mm is None else given.bone_diameter_mm
+    )
+    prox = np.eye(3) if proximal is None else proximal
     measurements = Measurements(
-        mounting_case=request.mounting_case, final_gap_mm=final_gap, **values
+        mounting_case=request.mounting_case,
+        final_gap_mm=final_gap,
+        hinge_mm=hinge_mm(d.hinge, paper, d.side, d.a1_angle, prox, 0.5 * diameter),
+        **values,
     )
     return measurements, paper
+
+
+def hinge_mm(
+    hinge: str | HingePoint,
+    paper: PaperDeformity,
+    side: str,
+    a1_angle_deg: float,
+    proximal: FloatArray,
+    radius_mm: float,
+) -> tuple[float, float, float]:
+    """The hinge of a correction in clinical terms as the core takes it: ``H - K`` in
+    ``Gxyz``, mm (``paper``: the deformity's measurements, its opening ``e = KG1'_0``).
+
+    ``"centre"``: the distal fragment's end (``e``); ``"opening"``: the distal fragment's
+    cortex (``radius_mm`` from its end, square to the proximal axis) on the convex side of
+    the resultant angulation, the centre when there is none; a :class:`HingePoint`: that
+    point from the proximal fragment's end, turned into ``Gxyz`` by the anatomical axes of
+    ``side`` and ``a1_angle_deg`` and the proximal bone frame ``proximal``.
+    """
+    opening = np.array([paper.e_x_mm, paper.e_y_mm, paper.e_z_mm], dtype=np.float64)
+    if isinstance(hinge, HingePoint):
+        anterior, lateral, distal = anatomical_axes(side, a1_angle_deg)  # type: ignore[arg-type]
+        lat, ant, dist = hinge.signed_mm()
+        point = proximal @ (lat * lateral + ant * anterior + dist * distal)
+        return (float(point[0]), float(point[1]), float(point[2]))
+    if hinge == "opening":
+        axis = fragment_axis(paper.beta_L_deg, paper.beta_AP_deg)
+        along = proximal[:, 2]
+        tilt = axis - (axis @ along) * along
+        size = float(np.linalg.norm(tilt))
+        if size > 1e-9:
+            opening = opening - radius_mm * tilt / size  # the convex side: away from the tilt
+    return (float(opening[0]), float(opening[1]), float(opening[2]))
 
 
 def checked_plan_content(

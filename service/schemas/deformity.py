@@ -99,6 +99,40 @@ class AxialTranslation(InputModel):
     )
 
 
+_HingeMm = Annotated[float, Field(ge=0, le=100, allow_inf_nan=False)]
+
+
+class HingePoint(InputModel):
+    """Where the correction turns, in anatomical words: from the centre of the proximal
+    fragment's end, at most one word of each pair (absent: 0)."""
+
+    medial_mm: _HingeMm | None = Field(None, description="Medial of the bone axis, mm.")
+    lateral_mm: _HingeMm | None = Field(None, description="Lateral of the bone axis, mm.")
+    anterior_mm: _HingeMm | None = Field(None, description="Anterior of the bone axis, mm.")
+    posterior_mm: _HingeMm | None = Field(None, description="Posterior of the bone axis, mm.")
+    proximal_mm: _HingeMm | None = Field(None, description="Proximal of the bone end, mm.")
+    distal_mm: _HingeMm | None = Field(None, description="Distal of the bone end, mm.")
+
+    @model_validator(mode="after")
+    def _one_of_each_pair(self) -> Self:
+        for a, b in (("medial", "lateral"), ("anterior", "posterior"), ("proximal", "distal")):
+            if getattr(self, f"{a}_mm") is not None and getattr(self, f"{b}_mm") is not None:
+                raise ValueError(f"give {a}_mm or {b}_mm, not both")
+        return self
+
+    def signed_mm(self) -> tuple[float, float, float]:
+        """``(lateral, anterior, distal)`` mm, each positive the way it is named."""
+
+        def value(positive: float | None, negative: float | None) -> float:
+            return (positive or 0.0) - (negative or 0.0)
+
+        return (
+            value(self.lateral_mm, self.medial_mm),
+            value(self.anterior_mm, self.posterior_mm),
+            value(self.distal_mm, self.proximal_mm),
+        )
+
+
 class Deformity(InputModel):
     """The distal fragment relative to the proximal fragment, in clinical terms.
 
@@ -130,6 +164,18 @@ class Deformity(InputModel):
     coronal_translation: CoronalTranslation | None = None
     sagittal_translation: SagittalTranslation | None = None
     axial_translation: AxialTranslation | None = None
+    hinge: Literal["opening", "centre"] | HingePoint = Field(
+        "opening",
+        description=(
+            "Where the angulation turns (the bone ends are the one osteotomy cut, lying on each "
+            "other at mounting). opening (the default): about the cortex on the convex side of "
+            "the resultant angulation, so the concave side opens and the ends never overlap, the "
+            "usual gradual opening-wedge correction; centre: about the centre of the distal "
+            "fragment's end, as the paper's model turns; or a point in anatomical words from the "
+            "centre of the proximal fragment's end (medial_mm or lateral_mm, anterior_mm or "
+            "posterior_mm, proximal_mm or distal_mm). See docs/conventions.md."
+        ),
+    )
 
     @model_validator(mode="after")
     def _one_a1(self) -> Self:

@@ -91,3 +91,58 @@ def test_the_gap_is_refused_with_the_paper_measurements() -> None:
     with pytest.raises(ValidationError) as info:
         PlanRequest.model_validate(body)
     assert "bone_end_gap_mm" in str(info.value)
+
+
+def _varus(hinge: Any = None, trajectory: str | None = None) -> PlanRequest:
+    """20 deg of varus of a proximal tibia, a 35 mm bone, on the README's frame."""
+    body = copy.deepcopy(TIBIA)
+    body["deformity"] = {
+        "side": "right",
+        "bone": "tibia",
+        "a1_direction": "anterior",
+        "coronal_angulation": {"deg": 20, "type": "varus"},
+    }
+    if hinge is not None:
+        body["deformity"]["hinge"] = hinge
+    body["measurements"]["bone_diameter_mm"] = 35
+    body["correction"]["uncertainty_trials"] = 0
+    if trajectory is not None:
+        body["correction"]["trajectory"] = trajectory
+    return PlanRequest.model_validate(body)
+
+
+def test_a_20_deg_varus_about_the_default_hinge_never_overlaps() -> None:
+    # The ends lie on each other at mounting and the correction turns about the lateral
+    # (convex) cortex: the medial side opens. On the straight-line path the fragment turns
+    # about the hinge itself: nothing overlaps beyond the readings' rounding; the struts'
+    # equal increments stray from it by under a millimetre (within the 1 mm the bone-end
+    # check lets pass without a word).
+    start, end, smallest = _gaps(_varus(trajectory="straight_line"))
+    assert start == pytest.approx(0.0, abs=READING_MM)
+    assert end == pytest.approx(0.0, abs=READING_MM)
+    assert smallest >= -READING_MM
+    assert _gaps(_varus())[2] >= -1.0
+
+
+def test_the_opening_hinge_is_the_lateral_cortex_of_a_varus_and_the_centre_overlaps() -> None:
+    # A hinge 17.5 mm lateral of the axis of a 35 mm bone is the opening hinge itself.
+    assert _gaps(_varus({"lateral_mm": 17.5}, "straight_line")) == _gaps(
+        _varus(trajectory="straight_line")
+    )
+    # About the centre the lateral half of the cut turns 17.5 sin(20 deg) = 6.0 mm into the
+    # other fragment: refused, saying what would work.
+    with pytest.raises(BoneContactError) as info:
+        plan_content(_varus("centre"), Settings(), None)
+    assert info.value.values["worse_than_ends_mm"] == pytest.approx(
+        17.5 * np.sin(np.radians(20.0)), abs=READING_MM
+    )
+    assert "hinge: opening" in info.value.reason
+
+
+def test_the_readme_tibia_plans_in_20_to_23_days() -> None:
+    body = copy.deepcopy(TIBIA)
+    body["correction"]["uncertainty_trials"] = 0
+    plan = plan_content(PlanRequest.model_validate(body), Settings(), None)
+    assert 20 <= plan.schedule.days <= 23
+    assert plan.steps[0].bone_end_separation_mm is not None
+    assert plan.steps[0].bone_end_separation_mm >= -READING_MM
