@@ -22,15 +22,20 @@ from gsfixator_core.uncertainty import DEFAULT_TRIALS, MAX_TRIALS, MEASUREMENT_S
 
 __all__ = [
     "OVERRIDES",
+    "READING_RESOLUTION_MM",
     "CorrectionOptions",
     "PaceRule",
     "FrameState",
     "PointOfInterest",
     "RevisionStart",
     "initial_strut_sizes",
+    "off_graduation_struts",
     "validate_options",
 ]
 
+
+#: How finely a strut's scale is read: between its marks, or measured on the strut, mm.
+READING_RESOLUTION_MM = 0.1
 
 #: The checks a surgeon may override, by name.
 OVERRIDES = frozenset({"rate_limit", "bone_contact", "measurement_mismatch"})
@@ -130,8 +135,9 @@ class FrameState:
     strut_sizes : tuple of 6 str
         The size of struts 1-6 (names in the plan's catalogue).
     strut_readings_mm : tuple of 6 float
-        The readings on their scales, mm, each on its size's graduation. The lengths they set
-        (``catalogue.length_of_reading_mm``) are step 0 of the plan
+        The readings on their scales, mm: on a mark of the size's graduation, or between its
+        marks to ``READING_RESOLUTION_MM`` (warned, not refused). The lengths they set
+        (``catalogue.length_of_reading_mm``, as given) are step 0 of the plan
         (:mod:`gsfixator_core.frame_state`).
     """
 
@@ -328,13 +334,15 @@ def _validate_frame_state(state: FrameState, options: CorrectionOptions) -> None
         where = f"frame_state.strut_readings_mm.{k}"
         if not np.isfinite(reading):
             raise InvalidInputError(f"strut {k + 1}: the reading must be finite", field=where)
-        steps = reading / size.graduation_mm
-        if abs(steps - round(steps)) > 1e-6:
+        marks = reading / size.graduation_mm
+        tenths = reading / READING_RESOLUTION_MM
+        if abs(marks - round(marks)) > 1e-6 and abs(tenths - round(tenths)) > 1e-6:
             raise InvalidInputError(
-                f"strut {k + 1}: a reading of {reading:g} mm is not on the scale of size "
-                f"{name!r} (graduated every {size.graduation_mm:g} mm)",
+                f"strut {k + 1}: a reading of {reading:g} mm is finer than a scale can be "
+                f"read ({READING_RESOLUTION_MM:g} mm, between its marks); give it to "
+                f"{READING_RESOLUTION_MM:g} mm",
                 field=where,
-                values={"reading_mm": float(reading), "graduation_mm": size.graduation_mm},
+                values={"reading_mm": float(reading), "resolution_mm": READING_RESOLUTION_MM},
             )
         length = reading + size.reading_offset_mm
         if not size.holds(length):
@@ -375,3 +383,16 @@ def _validate_pace(rule: PaceRule) -> None:
             "the pace rule's window_days must be a whole number from 1 to 14",
             field="pace.window_days",
         )
+
+
+def off_graduation_struts(state: FrameState, catalogue: StrutCatalogue) -> tuple[int, ...]:
+    """The struts (1-6) whose reading lies between the marks of its size's graduation."""
+    out = []
+    for k, (name, reading) in enumerate(
+        zip(state.strut_sizes, state.strut_readings_mm, strict=True)
+    ):
+        grad = catalogue.sizes[catalogue.index_of(name)].graduation_mm
+        marks = reading / grad
+        if abs(marks - round(marks)) > 1e-6:
+            out.append(k + 1)
+    return tuple(out)

@@ -14,7 +14,7 @@ from gsfixator_core.frame import Frame
 from gsfixator_core.frame_state import MountingConsistency, mounting_consistency
 from gsfixator_core.motion import pose_distance_mm
 from gsfixator_core.mounting import Mounting
-from gsfixator_core.options import CorrectionOptions
+from gsfixator_core.options import CorrectionOptions, off_graduation_struts
 from gsfixator_core.rotation import FloatArray
 
 __all__ = [
@@ -71,6 +71,19 @@ def start_pose(
         consistency, lengths, warnings = mounting_consistency(
             frame, mounting, options.catalogue, options.frame_state, options.overrides
         )
+        between = off_graduation_struts(options.frame_state, options.catalogue)
+        if between:
+            readings = ", ".join(
+                f"strut {k} {options.frame_state.strut_readings_mm[k - 1]:g} mm" for k in between
+            )
+            warnings.append(
+                PlanWarning(
+                    "reading_between_graduations",
+                    f"{readings}: between the marks of the scale; the plan starts from the "
+                    "reading as given, and the first adjustment sets the strut on a mark",
+                    {"struts": float(len(between))},
+                )
+            )
         return (consistency.position_mm, consistency.rotation, lengths), warnings, consistency
     revision_of = options.revision_of
     if revision_of is None:

@@ -210,7 +210,12 @@ class FrameStateIn(InputModel):
         ..., description="The size of struts 1-6, as the catalogue names them."
     )
     strut_readings_mm: _Readings = Field(
-        ..., description="The readings of struts 1-6 on their scales, mm."
+        ...,
+        description=(
+            "The readings of struts 1-6 on their scales, mm: on a mark of the size's "
+            "graduation, or between its marks to 0.1 mm (warned, and the plan starts from the "
+            "reading as given)."
+        ),
     )
 
 

@@ -281,8 +281,9 @@ def test_readings_no_strut_can_show_are_invalid_input(
     assert info.value.field == field
 
 
-def test_a_reading_between_graduations_is_invalid_input() -> None:
-    coarse = StrutCatalogue.from_mapping(
+def _coarse() -> StrutCatalogue:
+    """One size, read as the length minus 100 mm, graduated every 0.5 mm."""
+    return StrutCatalogue.from_mapping(
         {
             "name": "coarse",
             "sizes": [
@@ -297,14 +298,35 @@ def test_a_reading_between_graduations_is_invalid_input() -> None:
             ],
         }
     )
+
+
+def test_a_reading_finer_than_a_tenth_between_marks_is_invalid_input() -> None:
+    # 108.25 on a 0.5 mm scale: between its marks, and finer than the 0.1 mm a scale is read to.
     state = FrameState(("A",) * 6, (108.0, 108.5, 108.25, 108.0, 108.0, 108.0))
     with pytest.raises(InvalidInputError) as info:
         plan_correction(
             paper.frame("example2"),
             paper.measurements("example2"),
-            CorrectionOptions(catalogue=coarse, frame_state=state),
+            CorrectionOptions(catalogue=_coarse(), frame_state=state),
         )
     assert info.value.field == "frame_state.strut_readings_mm.2"
+
+
+def test_a_reading_between_marks_to_a_tenth_is_warned_and_the_plan_starts_from_it() -> None:
+    # Example 2 mounts every strut at 208.2 mm: a reading of 108.2 on the 0.5 mm scale (length
+    # = reading + 100 mm) lies between its marks 108.0 and 108.5; the pose is the one that
+    # length holds, exactly as read.
+    state = FrameState(("A",) * 6, (108.2,) * 6)
+    s = plan_correction(
+        paper.frame("example2"),
+        paper.measurements("example2"),
+        replace(options(state), catalogue=_coarse()),
+    )
+    warned = {w.code: w for w in s.warnings}["reading_between_graduations"]
+    assert warned.values["struts"] == 6.0
+    assert s.set_lengths_mm is not None and s.readings_mm is not None
+    np.testing.assert_allclose(s.readings_mm[0], 108.2, atol=1e-12)
+    np.testing.assert_allclose(s.set_lengths_mm[0], 208.2, atol=1e-9)
 
 
 @pytest.mark.parametrize("case", [1, 2, 3])
