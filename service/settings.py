@@ -77,6 +77,45 @@ class Settings(BaseSettings):
     max_steps: int = Field(
         1000, ge=1, le=STEPS_HARD_LIMIT, description="Largest number of correction steps."
     )
+    pace_day_factor: float = Field(
+        1.5, ge=1.0, le=3.0, description="Pace rule: no single day above this x the limit."
+    )
+    pace_window_factor: float = Field(
+        1.1,
+        ge=1.0,
+        le=2.0,
+        description="Pace rule: no run of pace_window_days days above this x the limit on average.",
+    )
+    pace_structure_day_factor: float = Field(
+        1.25,
+        ge=1.0,
+        le=3.0,
+        description="Pace rule: a structure at risk with its own limit, a single day.",
+    )
+    pace_structure_window_factor: float = Field(
+        1.0,
+        ge=1.0,
+        le=2.0,
+        description="Pace rule: a structure at risk with its own limit, a run of days.",
+    )
+    pace_window_days: int = Field(
+        3, ge=1, le=14, description="Pace rule: the run of days whose mean is bounded."
+    )
+    pace_added_days_fraction: float = Field(
+        0.35,
+        ge=0.0,
+        le=2.0,
+        description=(
+            "Pace rule: days the printed readings may add, one at a time, up to "
+            "1 + floor(this x the exact days)."
+        ),
+    )
+    pace_consolidation_factor: float = Field(
+        0.75,
+        gt=0.0,
+        le=1.0,
+        description="A lengthening slower than this x its limit warns of early consolidation.",
+    )
     log_level: LogLevel = Field("info", description="Log level of the service.")
     strut_catalogue: Path | None = Field(
         None,

@@ -30,7 +30,13 @@ from gsfixator_core.anatomy import (
 )
 from gsfixator_core.errors import FixatorError, InvalidInputError
 from gsfixator_core.mounting import ASSUMED_BONE_DIAMETER_MM
-from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
+from gsfixator_core.options import (
+    CorrectionOptions,
+    FrameState,
+    PaceRule,
+    PointOfInterest,
+    RevisionStart,
+)
 from gsfixator_core.radiographs import fragment_axis
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
@@ -139,6 +145,15 @@ def core_options(
         catalogue=strut_catalogue(settings),
         revision_of=rev,
         max_steps=settings.max_steps,
+        pace=PaceRule(
+            day_factor=settings.pace_day_factor,
+            window_factor=settings.pace_window_factor,
+            structure_day_factor=settings.pace_structure_day_factor,
+            structure_window_factor=settings.pace_structure_window_factor,
+            window_days=settings.pace_window_days,
+            added_days_fraction=settings.pace_added_days_fraction,
+            consolidation_factor=settings.pace_consolidation_factor,
+        ),
     )
 
 
