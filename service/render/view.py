@@ -741,8 +741,8 @@ def _path(plan: Plan) -> tuple[tuple[str, str], ...]:
             )
         entries.append(
             (
-                "Smallest gap between the bone ends",
-                f"{fmt_fixed(separation[0])} mm at step {separation[1]}{overlap}{ends}",
+                "Gap between the bone ends",
+                f"smallest {fmt_fixed(separation[0])} mm at step {separation[1]}{overlap}{ends}",
             )
         )
     clearance = extreme(

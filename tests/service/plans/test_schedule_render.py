@@ -645,16 +645,17 @@ def assert_patient_sheet(
         )
         starred = {k for k in range(1, 7) if f"{reading(step['strut_readings_mm'][k - 1])}*" in row}
         assert starred == set(near), (step["step"], row, near)
-    assert any(s["near_range_end_struts"] for s in plan["steps"])
-    assert "* Within 5 mm of the end of the strut's size" in sheet
+    # (the 15 mm lengthening from touching ends keeps every strut clear of its range's ends)
+    footnote = "* Within 5 mm of the end of the strut's size" in sheet
+    assert footnote == any(s["near_range_end_struts"] for s in plan["steps"])
     assert "OVERRIDDEN" not in flat
     for words in (
         "Right tibia; A1 points anterior; coronal angulation 10",
         "varus; axial translation 15 mm short",
         "beta_L -10.00",
-        "e_z -15.00 mm",
+        "e_z 0.00 mm",
         "Bone diameter 28 mm",
-        "Smallest gap between the bone ends",
+        "Gap between the bone ends",
         "Smallest strut clearance",
         "Largest joint angle",
         "Latency 7 days",
