@@ -133,7 +133,8 @@ SAFE_REQUEST: Final[dict[str, Any]] = {
 
 #: ``SAFE_REQUEST``'s deformity as the paper's measurements (docs/conventions.md, "The
 #: deformity in clinical terms": on a right tibia with A1 anterior, varus 10 deg is
-#: ``beta_L = -10``, short 15 mm is ``e_z = -15``; the other components are zero).
+#: ``beta_L = -10``; short 15 mm from ends overlapping 15 mm, the paper's model of it, is
+#: ``e_z = -15``; the other components are zero).
 SAFE_PAPER_DEFORMITY: Final[dict[str, float]] = {
     "e_x_mm": 0,
     "e_y_mm": 0,

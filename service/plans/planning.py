@@ -416,7 +416,7 @@ def plan_content(
     continues, from ``start`` when given — a check-up's readings — else from its last step);
     raises ``FixatorError``."""
     frame = core_frame(request.frame)
-    measurements, used = plan_measurements(request)
+    measurements, used = plan_measurements(request, parent)
     options = core_options(request, settings, parent)
     if start is not None:
         options = dataclasses.replace(options, revision_of=start)
@@ -431,10 +431,13 @@ def plan_content(
     return schedule_content(request, frame, schedule, used)
 
 
-def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformity]:
+def plan_measurements(
+    request: PlanRequest, parent: Plan | None = None
+) -> tuple[Measurements, PaperDeformity]:
     """The core's measurements of ``request`` and the six deformity measurements among them:
     as given, or from the clinical ``deformity`` (:func:`gsfixator_core.anatomy.paper_deformity`;
-    relative to the proximal bone frame in mounting case 3)."""
+    relative to the proximal bone frame in mounting case 3), with the bone ends as they are
+    (``bone_end_gap_mm``; a revision's default is the gap its ``parent`` left)."""
     given = request.measurements
     d = request.deformity
     if d is None:
@@ -461,7 +464,9 @@ def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformit
         raise
     # The bone ends as they are: the gap at mounting along the proximal fragment axis
     # (touching by default), and the shortening left as a gap at the end.
-    gap = 0.0 if given.bone_end_gap_mm is None else given.bone_end_gap_mm
+    gap = given.bone_end_gap_mm
+    if gap is None:
+        gap = 0.0 if parent is None else _gap_left_by(parent, proximal)
     final_gap = gap + signed["short_mm"]
     axis = np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
     opening = np.array([paper.e_x_mm, paper.e_y_mm, paper.e_z_mm]) + final_gap * axis
@@ -483,6 +488,14 @@ def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformit
         **values,
     )
     return measurements, paper
+
+
+def _gap_left_by(parent: Plan, proximal: FloatArray | None) -> float:
+    """The gap between the bone ends a plan left: its last planned fracture opening along
+    the proximal axis (a revision's bone ends stand where its parent's correction put them),
+    mm."""
+    axis = np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
+    return float(np.asarray(parent.steps[-1].fracture_opening_mm) @ axis)
 
 
 def hinge_mm(

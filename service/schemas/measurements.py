@@ -201,7 +201,8 @@ class Measurements(InputModel):
         description=(
             "The gap between the bone ends at mounting, along the bone, mm (not in the paper), "
             "only with the deformity in clinical terms: 0 (the default) the ends touch, as "
-            "after an osteotomy; negative they overlap, as in a shortened fracture. 'short X' "
+            "after an osteotomy; negative they overlap, as in a shortened fracture; a revision's "
+            "default is the gap its parent's correction left. 'short X' "
             "ends the correction with the ends X mm further apart; 'long X' closes X mm of the "
             "gap and is refused as bone_contact where that presses the ends together."
         ),

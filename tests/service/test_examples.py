@@ -32,7 +32,12 @@ def test_the_safe_request_plans_under_the_defaults(real_client: TestClient) -> N
 
 
 def test_the_safe_request_in_the_paper_terms_is_the_same_plan(real_client: TestClient) -> None:
-    clinical = real_client.post("/v1/plans", json=safe_request(patient_ref="SAFE-2"))
+    # The paper's model in clinical terms: the ends 15 mm overlapping at mounting (a
+    # shortened fracture, not an osteotomy's touching ends) and turning about the centre.
+    body = safe_request(patient_ref="SAFE-2")
+    body["measurements"]["bone_end_gap_mm"] = -15
+    body["deformity"]["hinge"] = "centre"
+    clinical = real_client.post("/v1/plans", json=body)
     paper = real_client.post("/v1/plans", json=safe_request(patient_ref="SAFE-2", paper_terms=True))
     assert clinical.status_code == paper.status_code == 201, (clinical.text, paper.text)
     echoed = clinical.json()["paper_measurements"]
