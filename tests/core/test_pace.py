@@ -28,7 +28,7 @@ from gsfixator_core import (
     plan_correction,
     solve_pose,
 )
-from gsfixator_core.anatomy import ClinicalDeformity, paper_deformity
+from gsfixator_core.anatomy import ClinicalDeformity, PaperDeformity, paper_deformity
 from gsfixator_core.options import PaceRule
 from gsfixator_core.pacing import pace_of
 from tests.core import paper
@@ -46,19 +46,15 @@ CORTEX = [
 ]
 
 
-def _tibia(**deformity: float) -> Measurements:
-    """The README's right tibia mounting (case 1, b 120 mm, c_L 90 mm, rings parallel and
-    centred, A1 anterior) with a deformity in clinical words."""
-    p = paper_deformity(ClinicalDeformity(side="right", a1_angle_deg=0.0, **deformity))  # type: ignore[arg-type]
+def _case1(p: PaperDeformity, **mounting: float) -> Measurements:
+    """Mounting case 1 with the six deformity measurements ``p`` and a 30 mm bone; ``mounting``
+    gives b_mm, c_L_mm and delta_0_deg (the ring offsets are zero)."""
     return Measurements(
         mounting_case=1,
-        b_mm=120.0,
-        c_L_mm=90.0,
         q_x_mm=0.0,
         q_y_mm=0.0,
         r_x_mm=0.0,
         r_y_mm=0.0,
-        delta_0_deg=0.0,
         beta_AP_deg=p.beta_AP_deg,
         beta_L_deg=p.beta_L_deg,
         delta_Ax_deg=p.delta_Ax_deg,
@@ -66,7 +62,15 @@ def _tibia(**deformity: float) -> Measurements:
         e_y_mm=p.e_y_mm,
         e_z_mm=p.e_z_mm,
         bone_diameter_mm=30.0,
+        **mounting,  # type: ignore[arg-type]
     )
+
+
+def _tibia(**deformity: float) -> Measurements:
+    """The README's right tibia mounting (case 1, b 120 mm, c_L 90 mm, rings parallel and
+    centred, A1 anterior) with a deformity in clinical words."""
+    p = paper_deformity(ClinicalDeformity(side="right", a1_angle_deg=0.0, **deformity))  # type: ignore[arg-type]
+    return _case1(p, b_mm=120.0, c_L_mm=90.0, delta_0_deg=0.0)
 
 
 def _options(**kw: object) -> CorrectionOptions:
@@ -265,23 +269,7 @@ def test_every_clinical_request_of_the_anatomy_tests_plans_without_an_override()
     for side, a1 in _CASES:
         for d in _DEFORMITIES:
             p = paper_deformity(ClinicalDeformity(side=side, a1_angle_deg=a1, **d))  # type: ignore[arg-type]
-            m = Measurements(
-                mounting_case=1,
-                b_mm=150.0,
-                c_L_mm=120.0,
-                q_x_mm=0.0,
-                q_y_mm=0.0,
-                r_x_mm=0.0,
-                r_y_mm=0.0,
-                delta_0_deg=60.0,
-                beta_AP_deg=p.beta_AP_deg,
-                beta_L_deg=p.beta_L_deg,
-                delta_Ax_deg=p.delta_Ax_deg,
-                e_x_mm=p.e_x_mm,
-                e_y_mm=p.e_y_mm,
-                e_z_mm=p.e_z_mm,
-                bone_diameter_mm=30.0,
-            )
+            m = _case1(p, b_mm=150.0, c_L_mm=120.0, delta_0_deg=60.0)
             s = plan_correction(RING_170, m, _options())
             assert s.overrides == ()
             assert s.exact_days is not None
