@@ -101,8 +101,14 @@ class _Document(FPDF):
     def header(self) -> None:
         self.set_font(_FONT, "", 7.5)
         self.set_text_color(*_MUTED)
+        if self.p.catalogue_band:
+            self.set_xy(_MARGIN, 3.0)
+            self.font(7.5, "B", _RED)
+            self.cell(_WIDTH, 3.5, latin(self.p.catalogue_band), align="C")
+            self.set_font(_FONT, "", 7.5)
+            self.set_text_color(*_MUTED)
         self.set_xy(_MARGIN, 7.0)
-        self.cell(_WIDTH * 0.75, 4.0, latin(self.p.running_header))
+        self.cell(_WIDTH * 0.75, 4.0, latin(self.p.identity))
         self.cell(_WIDTH * 0.25, 4.0, "Strut adjustment prescription", align="R")
         self.set_draw_color(*_RULE)
         self.set_line_width(0.2)
@@ -276,7 +282,7 @@ class _Document(FPDF):
         self._table_row(
             _MARGIN,
             widths,
-            ("Strut", "Clip colour", "Size at the start", "Set at the operation"),
+            ("Strut", "Clip colour", "Size at the start", "Reading at step 0 (mm)"),
             bold=True,
             size=_BODY,
             height=6.5,
@@ -501,7 +507,7 @@ class _Document(FPDF):
             self.swatch(x + 2.0, y + 1.5, c.rgb, 2.8)
             self.set_xy(x + 5.0, y + 1.2)
             self.font(10.0, "B")
-            self.cell(width - 5.5, 4.2, f"Strut {c.strut}", align="C")
+            self.cell(width - 5.5, 4.2, f"Strut {c.strut} (mm)", align="C")
             self.set_xy(x + 5.0, y + 5.6)
             self.font(9.0)
             self.cell(width - 5.5, 3.6, latin(c.colour), align="C")
@@ -523,11 +529,17 @@ class _Document(FPDF):
         text = latin(instruction)
         return 7.0 + self.text_height(_WIDTH - 3.0, _LINE, text)
 
+    def note_height(self, note: str) -> float:
+        """Height of the box of a note printed under a row (a check-up, the stop line)."""
+        self.font(_BODY, "B")
+        return 1.6 + self.text_height(_WIDTH - 3.0, _LINE, latin(note))
+
     def schedule_row(self, row: Row) -> None:
         tagged = any(c.new_size for c in row.cells)
         height = _ROW_TAGGED if tagged else _ROW
         extra = [self.instruction_row(text) for text in row.patient_changes]
-        note = 7.0 if row.checkup else 0.0
+        notes = [self.note_height(text) for text in row.notes]
+        note = sum(notes)
         self._break_for(height + sum(extra) + note)
         for text, box in zip(row.patient_changes, extra, strict=True):
             y = self.get_y()
@@ -568,7 +580,7 @@ class _Document(FPDF):
         self.cell(_COLUMNS[0], height, str(row.step), align="C")
         x += _COLUMNS[0]
         if row.mounting:
-            self.cell(sum(_COLUMNS[1:4]), height, "Set at the operation")
+            self.cell(sum(_COLUMNS[1:4]), height, latin(self.p.step_0_label))
             x += sum(_COLUMNS[1:4])
         else:
             self.font(_BODY)
@@ -585,25 +597,17 @@ class _Document(FPDF):
         box = 3.4
         self.rect(x + (_COLUMNS[-1] - box) / 2, y + (height - box) / 2, box, box)
         self.set_xy(_MARGIN, y + height)
-        if row.checkup:
+        for text, box in zip(row.notes, notes, strict=True):
             y = self.get_y()
             self.set_fill_color(*_BLUE_FILL)
             self.set_draw_color(*_BLUE)
             self.set_line_width(0.4)
-            self.rect(_MARGIN, y, _WIDTH, note, style="DF")
-            self.set_xy(_MARGIN + 1.5, y)
+            self.rect(_MARGIN, y, _WIDTH, box, style="DF")
+            self.set_xy(_MARGIN + 1.5, y + 0.8)
             self.font(_BODY, "B", _BLUE)
-            when = f" on {row.plain_date}" if row.plain_date else ""
-            self.cell(
-                _WIDTH - 3.0,
-                note,
-                latin(
-                    f"CHECK-UP after adjustment {row.step}: come to the clinic{when} and bring "
-                    "this sheet."
-                ),
-            )
+            self.multi_cell(_WIDTH - 3.0, _LINE, latin(text), align="L", new_x=XPos.LMARGIN)
             self.set_text_color(*_INK)
-            self.set_xy(_MARGIN, y + note)
+            self.set_xy(_MARGIN, y + box)
 
     def strut_cell(
         self,

@@ -27,14 +27,13 @@ from service.db.models import AuditHeadRow
 from service.deps import SessionDep, SettingsDep
 from service.plans import store
 from service.plans.checkup_repository import CheckupRepository
-from service.plans.checkups import checkup_revision_start
+from service.plans.checkups import checkup_revision_start, revision_request
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import Planner, checked_plan_content, strut_catalogue
 from service.plans.repository import PlanRepository
+from service.prescriptions import HTML, PDF, plan_checkups, plan_printing, prescription_response
 from service.problems import HTTPProblem
-from service.render import html as html_render
-from service.render import pdf as pdf_render
 from service.render import plot
 from service.render.parts import Part
 from service.render.view import prescription
@@ -365,10 +364,14 @@ def revise_form(
     parent, text = visible_plan(request, caller, session, plan_id, action="plan.read")
     checkup = None if checkup_id is None else plan_checkup(session, plan_id, checkup_id)
     record_read(request, caller, session, plan_id, text)
-    request_value = parent.request.model_dump(mode="json", exclude_unset=True)
-    request_value.get("correction", {}).pop("start_date", None)
-    # the parent's readings at its mounting are not the frame the revision starts from
-    request_value.pop("frame_state", None)
+    if checkup is None:
+        request_value = parent.request.model_dump(mode="json", exclude_unset=True)
+        request_value.get("correction", {}).pop("start_date", None)
+        # the parent's readings at its mounting are not the frame the revision starts from
+        request_value.pop("frame_state", None)
+    else:
+        # the deformity left at the check-up: the one its readings hold
+        request_value = revision_request(parent, checkup)
     values = forms.form_values(request_value)
     spec = forms.plan_form(revision=True, strut_sizes=_size_names(request.app.state.settings))
     return _form_page(request, caller, spec, values, parent, checkup=checkup)
@@ -550,10 +553,6 @@ def _prescription_plan(request: Request, caller: Caller, session: Session, plan_
     return plan
 
 
-def _filename(plan_id: str, suffix: str) -> str:
-    return "plan-" + re.sub(r"[^A-Za-z0-9._-]", "_", plan_id) + "-" + suffix
-
-
 @router.get("/plans/{plan_id}/prescription.pdf", name="web_prescription_pdf")
 def prescription_pdf(
     request: Request,
@@ -562,17 +561,12 @@ def prescription_pdf(
     session: SessionDep,
     part: Part = "both",
 ) -> Response:
-    """The printable prescription as PDF (the renderer of ``/v1/plans/{id}/schedule``):
-    ``part`` the patient's sheet, the clinician's report or both."""
+    """The printable prescription as PDF, with its check-ups: the bytes of
+    ``/v1/plans/{id}/schedule.pdf`` (``part`` the patient's sheet, the clinician's report or
+    both)."""
     plan = _prescription_plan(request, caller, session, plan_id)
-    return Response(
-        pdf_render.render_pdf(plan, superseded_by=superseded_by(session, plan_id), part=part),
-        media_type=pdf_render.MEDIA_TYPE,
-        headers={
-            "Content-Disposition": f'inline; filename="{_filename(plan.id, "prescription.pdf")}"',
-            "Cache-Control": "private, no-store",
-            "X-Content-Type-Options": "nosniff",
-        },
+    return prescription_response(
+        plan, plan_checkups(session, plan_id, PDF), PDF, plan_printing(session, plan_id, PDF, part)
     )
 
 
@@ -584,16 +578,14 @@ def prescription_html(
     session: SessionDep,
     part: Part = "both",
 ) -> Response:
-    """The printable prescription as an A4 HTML page (``part`` as for the PDF)."""
+    """The printable prescription as an A4 HTML page, with its check-ups: the page of
+    ``/v1/plans/{id}/schedule.html`` (``part`` as for the PDF)."""
     plan = _prescription_plan(request, caller, session, plan_id)
-    return Response(
-        html_render.render_html(plan, superseded_by=superseded_by(session, plan_id), part=part),
-        media_type=html_render.MEDIA_TYPE,
-        headers={
-            "Content-Security-Policy": html_render.CONTENT_SECURITY_POLICY,
-            "Cache-Control": "private, no-store",
-            "X-Content-Type-Options": "nosniff",
-        },
+    return prescription_response(
+        plan,
+        plan_checkups(session, plan_id, HTML),
+        HTML,
+        plan_printing(session, plan_id, HTML, part),
     )
 
 
