@@ -104,7 +104,8 @@ _HingeMm = Annotated[float, Field(ge=0, le=100, allow_inf_nan=False)]
 
 class HingePoint(InputModel):
     """Where the correction turns, in anatomical words: from the centre of the proximal
-    fragment's end, at most one word of each pair (absent: 0)."""
+    fragment's end, one word of each pair (absent: 0; both words of a pair add up, lateral
+    less medial, anterior less posterior, distal less proximal)."""
 
     medial_mm: _HingeMm | None = Field(None, description="Medial of the bone axis, mm.")
     lateral_mm: _HingeMm | None = Field(None, description="Lateral of the bone axis, mm.")
@@ -112,13 +113,6 @@ class HingePoint(InputModel):
     posterior_mm: _HingeMm | None = Field(None, description="Posterior of the bone axis, mm.")
     proximal_mm: _HingeMm | None = Field(None, description="Proximal of the bone end, mm.")
     distal_mm: _HingeMm | None = Field(None, description="Distal of the bone end, mm.")
-
-    @model_validator(mode="after")
-    def _one_of_each_pair(self) -> Self:
-        for a, b in (("medial", "lateral"), ("anterior", "posterior"), ("proximal", "distal")):
-            if getattr(self, f"{a}_mm") is not None and getattr(self, f"{b}_mm") is not None:
-                raise ValueError(f"give {a}_mm or {b}_mm, not both")
-        return self
 
     def signed_mm(self) -> tuple[float, float, float]:
         """``(lateral, anterior, distal)`` mm, each positive the way it is named."""
