@@ -31,9 +31,9 @@ from service import __version__
 from service import logging as service_logging
 from service.body_checks import BodyProblem, parse_json
 from service.problems import fixator_problem, internal_problem, validation_problem
+from service.roles import ROLES
 from service.schemas import PlanDraft, plan_request
 from service.settings import Settings, check_production_catalogue
-from service.trust.roles import ROLES
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILURE", "main", "plan_from_bytes"]
 
@@ -119,6 +119,12 @@ def _parser() -> argparse.ArgumentParser:
         "the last line); the old key stays valid until revoked",
     )
     rotate.add_argument("key_id", help="the key's id (as `keys list` shows it)")
+    rotate.add_argument(
+        "--even-if-revoked",
+        action="store_true",
+        help="rotate a revoked key too (an owner's plans reached again after an emergency "
+        "revocation; the API and the pages refuse it)",
+    )
     revoke = key_commands.add_parser("revoke", help="revoke a key, at once and for good")
     revoke.add_argument("key_id", help="the key's id (as `keys list` shows it)")
     audit = commands.add_parser("audit", help="check the audit log")
@@ -193,6 +199,10 @@ def plan_from_bytes(raw: bytes, settings: Settings) -> tuple[int, dict[str, Any]
 def _serve(host: str, port: int, workers: int, settings: Settings) -> int:
     import uvicorn
 
+    from gsfixator_core.kernels import warm_up
+
+    warm_up()  # compiled once here, so the workers load the kernels from the disk cache
+
     uvicorn.run(
         "service.app:create_app",
         factory=True,
@@ -202,6 +212,11 @@ def _serve(host: str, port: int, workers: int, settings: Settings) -> int:
         workers=workers,
         log_config=None,  # service.logging configured the handlers (JSON in production)
         access_log=False,  # its lines hold raw paths and queries; service.access replaces it
+        # idle connections are closed; a body sent too slowly is answered 408 by the app
+        # (service.middleware.BodyTimeoutMiddleware: h11 itself has no read timeout)
+        timeout_keep_alive=settings.keep_alive_timeout_s,
+        # headers sent too slowly: at most this many bytes buffered before they end
+        h11_max_incomplete_event_size=16 * 1024,
     )
     return 0
 
@@ -216,5 +231,8 @@ def _migrate(settings: Settings) -> int:
     except SQLAlchemyError as exc:
         print(f"gsfixator migrate: {type(exc).__name__}: {exc}", file=sys.stderr)
         return EXIT_FAILURE
+    from gsfixator_core.kernels import warm_up
+
+    warm_up()  # the install's first start compiles the core's kernels here, not in a request
     print("gsfixator migrate: the database is at the newest schema", file=sys.stderr)
     return 0

@@ -6,10 +6,11 @@ SHA-256 of the whole text is stored: with 256 random bits a fast hash is enough 
 password to guess), and the comparison is constant-time. Keys are never deleted; revoking one
 sets ``revoked_at`` once (a trigger refuses anything else).
 
-Rotation: :func:`rotate` makes a successor of a key, with its role and name and its *owner*
-(a key created on its own owns itself). An integration key reads the plans created by any key
-of its owner, so replacing a key (rotate, deploy the new one, revoke the old one) keeps the
-hospital system's access to the plans it made; it never reaches the plans of another owner.
+Rotation: :func:`rotate` makes a successor of a key that is not revoked, with its role and
+name and its *owner* (a key created on its own owns itself). An integration key reads the
+plans created by any key of its owner, so replacing a key (rotate, deploy the new one, revoke
+the old one) keeps the hospital system's access to the plans it made; it never reaches the
+plans of another owner.
 """
 
 from __future__ import annotations
@@ -25,16 +26,17 @@ import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from service.db.engine import WRITE
+from service.db.engine import write_transaction
 from service.db.models import ApiKeyRow
+from service.roles import ROLES, Role
 from service.trust import audit
-from service.trust.roles import ROLES, Role
 
 __all__ = [
     "MAX_NAME_LENGTH",
     "PREFIX",
     "KeyRecord",
     "NewKey",
+    "RevokedKeyError",
     "authenticate",
     "check_name",
     "create",
@@ -151,8 +153,7 @@ def create(
         owner = owner_id if owner_id is not None else key_id
         record = KeyRecord(key_id, name, role, datetime.now(UTC), None, owner)
         try:
-            with session.begin():
-                session.connection(execution_options=WRITE)
+            with write_transaction(session):
                 session.execute(
                     sa.insert(ApiKeyRow).values(
                         id=key_id,
@@ -171,19 +172,33 @@ def create(
     raise RuntimeError("could not draw an unused key id")
 
 
+class RevokedKeyError(ValueError):
+    """A revoked key was asked for a successor: a revoked key is one that may be in the
+    wrong hands, and its successor would read every plan of its owner."""
+
+
 def rotate(
-    session: Session, key_id: str, *, origin: audit.Origin, status: int | None = None
+    session: Session,
+    key_id: str,
+    *,
+    origin: audit.Origin,
+    status: int | None = None,
+    even_if_revoked: bool = False,
 ) -> NewKey | None:
     """A successor of key ``key_id``: same role, name and owner (``key.rotate`` in the audit
     log, naming the new key); ``None`` if there is no such key.
 
-    The old key stays valid until it is revoked, so a system can switch without a gap; a
-    revoked key can be rotated too (its owner's plans stay reachable by the successor)."""
+    The old key stays valid until it is revoked, so a system can switch without a gap. A
+    revoked key raises :class:`RevokedKeyError` (rotate first, then revoke), unless
+    ``even_if_revoked`` (``gsfixator keys rotate --even-if-revoked``, on the server itself:
+    an owner's access to its plans restored after an emergency revocation)."""
     with session.begin():
         row = session.execute(_KEY_BY_ID, {"key_id": key_id}).first()
     if row is None:
         return None
     old = _record(row)
+    if old.revoked_at is not None and not even_if_revoked:
+        raise RevokedKeyError(f"key {key_id} is revoked")
     return create(
         session,
         role=old.role,
@@ -220,8 +235,7 @@ def revoke(
 
     Revoking a revoked key changes nothing and records nothing. ``status`` is the HTTP
     status recorded (``None`` from the command line)."""
-    with session.begin():
-        session.connection(execution_options=WRITE)
+    with write_transaction(session):
         row = session.execute(sa.select(*_columns()).where(ApiKeyRow.id == key_id)).first()
         if row is None:
             return None
