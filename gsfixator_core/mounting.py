@@ -24,11 +24,12 @@ Errors name the measurement they concern as :class:`Measurements` spells it (``b
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.frame import Frame
 from gsfixator_core.measurements import Measurements, case_values
 from gsfixator_core.radiographs import fragment_axis, fragment_length_mm
@@ -47,6 +48,7 @@ __all__ = [
     "mounting_geometry",
     "mounting_solution",
     "parallel_mounting_pose",
+    "hinged_correction",
     "proximal_fragment_end_mm",
     "ring_in_bone_rotation",
 ]
@@ -96,6 +98,17 @@ class Mounting:
         Unit vector of the proximal fragment axis: ``k`` (cases 1, 2) or ``e_z'`` (case 3).
     distal_axis_initial : ndarray, shape (3,)
         Unit vector of the distal fragment axis at mounting (eq 5).
+    distal_face_normal : ndarray, shape (3,)
+        The normal of the distal fragment's end face in the distal bone frame ``u'v'w'``:
+        ``w'`` (the paper's fragment ends, each face square to its axis), or, where the
+        correction hinges (``Measurements.hinge_mm``), the proximal fragment axis at
+        mounting (one osteotomy cut: the two faces lie on each other at mounting).
+    hinge_local_mm : ndarray, shape (3,)
+        Where the correction turns, from the distal fragment end ``G1'`` in the distal bone
+        frame, mm: zero (the paper's, about ``G1'``), or ``B_0^T (H - G1'_0)``.
+    ends_as_cut : bool
+        The bone ends are as the osteotomy left them (a hinge was given): an overlap of
+        them is real wherever it is, not only where it is worse than at mounting.
     """
 
     mounting_case: int
@@ -112,6 +125,9 @@ class Mounting:
     proximal_fragment_end_mm: FloatArray
     proximal_axis: FloatArray
     distal_axis_initial: FloatArray
+    distal_face_normal: FloatArray = field(default_factory=lambda: _K.copy())
+    hinge_local_mm: FloatArray = field(default_factory=lambda: np.zeros(3))
+    ends_as_cut: bool = False
 
     @property
     def proximal_bone_rotation(self) -> FloatArray:
@@ -242,12 +258,14 @@ def case_1_corrected_pose(
     b_mm: ArrayLike,
     c_mm: ArrayLike,
     delta_0_rad: ArrayLike,
+    gap_mm: ArrayLike = 0.0,
 ) -> tuple[FloatArray, FloatArray]:
     """Corrected pose of case 1, eqs 30-32: the rings parallel, turned by ``delta_0``,
     broadcast.
 
     ``GG1 = (q_x - r_x, q_y - r_y, b + c)`` and ``[A]_2 = Rz(delta_0)``; eqs 30-32 are the
-    joints ``B_js`` of that pose (eqs 16-21).
+    joints ``B_js`` of that pose (eqs 16-21). A gap left between the bone ends (``gap_mm``,
+    not in the paper) adds to the height: ``b + c + gap``.
 
     Parameters
     ----------
@@ -259,6 +277,8 @@ def case_1_corrected_pose(
         ``b`` and ``c`` (eq 10), mm.
     delta_0_rad : float or array_like, shape (...)
         ``delta_0``, rad.
+    gap_mm : float or array_like, shape (...)
+        The gap between the bone ends at the corrected pose, mm (0: the paper's).
 
     Returns
     -------
@@ -267,7 +287,7 @@ def case_1_corrected_pose(
     position = _vector(
         q_mm[..., 0] - np.asarray(r_x_mm),
         q_mm[..., 1] - np.asarray(r_y_mm),
-        np.asarray(b_mm) + np.asarray(c_mm),
+        np.asarray(b_mm) + np.asarray(c_mm) + np.asarray(gap_mm),
     )
     return position, rot_z(delta_0_rad)
 
@@ -337,12 +357,15 @@ def corrected_position_mm(
     proximal_axis: FloatArray,
     rotation: FloatArray,
     offset_mm: FloatArray,
+    gap_mm: ArrayLike = 0.0,
 ) -> FloatArray:
     """``GG1 = GG' + G'G1'' - G1G1''`` at the corrected pose of cases 2, 3, eqs 41-44, mm.
 
     ``GG' = (q_x, q_y, 0)`` (eq 42), ``G'G1'' = (b + c) a`` with ``a = k`` (eq 43) or ``e_z'`` in
     case 3 (docs/paper-readings.md, reading 9), and ``G1G1'' = [A]_2 (r_u, r_v, 0)`` along the
-    corrected ring axes (eq 44 as docs/paper-readings.md, reading 6 reads it).
+    corrected ring axes (eq 44 as docs/paper-readings.md, reading 6 reads it). A gap left
+    between the bone ends (``gap_mm``, not in the paper) lengthens ``G'G1''`` to
+    ``(b + c + gap) a``.
 
     Parameters
     ----------
@@ -356,12 +379,14 @@ def corrected_position_mm(
         ``[A]_2``.
     offset_mm : ndarray, shape (..., 3)
         ``(r_u, r_v, 0)`` (eqs 45-46), mm.
+    gap_mm : float or array_like, shape (...)
+        The gap between the bone ends at the corrected pose, mm (0: the paper's).
 
     Returns
     -------
     ndarray, shape (..., 3)
     """
-    b_plus_c = np.asarray(b_mm) + np.asarray(c_mm)
+    b_plus_c = np.asarray(b_mm) + np.asarray(c_mm) + np.asarray(gap_mm)
     out: FloatArray = q_mm + b_plus_c[..., None] * proximal_axis - _apply(rotation, offset_mm)
     return out
 
@@ -392,7 +417,8 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
     """The equation groups of a mounting case applied to measurement values, broadcast.
 
     No check: ``values`` are those :func:`gsfixator_core.measurements.case_values` gives for
-    ``case`` (field names of :class:`Measurements`, mm and deg), each a float or an array of
+    ``case``, and ``final_gap_mm`` where a gap is left between the bone ends (field names of
+    :class:`Measurements`, mm and deg), each a float or an array of
     one leading shape (a batch of perturbed measurements). Values no physical mounting has
     give non-finite numbers, not errors; :func:`mounting_solution` checks first.
 
@@ -418,6 +444,7 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
     # eqs 8-9 (in every case: docs/paper-readings.md, reading 3).
     bone_1 = rotation_from_axis(distal_axis, np.radians(v("delta_Ax_deg")))
     proximal_axis = _K
+    gap = v("final_gap_mm") if "final_gap_mm" in values else 0.0
 
     # Configuration 1, the frame as mounted.
     if case == 1:
@@ -431,7 +458,7 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
 
     # Configuration 2, the corrected position.
     if case == 1:
-        pos_2, rot_2 = case_1_corrected_pose(q, v("r_x_mm"), v("r_y_mm"), b, c, delta_0)
+        pos_2, rot_2 = case_1_corrected_pose(q, v("r_x_mm"), v("r_y_mm"), b, c, delta_0, gap)
     else:
         if case == 2:
             b = v("b_mm")
@@ -444,7 +471,7 @@ def mounting_geometry(case: int, values: Mapping[str, ArrayLike]) -> MountingGeo
             b = fragment_length_mm(v("b_L_mm"), proximal_axis) if "b_L_mm" in values else v("b_mm")
         k_end = proximal_fragment_end_mm(q, b, proximal_axis)
         rot_2 = corrected_rotation(bone_2, ring_in_bone)
-        pos_2 = corrected_position_mm(q, b, c, proximal_axis, rot_2, offset)
+        pos_2 = corrected_position_mm(q, b, c, proximal_axis, rot_2, offset, gap)
 
     return MountingGeometry(
         initial_position_mm=pos_1,
@@ -486,15 +513,22 @@ def mounting_solution(frame: Frame, m: Measurements) -> Mounting:
         A fragment axis at or beyond 89 deg from z; the error names the angle (the proximal
         angles as ``beta_L_prox_deg``, ``beta_AP_prox_deg``).
     """
-    g = mounting_geometry(m.mounting_case, case_values(m))
+    values = case_values(m)
+    if m.final_gap_mm != 0.0:
+        values["final_gap_mm"] = _finite_gap(m.final_gap_mm)
+    g = mounting_geometry(m.mounting_case, values)
+    final_position = g.final_position_mm
+    face, hinge = _K.copy(), np.zeros(3)
+    if m.hinge_mm is not None:
+        final_position, face, hinge = hinged_correction(g, _finite_hinge(m.hinge_mm))
     return Mounting(
         mounting_case=m.mounting_case,
         initial_position_mm=g.initial_position_mm,
         initial_rotation=g.initial_rotation,
-        final_position_mm=g.final_position_mm,
+        final_position_mm=final_position,
         final_rotation=g.final_rotation,
         initial_lengths_mm=frame.strut_lengths_mm(g.initial_position_mm, g.initial_rotation),
-        final_lengths_mm=frame.strut_lengths_mm(g.final_position_mm, g.final_rotation),
+        final_lengths_mm=frame.strut_lengths_mm(final_position, g.final_rotation),
         proximal_fragment_length_mm=float(g.proximal_fragment_length_mm),
         distal_fragment_length_mm=float(g.distal_fragment_length_mm),
         bone_offset_mm=g.bone_offset_mm,
@@ -502,4 +536,64 @@ def mounting_solution(frame: Frame, m: Measurements) -> Mounting:
         proximal_fragment_end_mm=g.proximal_fragment_end_mm,
         proximal_axis=g.proximal_axis,
         distal_axis_initial=g.distal_axis_initial,
+        distal_face_normal=face,
+        hinge_local_mm=hinge,
+        ends_as_cut=m.hinge_mm is not None,
     )
+
+
+def hinged_correction(
+    g: MountingGeometry, hinge_mm: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The corrected ring position of a correction that turns about a hinge, and the distal
+    end face's normal in the distal bone frame (not in the paper, whose correction turns
+    about the distal fragment end ``G1'``).
+
+    The hinge ``H = K + hinge_mm`` is a point of both fragments at mounting (the cortex an
+    opening wedge turns about). The correction turns the distal fragment by ``R = B_n
+    B_0^T`` (its bone frames at mounting and corrected); turning about ``H`` instead of
+    ``G1'_0`` moves the corrected fragment, and its ring, by ``(I - R)(H - G1'_0)``: the
+    hinge stays where it was (but for the translations corrected), the far side opens. The
+    two end faces are the one osteotomy cut: the distal face's normal is the proximal axis
+    at mounting, ``B_0^T a``, fixed in the distal fragment.
+
+    Parameters
+    ----------
+    g : MountingGeometry
+        Of one set of measurements.
+    hinge_mm : ndarray, shape (3,)
+        ``H - K`` in ``Gxyz``, mm.
+
+    Returns
+    -------
+    (final_position_mm (3,), distal_face_normal (3,), hinge_local_mm (3,))
+        The last: ``B_0^T (H - G1'_0)``, the hinge in the distal bone frame from ``G1'``.
+    """
+    bone_0 = g.initial_rotation @ g.ring_in_bone.T
+    bone_n = g.final_rotation @ g.ring_in_bone.T
+    centre_0 = g.initial_position_mm + g.initial_rotation @ g.bone_offset_mm
+    end_0 = centre_0 - g.distal_fragment_length_mm * bone_0[:, 2]
+    turn = bone_n @ bone_0.T
+    arm = g.proximal_fragment_end_mm + hinge_mm - end_0
+    shift = (np.eye(3) - turn) @ arm
+    face: FloatArray = bone_0.T @ g.proximal_axis
+    out: FloatArray = g.final_position_mm + shift
+    local: FloatArray = bone_0.T @ arm
+    return out, face, local
+
+
+def _finite_hinge(hinge_mm: tuple[float, float, float]) -> FloatArray:
+    """The hinge of a correction, checked finite."""
+    h = np.asarray(hinge_mm, dtype=np.float64)
+    if h.shape != (3,) or not np.all(np.isfinite(h)):
+        raise InvalidInputError("the hinge must be a finite point", field="hinge_mm")
+    return h
+
+
+def _finite_gap(gap_mm: float) -> float:
+    """The final gap between the bone ends, checked finite."""
+    if not np.isfinite(gap_mm):
+        raise InvalidInputError(
+            "the final gap between the bone ends must be finite", field="final_gap_mm"
+        )
+    return float(gap_mm)

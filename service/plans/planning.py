@@ -23,6 +23,7 @@ from gsfixator_core import Frame, Measurements
 from gsfixator_core.anatomy import (
     ClinicalDeformity,
     PaperDeformity,
+    anatomical_axes,
     anatomical_position_mm,
     clinical_deformity,
     paper_deformity,
@@ -31,7 +32,15 @@ from gsfixator_core.anatomy import (
 from gsfixator_core.errors import FixatorError, InvalidInputError, RevisionMismatchError
 from gsfixator_core.frame_offsets import FrameOffsets, PaperMounting, paper_mounting
 from gsfixator_core.frame_offsets import ring_a1_angle_deg as ring_a1_angle
-from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
+from gsfixator_core.mounting import ASSUMED_BONE_DIAMETER_MM
+from gsfixator_core.options import (
+    CorrectionOptions,
+    FrameState,
+    PaceRule,
+    PointOfInterest,
+    RevisionStart,
+)
+from gsfixator_core.radiographs import fragment_axis
 from gsfixator_core.rings import RingCatalogue
 from gsfixator_core.rotation import FloatArray
 from gsfixator_core.schedule import PlanResult, plan_correction
@@ -41,6 +50,7 @@ from service.kinematics.inputs import coordinate_frame, core_frame, core_measure
 from service.plans.limits import check_limits
 from service.plans.words import CLINICAL_COMPONENTS, deformity_words
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
+from service.schemas.deformity import HingePoint
 from service.schemas.measurements import DEFORMITY_FIELDS, OFFSET_FIELDS
 from service.schemas.plan import (
     CheckupDay,
@@ -167,6 +177,7 @@ def core_options(
         )
     return CorrectionOptions(
         steps=c.steps,
+        days=c.days,
         overrides=frozenset(c.overrides),
         frame_state=(
             None
@@ -191,6 +202,15 @@ def core_options(
         catalogue=strut_catalogue(settings),
         revision_of=rev,
         max_steps=settings.max_steps,
+        pace=PaceRule(
+            day_factor=settings.pace_day_factor,
+            window_factor=settings.pace_window_factor,
+            structure_day_factor=settings.pace_structure_day_factor,
+            structure_window_factor=settings.pace_structure_window_factor,
+            window_days=settings.pace_window_days,
+            added_days_fraction=settings.pace_added_days_fraction,
+            consolidation_factor=settings.pace_consolidation_factor,
+        ),
     )
 
 
@@ -300,6 +320,9 @@ def _summary(s: PlanResult, request: PlanRequest) -> ScheduleSummary:
         first_day=first,
         last_day=last,
         adjustments_per_day=s.options.adjustments_per_day,
+        exact_days=s.exact_days,
+        days_added_by_rounding=None if s.exact_days is None else s.days - s.exact_days,
+        pace_window_days=min(s.options.pace.window_days, s.days),
         start_date=s.date[1],
         end_date=s.date[-1],
         trajectory=s.options.trajectory,
@@ -356,6 +379,8 @@ def _points_of_interest(s: PlanResult) -> list[PointOfInterestOut]:
             position_ring_mm=float_list(s.point_ring_positions_mm[k]),
             max_rate_mm_per_day=float(s.point_limit_mm_per_day[k]),
             max_speed_mm_per_day=float(np.max(s.point_speed_mm_per_day[:, k])),
+            worst_window_mean_mm_per_day=float(s.point_worst_window_mean_mm_per_day[k]),
+            mean_speed_mm_per_day=float(s.point_mean_mm_per_day[k]),
         )
         for k, name in enumerate(s.point_names)
     ]
@@ -403,6 +428,10 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
         assert a1 is not None
         implied = clinical_deformity(mc.implied_deformity, d.side, a1, mc.proximal_bone_rotation)
         clinical = {name: float(getattr(implied, name)) for name in CLINICAL_COMPONENTS}
+        # The readings' opening along the bone is the gap at mounting; the shortening asked
+        # is what the correction leaves as a gap at the end beyond it.
+        gap = request.measurements.bone_end_gap_mm or 0.0
+        clinical["short_mm"] += gap + d.signed()["short_mm"]
     return MountingConsistencyOut(
         distance_mm=mc.distance_mm,
         angle_deg=mc.angle_deg,
@@ -466,7 +495,7 @@ def plan_content(
         given if given.proximal_ring is None else coordinate_frame(given, ring_catalogue(settings))
     )
     frame = core_frame(frame_in)
-    measurements, used = plan_measurements(request)
+    measurements, used = plan_measurements(request, parent)
     options = core_options(request, settings, parent, start=start)
     try:
         schedule = plan_correction(frame, measurements, options)
@@ -479,6 +508,8 @@ def plan_content(
             exc.field = "deformity"  # the request gave it in clinical terms
         if request.frame_offsets is not None and exc.field in OFFSET_FIELDS:
             exc.field = "frame_offsets"  # the request placed the ring by its offsets
+        if exc.field == "final_gap_mm":
+            exc.field = "deformity.axial_translation"
         raise
     content = schedule_content(request, frame, schedule, used)
     illustrative = settings.strut_catalogue is None  # the catalogue shipped, not a hospital's
@@ -548,11 +579,13 @@ def _proximal_rotation(request: PlanRequest) -> FloatArray | None:
     return proximal_bone_rotation(given.beta_L_prox_deg, given.beta_AP_prox_deg)
 
 
-def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformity]:
+def plan_measurements(
+    request: PlanRequest, parent: Plan | None = None
+) -> tuple[Measurements, PaperDeformity]:
     """The core's measurements of ``request`` and the six deformity measurements among them:
     as given, or from the clinical ``deformity`` (:func:`gsfixator_core.anatomy.paper_deformity`;
-    relative to the proximal bone frame in mounting case 3), the proximal ring placed by the
-    measurements or by the ``frame_offsets`` (:func:`plan_mounting`)."""
+    relative to the proximal bone frame in mounting case 3), with the bone ends as they are
+    (``bone_end_gap_mm``; a revision's default is the gap its ``parent`` left)."""
     given = request.measurements
     d = request.deformity
     if d is None:
@@ -568,17 +601,81 @@ def plan_measurements(request: PlanRequest) -> tuple[Measurements, PaperDeformit
     proximal = _proximal_rotation(request)
     mounting = plan_mounting(request)
     a1 = d.a1_angle if mounting is None else mounting.a1_angle_deg
+    signed = d.signed()
     try:
-        paper = paper_deformity(
-            ClinicalDeformity(side=d.side, a1_angle_deg=a1, **d.signed()), proximal
-        )
+        paper = paper_deformity(ClinicalDeformity(side=d.side, a1_angle_deg=a1, **signed), proximal)
     except FixatorError as exc:
         exc.field = "deformity"
         raise
-    values = {**given.model_dump(), **dataclasses.asdict(paper)}
+    # The bone ends as they are: the gap at mounting along the proximal fragment axis
+    # (touching by default), and the shortening left as a gap at the end.
+    gap = given.bone_end_gap_mm
+    if gap is None:
+        gap = 0.0 if parent is None else _gap_left_by(parent, proximal)
+    final_gap = gap + signed["short_mm"]
+    axis = np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
+    opening = np.array([paper.e_x_mm, paper.e_y_mm, paper.e_z_mm]) + final_gap * axis
+    paper = dataclasses.replace(
+        paper,
+        e_x_mm=float(opening[0]),
+        e_y_mm=float(opening[1]),
+        e_z_mm=float(opening[2]),
+    )
+    values = {**given.model_dump(exclude={"bone_end_gap_mm"}), **dataclasses.asdict(paper)}
     if mounting is not None:
         values.update(b_mm=mounting.b_mm, q_x_mm=mounting.q_x_mm, q_y_mm=mounting.q_y_mm)
-    return Measurements(mounting_case=request.mounting_case, **values), paper
+    diameter = (
+        ASSUMED_BONE_DIAMETER_MM if given.bone_diameter_mm is None else given.bone_diameter_mm
+    )
+    prox = np.eye(3) if proximal is None else proximal
+    measurements = Measurements(
+        mounting_case=request.mounting_case,
+        final_gap_mm=final_gap,
+        hinge_mm=hinge_mm(d.hinge, paper, d.side, a1, prox, 0.5 * diameter),
+        **values,
+    )
+    return measurements, paper
+
+
+def _gap_left_by(parent: Plan, proximal: FloatArray | None) -> float:
+    """The gap between the bone ends a plan left: its last planned fracture opening along
+    the proximal axis (a revision's bone ends stand where its parent's correction put them),
+    mm."""
+    axis = np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
+    return float(np.asarray(parent.steps[-1].fracture_opening_mm) @ axis)
+
+
+def hinge_mm(
+    hinge: str | HingePoint,
+    paper: PaperDeformity,
+    side: str,
+    a1_angle_deg: float,
+    proximal: FloatArray,
+    radius_mm: float,
+) -> tuple[float, float, float]:
+    """The hinge of a correction in clinical terms as the core takes it: ``H - K`` in
+    ``Gxyz``, mm (``paper``: the deformity's measurements, its opening ``e = KG1'_0``).
+
+    ``"centre"``: the distal fragment's end (``e``); ``"opening"``: the distal fragment's
+    cortex (``radius_mm`` from its end, square to the proximal axis) on the convex side of
+    the resultant angulation, the centre when there is none; a :class:`HingePoint`: that
+    point from the proximal fragment's end, turned into ``Gxyz`` by the anatomical axes of
+    ``side`` and ``a1_angle_deg`` and the proximal bone frame ``proximal``.
+    """
+    opening = np.array([paper.e_x_mm, paper.e_y_mm, paper.e_z_mm], dtype=np.float64)
+    if isinstance(hinge, HingePoint):
+        anterior, lateral, distal = anatomical_axes(side, a1_angle_deg)  # type: ignore[arg-type]
+        lat, ant, dist = hinge.signed_mm()
+        point = proximal @ (lat * lateral + ant * anterior + dist * distal)
+        return (float(point[0]), float(point[1]), float(point[2]))
+    if hinge == "opening":
+        axis = fragment_axis(paper.beta_L_deg, paper.beta_AP_deg)
+        along = proximal[:, 2]
+        tilt = axis - (axis @ along) * along
+        size = float(np.linalg.norm(tilt))
+        if size > 1e-9:
+            opening = opening - radius_mm * tilt / size  # the convex side: away from the tilt
+    return (float(opening[0]), float(opening[1]), float(opening[2]))
 
 
 def checked_plan_content(

@@ -29,7 +29,12 @@ from gsfixator_core.anatomy import CLINICAL_COMPONENTS, cortex_direction
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
-from service.schemas.plan import MountingConsistencyOut, UncertaintyOut, VisitOut
+from service.schemas.plan import (
+    MountingConsistencyOut,
+    PointOfInterestOut,
+    UncertaintyOut,
+    VisitOut,
+)
 
 __all__ = [
     "DEFAULT_CALL_IF",
@@ -623,13 +628,30 @@ def _facts(plan: Plan) -> tuple[tuple[str, str], ...]:
 def _schedule_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
     s = plan.schedule
     per_day = s.adjustments_per_day
+    counts = set(adjustments_by_day(plan).values())
     start = "not given (days only)" if s.start_date is None else s.start_date.isoformat()
     end = f"day {s.last_day}" if s.end_date is None else s.end_date.isoformat()
+    a_day = f"{per_day} (slots 1-{per_day})" if per_day > 1 else "1"
+    if counts and counts != {per_day}:
+        a_day = (
+            f"{per_day} asked; {min(counts)} to {max(counts)} on the sheet (an adjustment "
+            "that would change no reading is left out)"
+        )
+    exact: tuple[tuple[str, str], ...] = ()
+    if s.exact_days is not None and s.days_added_by_rounding is not None:
+        exact = (
+            (
+                "Days",
+                f"{s.days}: {s.exact_days} turned exactly, {s.days_added_by_rounding} added "
+                "for the whole graduations of the readings",
+            ),
+        )
     return (
         ("Start date (day 1)", start),
         ("Last adjustment", end),
         ("Adjustments", f"{s.adjustments} on days {s.first_day}-{s.last_day}"),
-        ("Adjustments a day", f"{per_day} (slots 1-{per_day})" if per_day > 1 else "1"),
+        *exact,
+        ("Adjustments a day", a_day),
         ("Trajectory", s.trajectory.replace("_", " ")),
         ("Strut catalogue", s.strut_catalogue),
         ("Largest rounding error", f"{fmt_fixed(s.max_rounding_error_mm)} mm"),
@@ -728,9 +750,13 @@ def _consistency_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
 def _calendar(plan: Plan) -> tuple[str, ...]:
     """The schedule in the patient's words."""
     s = plan.schedule
-    per_day = {1: "once a day", 2: "twice a day"}.get(
-        s.adjustments_per_day, f"{s.adjustments_per_day} times a day"
-    )
+    counts = set(adjustments_by_day(plan).values()) or {s.adjustments_per_day}
+    words = {1: "once a day", 2: "twice a day"}
+    if len(counts) == 1:
+        (count,) = counts
+        per_day = words.get(count, f"{count} times a day")
+    else:
+        per_day = f"{min(counts)} to {max(counts)} times a day (each day's rows below say how many)"
     span = f"days {s.first_day} to {s.last_day}"
     if s.start_date is not None and s.end_date is not None:
         span += f" ({plain_date(s.start_date)} to {plain_date(s.end_date)})"
@@ -863,7 +889,8 @@ def _paper_measurements(plan: Plan) -> tuple[tuple[str, str], ...]:
 
 
 def _path(plan: Plan) -> tuple[tuple[str, str], ...]:
-    """The path figures: smallest bone-end separation and strut clearance, largest joint angle."""
+    """The path figures: smallest gap between the bone ends and strut clearance, largest
+    joint angle."""
     s = plan.schedule
     entries: list[tuple[str, str]] = []
     if plan.bone_diameter_mm is not None:
@@ -883,10 +910,18 @@ def _path(plan: Plan) -> tuple[tuple[str, str], ...]:
         lowest=True,
     )
     if separation is not None:
+        overlap = " (negative: the ends overlap)" if separation[0] < 0 else ""
+        first, last = plan.steps[0], plan.steps[-1]
+        ends = ""
+        if first.bone_end_separation_mm is not None and last.bone_end_separation_mm is not None:
+            ends = (
+                f"; {fmt_fixed(first.bone_end_separation_mm)} mm at mounting, "
+                f"{fmt_fixed(last.bone_end_separation_mm)} mm at the end"
+            )
         entries.append(
             (
-                "Smallest bone-end separation",
-                f"{fmt_fixed(separation[0])} mm at step {separation[1]} (negative: overlap)",
+                "Gap between the bone ends",
+                f"smallest {fmt_fixed(separation[0])} mm at step {separation[1]}{overlap}{ends}",
             )
         )
     clearance = extreme(
@@ -972,11 +1007,27 @@ def point_name(plan: Plan, index: int) -> str:
 
 
 def _points(plan: Plan) -> tuple[str, ...]:
+    """Each point's worst day, worst run of days and limit (docs/pace.md)."""
+    window = plan.schedule.pace_window_days
+
+    def run(p: PointOfInterestOut) -> str:
+        if p.worst_window_mean_mm_per_day is None or window is None:
+            return ""
+        return f", {fmt_fixed(p.worst_window_mean_mm_per_day)} mm/day over its worst {window} days"
+
     return tuple(
-        f"{point_name(plan, k)}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm/day "
+        f"{point_name(plan, k)}: at most {fmt_fixed(p.max_speed_mm_per_day)} mm on a day{run(p)} "
         f"(limit {fmt_fixed(p.max_rate_mm_per_day)} mm/day)"
         for k, p in enumerate(plan.points_of_interest)
     )
+
+
+def adjustments_by_day(plan: Plan) -> dict[int, int]:
+    """How many adjustments each adjustment day of the plan has (its rows), by day."""
+    counts: dict[int, int] = {}
+    for step in plan.steps[1:]:
+        counts[step.day] = counts.get(step.day, 0) + 1
+    return counts
 
 
 def _changes(plan: Plan) -> tuple[ChangeEntry, ...]:

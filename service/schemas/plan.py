@@ -197,6 +197,17 @@ class Correction(InputModel):
         ),
         examples=[10],
     )
+    days: int | None = Field(
+        None,
+        ge=1,
+        le=STEPS_HARD_LIMIT,
+        description=(
+            "The correction over this many days (days x adjustments_per_day adjustments); not "
+            "with steps. The pace rule (docs/pace.md) still applies: too few days is refused "
+            "with the fewest days that keep it, unless overrides holds rate_limit."
+        ),
+        examples=[21],
+    )
     start_date: dt.date | None = Field(
         None,
         strict=False,
@@ -294,7 +305,12 @@ class FrameStateIn(InputModel):
         ..., description="The size of struts 1-6, as the catalogue names them."
     )
     strut_readings_mm: _Readings = Field(
-        ..., description="The readings of struts 1-6 on their scales, mm."
+        ...,
+        description=(
+            "The readings of struts 1-6 on their scales, mm: on a mark of the size's "
+            "graduation, or between its marks to 0.1 mm (warned, and the plan starts from the "
+            "reading as given)."
+        ),
     )
 
 
@@ -525,8 +541,11 @@ class Step(OutputModel):
     bone_end_separation_mm: FiniteFloat | None = Field(
         None,
         description=(
-            "Smallest separation of the two fragment end discs (diameter bone_diameter_mm) in "
-            "the pose the set readings produce, mm; negative where they overlap."
+            "The gap between the bone ends: the smallest separation of the two fragment end "
+            "discs (diameter bone_diameter_mm) in the pose the set readings produce, mm; "
+            "negative where they overlap. With the deformity in clinical terms the ends are "
+            "as they are (measurements.bone_end_gap_mm at mounting, 0 touching): a lengthening "
+            "opens it."
         ),
     )
     strut_clearance_mm: FiniteFloat | None = Field(
@@ -590,6 +609,16 @@ class PointOfInterestOut(OutputModel):
     max_speed_mm_per_day: FiniteFloat = Field(
         ..., description="Its highest speed on any adjustment of this plan, mm/day."
     )
+    worst_window_mean_mm_per_day: FiniteFloat | None = Field(
+        None,
+        description=(
+            "Its highest mean speed over the pace rule's run of consecutive days "
+            "(schedule.pace_window_days, 3 by default), on the printed readings, mm/day."
+        ),
+    )
+    mean_speed_mm_per_day: FiniteFloat | None = Field(
+        None, description="Its whole travel divided by the correction's days, mm/day."
+    )
 
 
 class VisitOut(OutputModel):
@@ -610,6 +639,25 @@ class ScheduleSummary(OutputModel):
     first_day: int = Field(..., ge=1, description="Day number of the first adjustment.")
     last_day: int = Field(..., ge=1, description="Day number of the last adjustment.")
     adjustments_per_day: int = Field(..., ge=1, le=4, description="k.")
+    exact_days: int | None = Field(
+        None,
+        ge=1,
+        description=(
+            "The fewest days of the exact (unrounded) path within every rate limit, where the "
+            "service chose the days (steps and days not given)."
+        ),
+    )
+    days_added_by_rounding: int | None = Field(
+        None,
+        ge=0,
+        description=(
+            "Days the printed readings (whole graduations) added to exact_days to keep the "
+            "pace rule: usually 0 or 1."
+        ),
+    )
+    pace_window_days: int | None = Field(
+        None, ge=1, description="The pace rule's run of consecutive days whose mean is bounded."
+    )
     start_date: dt.date | None = Field(..., description="Date of the first adjustment day.")
     end_date: dt.date | None = Field(..., description="Date of the last adjustment day.")
     trajectory: str = Field(..., description="The trajectory model used.")

@@ -100,7 +100,6 @@ UNEXPRESSED_REFUSALS = {
     "measurement_mismatch": "measurements contradicting each other beyond measuring error",
     "mounting_mismatch": "strut readings and radiographs describing different mountings",
     "revision_mismatch": "a revision that does not describe the frame its parent left",
-    "graduation_too_coarse": "strut scales too coarse for the schedule's steps",
     # Not said by the schema yet (each structure at risk's two forms are not a union of their
     # own, nor its pairs of opposite words); refused at the field meanwhile:
     "structure_position": "a structure at risk with both position_mm and position, or neither",

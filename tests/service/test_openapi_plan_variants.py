@@ -102,7 +102,7 @@ def _expected_sets() -> set[tuple[int, bool, bool, frozenset[str], frozenset[str
     """The same, from the rule: ``REQUIRED`` of the case, less the six deformity fields when the
     deformity is clinical; in case 3 one of ``b_mm`` / ``b_L_mm``; with frame offsets (and a
     clinical deformity) neither, nor ``q_x_mm``, ``q_y_mm``; ``bone_diameter_mm`` always
-    allowed."""
+    allowed, ``bone_end_gap_mm`` with the clinical deformity."""
     expected = set()
     for case, names in REQUIRED.items():
         for clinical, offsets in ((False, False), (True, False), (True, True)):
@@ -112,6 +112,7 @@ def _expected_sets() -> set[tuple[int, bool, bool, frozenset[str], frozenset[str
                 required |= {b_field} if b_field else set()
                 required -= set(OFFSET_FIELDS) if offsets else set()
                 allowed = required | {"bone_diameter_mm"}
+                allowed |= {"bone_end_gap_mm"} if clinical else set()
                 expected.add((case, clinical, offsets, frozenset(required), frozenset(allowed)))
     return expected
 

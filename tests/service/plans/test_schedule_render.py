@@ -37,6 +37,7 @@ from service.problems import PROBLEM_JSON
 from service.render.csv import HEADER
 from service.render.html import render_html
 from service.render.pdf import render_pdf
+from service.render.view import fmt_fixed
 from service.schemas import Plan
 from service.settings import Settings
 from tests.service.fakes import example_request
@@ -636,8 +637,11 @@ def assert_patient_sheet(
         assert note in sheet, note
     checkups = [s for s in plan["steps"] if s["checkup"]]
     # Day 1 is Monday 4 Jan 2027, one adjustment a day: day 7k is a Sunday, so each check-up
-    # is on the Friday before it, day 7k - 2 (the clinic sees patients Monday to Friday).
-    assert checkups and [s["step"] for s in checkups] == [5, 12, 19, 26, 33, 40]
+    # is on the Friday before it, day 7k - 2 (the clinic sees patients Monday to Friday), the
+    # last adjustment of that day, for every week the correction lasts.
+    last_of_day = {s["day"]: s["step"] for s in plan["steps"][1:]}
+    every = [last_of_day[d - 2] for d in range(7, max(last_of_day) + 1, 7)]
+    assert checkups and [s["step"] for s in checkups] == every
     assert {dt.date.fromisoformat(s["date"]).weekday() for s in checkups} == {4}
     assert any("STOP TURNING AFTER THIS ROW" in line for line in pages)
     for step in checkups:
@@ -658,16 +662,17 @@ def assert_patient_sheet(
         )
         starred = {k for k in range(1, 7) if f"{reading(step['strut_readings_mm'][k - 1])}*" in row}
         assert starred == set(near), (step["step"], row, near)
-    assert any(s["near_range_end_struts"] for s in plan["steps"])
-    assert "* Within 5 mm of the end of the strut's size" in sheet
+    # (the 15 mm lengthening from touching ends keeps every strut clear of its range's ends)
+    footnote = "* Within 5 mm of the end of the strut's size" in sheet
+    assert footnote == any(s["near_range_end_struts"] for s in plan["steps"])
     assert "OVERRIDDEN" not in flat
     for words in (
         "Right tibia; A1 points anterior; coronal angulation 10",
         "varus; axial translation 15 mm short",
         "beta_L -10.00",
-        "e_z -15.00 mm",
+        "e_z 0.00 mm",
         "Bone diameter 28 mm",
-        "Smallest bone-end separation",
+        "Gap between the bone ends",
         "Smallest strut clearance",
         "Largest joint angle",
         "Latency 7 days",
@@ -680,7 +685,12 @@ def assert_patient_sheet(
     compass += ["posteromedial", "medial", "anteromedial"]
     for k, point in enumerate(plan["points_of_interest"]):
         name = f"the {compass[k - 1]} cortex" if 1 <= k <= 8 else point["name"]
-        assert f"{name}: at most {point['max_speed_mm_per_day']:.2f} mm/day" in report
+        # (a page may break the line after the worst three days' figure)
+        words = (
+            f"{name}: at most {fmt_fixed(point['max_speed_mm_per_day'])} mm on a "
+            f"day, {fmt_fixed(point['worst_window_mean_mm_per_day'])}"
+        )
+        assert words in report or words in laid_out, words
 
 
 def test_tibia_printed_by_chromium_is_a_patient_sheet_and_a_report(

@@ -61,6 +61,9 @@ def test_strut_changes_are_the_clinics_unless_the_patient_may(
     client = make_client(settings, real=True)
     request = safe_request(patient_ref="MRN-visits-struts", uncertainty_trials=0)
     request["correction"].update(start_date="2027-03-01", checkup_every_days=7)
+    # ends overlapping 15 mm at mounting, turning about the centre: its struts pass a size
+    request["measurements"]["bone_end_gap_mm"] = -15
+    request["deformity"]["hinge"] = "centre"
     plan = client.post("/v1/plans", json=request).json()
     assert plan["strut_changes"], "the example changes a strut"
     change_days = {v["day"] for v in plan["schedule"]["visits"] if "strut_change" in v["reasons"]}
