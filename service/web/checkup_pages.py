@@ -117,6 +117,14 @@ def checkup_form(plan: Plan, settings: Settings) -> forms.PlanForm:
                         kind="date",
                         help="Or the date, for a plan with dates. Give one of the two.",
                     ),
+                    forms.Field(
+                        "/read",
+                        "Struts read",
+                        kind="choice",
+                        choices=tuple(READ_WHEN.items()),
+                        help="Readings taken before the day's turns are compared with the "
+                        "sheet's row of the day before.",
+                    ),
                 ),
             ),
         ),
@@ -135,8 +143,8 @@ def checkup_form(plan: Plan, settings: Settings) -> forms.PlanForm:
                     for k in range(6)
                 ),
                 pointer=_READINGS,
-                note="The reading of each strut as found on its scale, after the day's "
-                "adjustments.",
+                note="The reading of each strut as found on its scale (to 0.1 mm where it "
+                "lies between two marks).",
             ),
         ),
     )
@@ -161,6 +169,12 @@ def checkup_form(plan: Plan, settings: Settings) -> forms.PlanForm:
     )
     return forms.PlanForm((when, readings, changed, _deformity_left(plan)))
 
+
+#: When on its day the struts were read, as the check-up request's ``read`` names the times.
+READ_WHEN: Final = {
+    "after_adjustment": "After the day's adjustments",
+    "before_adjustment": "Before the day's adjustments",
+}
 
 #: How the deformity left is given, as the check-up form's ``deformity_kind`` names the ways.
 DEFORMITY_LEFT_KINDS: Final = {
@@ -208,7 +222,10 @@ def _deformity_left(plan: Plan) -> forms.Section:
 def checkup_values(plan: Plan) -> dict[str, str]:
     """The field texts of a new check-up's form: the choice of how the deformity left is
     given, and the limb and ring as the plan names them."""
-    values = {"deformity_kind": "clinical" if plan.request.deformity is not None else "paper"}
+    values = {
+        "deformity_kind": "clinical" if plan.request.deformity is not None else "paper",
+        "/read": "after_adjustment",
+    }
     d = plan.request.deformity
     if d is not None:
         limb: dict[str, str | None] = {

@@ -90,6 +90,8 @@ STRUCTURE_ROWS: Final = min(4, MAX_STRUCTURES)
 _STRUCTURES: Final = "/correction/structures_at_risk"
 _FRAME_STATE: Final = "/frame_state"
 _OVERRIDES: Final = "/correction/overrides"
+#: The clinic's weekdays, typed as one line of names ("mon, wed, fri").
+_WEEKDAYS: Final = "/clinic/weekdays"
 #: The overrides a form offers: none, each alone, and the pair an acute correction needs
 #: (values are the names, comma-separated).
 OVERRIDE_CHOICES: Final = (
@@ -693,6 +695,15 @@ def plan_form(*, revision: bool = False, strut_sizes: Sequence[str] = ()) -> Pla
                     Field("/clinic/name", "Clinic name", kind="text", placeholder="e.g. ward"),
                     Field("/clinic/phone", "Clinic phone", kind="text", placeholder="as dialled"),
                     Field("/clinic/surgeon", "Surgeon", kind="text", placeholder="optional"),
+                    Field(
+                        _WEEKDAYS,
+                        "Clinic days",
+                        kind="text",
+                        placeholder="mon, tue, wed, thu, fri",
+                        help="The days the clinic sees patients (mon ... sun, separated by "
+                        "commas): check-ups, strut changes and the last visit fall on them. "
+                        "Blank: the service's clinic days.",
+                    ),
                 ),
                 pointer="/clinic",
                 note="The name and phone the patient calls; left blank, the sheet has lines "
@@ -816,6 +827,9 @@ def request_data(
     chosen = data.get("correction", {}).get("overrides")
     if isinstance(chosen, str):
         data["correction"]["overrides"] = [name for name in chosen.split(",") if name]
+    days = data.get("clinic", {}).get("weekdays")
+    if isinstance(days, str):
+        data["clinic"]["weekdays"] = [d.lower() for d in re.split(r"[\s,;]+", days) if d]
     return data, out.errors, out.rows
 
 
@@ -971,6 +985,8 @@ def form_values(request: Mapping[str, Any]) -> dict[str, str]:
                 walk(item, f"{pointer}/{key}")
         elif isinstance(value, list) and pointer == _OVERRIDES:
             values[pointer] = ",".join(str(item) for item in value)
+        elif isinstance(value, list) and pointer == _WEEKDAYS:
+            values[pointer] = ", ".join(str(item) for item in value)
         elif isinstance(value, list):
             for index, item in enumerate(value):
                 walk(item, f"{pointer}/{index}")

@@ -174,6 +174,35 @@ def test_a_checkup_with_a_strut_not_turned_is_recorded_shown_and_listed(
     assert last == ["checkup.list", "plan.read"]
 
 
+def test_readings_taken_before_the_days_turns_are_on_plan_against_the_day_before(
+    planned: tuple[TestClient, dict[str, Any], str],
+) -> None:
+    """The form asks when the struts were read: the readings of the sheet's last row of day 11,
+    found on day 12 before its turns, are on plan; the same readings said to be read after the
+    turns are off plan on the struts day 12 moves."""
+    client, plan, owner = planned
+    _, before = day_steps(plan, 12)
+    found = list(before["strut_readings_mm"])
+    assert before["day"] == 11
+    early = post_checkup(
+        client, plan["id"], form_values(12, found, **{"/read": "before_adjustment"})
+    )
+    assert early.status_code == 303, early.text
+    late = post_checkup(client, plan["id"], form_values(12, found, **{"/read": "after_adjustment"}))
+    assert late.status_code == 303, late.text
+    listed = client.get(f"/v1/plans/{plan['id']}/checkups", headers=bearer(owner)).json()["items"]
+    by_read = {c["read"]: c for c in listed}
+    assert by_read["before_adjustment"]["off_plan_struts"] == []
+    assert by_read["before_adjustment"]["prescribed_readings_mm"] == found
+    moved = [
+        k + 1
+        for k in range(6)
+        # half a graduation of the generic catalogue's 0.5 mm scales
+        if abs(day_steps(plan, 12)[0]["strut_readings_mm"][k] - found[k]) >= 0.25
+    ]
+    assert moved and by_read["after_adjustment"]["off_plan_struts"] == moved
+
+
 def test_a_form_without_the_right_csrf_token_is_refused(
     planned: tuple[TestClient, dict[str, Any], str], database_url: str
 ) -> None:

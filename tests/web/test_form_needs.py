@@ -76,6 +76,7 @@ def test_the_form_asks_for_the_clinics_calendar_and_names_and_offers_the_catalog
         "/correction/checkup_every_days",
         "/clinic/name",
         "/clinic/phone",
+        "/clinic/weekdays",
     ):
         assert f'name="{pointer}"' in page, pointer
     # the struts as mounted: sizes chosen from the catalogue the service plans with
@@ -89,9 +90,16 @@ def test_the_form_asks_for_the_clinics_calendar_and_names_and_offers_the_catalog
         "/correction/checkup_every_days": "14",
         "/clinic/name": "Limb Reconstruction Unit",
         "/clinic/phone": "+44 20 7946 0000",
+        "/clinic/weekdays": "Mon, thu",
     }
     data, own, _ = forms.request_data(spec, posted)
     assert own == []
     assert data["correction"]["latency_days"] == 7
     assert data["correction"]["checkup_every_days"] == 14
-    assert data["clinic"] == {"name": "Limb Reconstruction Unit", "phone": "+44 20 7946 0000"}
+    assert data["clinic"] == {
+        "name": "Limb Reconstruction Unit",
+        "phone": "+44 20 7946 0000",
+        "weekdays": ["mon", "thu"],
+    }
+    # and a revision's form shows them as typed
+    assert forms.form_values(data)["/clinic/weekdays"] == "mon, thu"
