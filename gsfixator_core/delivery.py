@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.forward import solve_poses
 from gsfixator_core.frame import Frame
 from gsfixator_core.motion import Motion, pose_distance_mm
@@ -62,12 +63,17 @@ class PointsOfInterest:
 
 def points_of_interest(options: CorrectionOptions, bone_diameter_mm: float) -> PointsOfInterest:
     """The distal fragment end, the eight cortex points of a bone of ``bone_diameter_mm``
-    (limited like the end, ``max_rate_mm_per_day``) and the structures at risk (their own
-    limit, or ``max_rate_mm_per_day``)."""
+    (limited like the end, ``max_rate_mm_per_day``; named ``options.cortex_names`` or by
+    angle) and the structures at risk (their own limit, or ``max_rate_mm_per_day``)."""
     cortex = cortex_points_mm(bone_diameter_mm)
+    cortex_names = options.cortex_names or tuple(
+        f"the cortex at {45 * k} deg from u'" for k in range(8)
+    )
+    if len(cortex_names) != 8:
+        raise InvalidInputError("cortex_names must name the 8 cortex points", field="cortex_names")
     names = (
         ("the distal fragment end",)
-        + tuple(f"the cortex at {45 * k} deg from u'" for k in range(8))
+        + tuple(cortex_names)
         + tuple(p.name for p in options.structures_at_risk)
     )
     local = np.concatenate(

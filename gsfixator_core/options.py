@@ -208,6 +208,11 @@ class CorrectionOptions:
     clinic_weekdays : frozenset of int
         The weekdays the clinic sees patients, Monday 0 to Sunday 6 (default Monday to
         Friday): check-ups, strut changes and the end-of-correction visit fall on them.
+    cortex_names : tuple of 8 str, or None
+        The names the plan, its warnings and its refusals give the cortex points at
+        ``45 k`` deg from ``u'`` (``k`` = 0..7), e.g. "the anteromedial cortex" where the
+        limb's side and A1's direction are known
+        (:func:`gsfixator_core.anatomy.cortex_direction`); ``None`` names them by angle.
     """
 
     steps: int | None = None
@@ -228,6 +233,7 @@ class CorrectionOptions:
     pace: PaceRule = PaceRule()
     checkup_every_days: int | None = None
     clinic_weekdays: frozenset[int] = frozenset(range(5))
+    cortex_names: tuple[str, ...] | None = None
 
 
 def initial_strut_sizes(options: CorrectionOptions) -> tuple[str, ...] | None:

@@ -405,7 +405,10 @@ def rate_refusal(
             f"{k} a day); {leave} to get them"
         )
     else:
-        instead = "no schedule the service can plan keeps the pace on the readings the scales show"
+        instead = (
+            "no schedule the service can plan keeps the pace on the readings the scales "
+            "show: struts whose scales have a finer graduation move it in smaller steps"
+        )
     return RateLimitError(
         f"over {cand.days} days ({n} adjustments, {k} a day) {_breach_words(breach, points, rule)}"
         f" (on the readings as printed); {instead}, or override rate_limit for an acute "

@@ -26,6 +26,7 @@ from gsfixator_core.anatomy import (
     anatomical_axes,
     anatomical_position_mm,
     clinical_deformity,
+    cortex_direction,
     paper_deformity,
     proximal_bone_rotation,
 )
@@ -199,6 +200,7 @@ def core_options(
         start_date=c.start_date,
         checkup_every_days=c.checkup_every_days,
         clinic_weekdays=frozenset(WEEKDAYS.index(d) for d in clinic_weekdays(request, settings)),
+        cortex_names=cortex_names(request),
         catalogue=strut_catalogue(settings),
         revision_of=rev,
         max_steps=settings.max_steps,
@@ -212,6 +214,16 @@ def core_options(
             consolidation_factor=settings.pace_consolidation_factor,
         ),
     )
+
+
+def cortex_names(request: PlanRequest) -> tuple[str, ...] | None:
+    """The eight cortex points at ``45 k`` deg from ``u'`` by their anatomical side ("the
+    anteromedial cortex"), when the request gives the limb's side and where A1 points (turned
+    by the rotary frame offset); ``None`` for a request in the paper's measurements."""
+    d, a1 = request.deformity, ring_a1_angle_deg(request)
+    if d is None or a1 is None:
+        return None
+    return tuple(f"the {cortex_direction(45.0 * k, d.side, a1)} cortex" for k in range(8))
 
 
 def clinic_weekdays(request: PlanRequest, settings: Settings) -> list[Weekday]:
