@@ -122,6 +122,9 @@ class RevisionStart:
     described_as : str
         The start in words, for refusals and warnings ("the parent plan's last strut
         settings", "the readings of the check-up of day 12").
+    fracture_opening_mm : tuple of 3 float, or None
+        The opening ``KG1'`` (eq 11) the start's readings hold in ``Gxyz`` (a check-up's:
+        the bone ends as they stand then), mm; ``None``: the parent's last step's.
     """
 
     lengths_mm: tuple[float, ...]
@@ -129,6 +132,7 @@ class RevisionStart:
     last_day: int
     last_date: dt.date | None
     described_as: str = "the parent plan's last strut settings"
+    fracture_opening_mm: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)

@@ -28,12 +28,17 @@ from gsfixator_core.checkups import StrutFinding, checkup_report, strut_findings
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.frame_state import implied_deformity
 from gsfixator_core.mounting import Mounting
-from gsfixator_core.options import RevisionStart
+from gsfixator_core.options import FrameState, RevisionStart, off_graduation_struts
 from gsfixator_core.rotation import FloatArray
 from service.db.engine import write_transaction
 from service.kinematics.inputs import planned_frame
 from service.plans.checkup_repository import CheckupRepository
-from service.plans.planning import plan_measurements, ring_a1_angle_deg, strut_catalogue
+from service.plans.planning import (
+    bone_end_gap_mm,
+    plan_measurements,
+    ring_a1_angle_deg,
+    strut_catalogue,
+)
 from service.plans.words import CLINICAL_COMPONENTS, deformity_parts
 from service.schemas import Plan
 from service.schemas.checkup import (
@@ -202,6 +207,14 @@ def checkup_document(plan: Plan, checkup: CheckupRequest, settings: Settings) ->
             for f in findings
         ],
         likely_causes=causes,
+        readings_between_graduations=list(
+            off_graduation_struts(
+                FrameState(
+                    strut_sizes=tuple(sizes), strut_readings_mm=tuple(checkup.strut_readings_mm)
+                ),
+                catalogue,
+            )
+        ),
         distance_mm=report.distance_mm,
         angle_deg=report.angle_deg,
         distal_ring_center_mm=[float(v) for v in report.position_mm],
@@ -218,10 +231,16 @@ def _left(
     check-up corrects."""
     paper = implied_deformity(mounting, position_mm, rotation)
     clinical = None
-    known = plan.request.deformity
-    if known is not None:
-        c = clinical_deformity(paper, known.side, known.a1_angle, mounting.proximal_bone_rotation)
+    known, a1 = plan.request.deformity, ring_a1_angle_deg(plan.request)
+    if known is not None and a1 is not None:
+        proximal = mounting.proximal_bone_rotation
+        c = clinical_deformity(paper, known.side, a1, proximal)
         clinical = {name: float(getattr(c, name)) for name in CLINICAL_COMPONENTS}
+        # The readings' opening along the bone is the gap the ends stand apart now; the
+        # shortening left is what the plan still opens beyond it: its gap at step 0 and the
+        # shortening it corrects (as the readings at mounting are read).
+        start_gap = bone_end_gap_mm(plan, 0, proximal)
+        clinical["short_mm"] += start_gap + known.signed()["short_mm"]
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
 
 
@@ -276,12 +295,16 @@ def checkup_revision_start(checkup: CheckupOut, settings: Settings) -> RevisionS
     lengths = catalogue.length_of_reading_mm(index, np.asarray(checkup.strut_readings_mm))
     read = ", ".join(f"{v:g}" for v in checkup.strut_readings_mm)
     when = f"day {checkup.day}" + ("" if checkup.date is None else f", {checkup.date:%a %d %b %Y}")
+    held = None if checkup.deformity_left is None else checkup.deformity_left.paper
     return RevisionStart(
         lengths_mm=tuple(float(v) for v in lengths),
         strut_sizes=tuple(checkup.strut_sizes),
         last_day=checkup.day,
         last_date=checkup.date,
         described_as=f"the readings of the check-up of {when} (struts 1-6: {read} mm)",
+        fracture_opening_mm=(
+            None if held is None else (held["e_x_mm"], held["e_y_mm"], held["e_z_mm"])
+        ),
     )
 
 

@@ -507,7 +507,7 @@ def plan_content(
         given if given.proximal_ring is None else coordinate_frame(given, ring_catalogue(settings))
     )
     frame = core_frame(frame_in)
-    measurements, used = plan_measurements(request, parent)
+    measurements, used = plan_measurements(request, parent, start)
     options = core_options(request, settings, parent, start=start)
     try:
         schedule = plan_correction(frame, measurements, options)
@@ -592,12 +592,13 @@ def _proximal_rotation(request: PlanRequest) -> FloatArray | None:
 
 
 def plan_measurements(
-    request: PlanRequest, parent: Plan | None = None
+    request: PlanRequest, parent: Plan | None = None, start: RevisionStart | None = None
 ) -> tuple[Measurements, PaperDeformity]:
     """The core's measurements of ``request`` and the six deformity measurements among them:
     as given, or from the clinical ``deformity`` (:func:`gsfixator_core.anatomy.paper_deformity`;
     relative to the proximal bone frame in mounting case 3), with the bone ends as they are
-    (``bone_end_gap_mm``; a revision's default is the gap its ``parent`` left)."""
+    (``bone_end_gap_mm``; a revision's default is the gap at its ``start``, a check-up's
+    readings, else the gap its ``parent`` left)."""
     given = request.measurements
     d = request.deformity
     if d is None:
@@ -622,10 +623,12 @@ def plan_measurements(
     # The bone ends as they are: the gap at mounting along the proximal fragment axis
     # (touching by default), and the shortening left as a gap at the end.
     gap = given.bone_end_gap_mm
+    if gap is None and start is not None and start.fracture_opening_mm is not None:
+        gap = float(np.asarray(start.fracture_opening_mm) @ _axis(proximal))
     if gap is None:
-        gap = 0.0 if parent is None else _gap_left_by(parent, proximal)
+        gap = 0.0 if parent is None else bone_end_gap_mm(parent, -1, proximal)
     final_gap = gap + signed["short_mm"]
-    axis = np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
+    axis = _axis(proximal)
     opening = np.array([paper.e_x_mm, paper.e_y_mm, paper.e_z_mm]) + final_gap * axis
     paper = dataclasses.replace(
         paper,
@@ -649,12 +652,16 @@ def plan_measurements(
     return measurements, paper
 
 
-def _gap_left_by(parent: Plan, proximal: FloatArray | None) -> float:
-    """The gap between the bone ends a plan left: its last planned fracture opening along
-    the proximal axis (a revision's bone ends stand where its parent's correction put them),
-    mm."""
-    axis = np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
-    return float(np.asarray(parent.steps[-1].fracture_opening_mm) @ axis)
+def _axis(proximal: FloatArray | None) -> FloatArray:
+    """The proximal fragment's axis in ``Gxyz``: ``z``, or the proximal bone frame's (case 3)."""
+    return np.array([0.0, 0.0, 1.0]) if proximal is None else proximal[:, 2]
+
+
+def bone_end_gap_mm(plan: Plan, step: int, proximal: FloatArray | None) -> float:
+    """The gap between the bone ends at a plan's ``step`` (-1: the last, where a revision's
+    bone ends stand when its parent's correction is done): the planned fracture opening along
+    the proximal axis (``proximal``: the proximal bone frame, ``None`` for ``z``), mm."""
+    return float(np.asarray(plan.steps[step].fracture_opening_mm) @ _axis(proximal))
 
 
 def hinge_mm(

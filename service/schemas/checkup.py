@@ -153,6 +153,14 @@ class CheckupOut(OutputModel):
     )
     struts: list[StrutFindingOut] = Field(..., description="Each strut's finding.")
     likely_causes: list[str] = Field(..., description="The slips that fit, in words.")
+    readings_between_graduations: list[int] = Field(
+        default_factory=list,
+        description=(
+            "The struts (1-6) whose reading lies between two marks of its scale (read between "
+            "the marks, to 0.1 mm, or measured on the strut): accepted and warned; where the "
+            "frame stands is computed from the reading as given."
+        ),
+    )
     distance_mm: FiniteFloat = Field(
         ...,
         description=(

@@ -49,6 +49,31 @@ def test_the_prescribed_readings_are_on_plan(plan: tuple[Any, dict[str, Any]]) -
     assert [x["id"] for x in listed] == [c["id"]]
 
 
+def test_a_reading_between_the_marks_is_accepted_and_warned(
+    plan: tuple[Any, dict[str, Any]],
+) -> None:
+    """A strut read 0.2 mm past its mark (read between the marks of its scale) is taken as
+    given: the check-up is recorded, names that strut, and the others (on their marks) not."""
+    client, p = plan
+    step, _ = _day(p, 12)
+    sizes = {s["name"]: s["graduation_mm"] for s in p["strut_sizes"]}
+    readings = list(step["strut_readings_mm"])
+    readings[2] = round(readings[2] + 0.2, 1)
+    assert 0.2 < sizes[step["strut_sizes"][2]]  # strictly between two marks
+    r = client.post(
+        f"/v1/plans/{p['id']}/checkups", json={"day": 12, "strut_readings_mm": readings}
+    )
+    assert r.status_code == 201, r.text
+    c = r.json()
+    assert c["readings_between_graduations"] == [3]
+    assert c["strut_readings_mm"] == readings
+    on_marks = client.post(
+        f"/v1/plans/{p['id']}/checkups",
+        json={"day": 12, "strut_readings_mm": step["strut_readings_mm"]},
+    )
+    assert on_marks.json()["readings_between_graduations"] == []
+
+
 def _one_graduation_step(plan: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any], int]:
     """A step that moves a strut by exactly one graduation (0.5 mm on the generic catalogue),
     the step before it and that strut (0-based), found by reading the plan."""
