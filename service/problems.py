@@ -559,13 +559,14 @@ def problem_responses(*statuses: int) -> dict[int | str, dict[str, Any]]:
 
 
 def document_security_problems(openapi: dict[str, Any]) -> dict[str, Any]:
-    """Give every operation that needs a key (``security``) its 401 and 403 problems."""
+    """Give every operation that needs a key (``security``) its 401 and 403 problems, and its
+    429 (an address that sent too many invalid keys is refused before its key is read)."""
     for path_item in openapi.get("paths", {}).values():
         for operation in path_item.values():
             if not operation.get("security"):
                 continue
             responses = operation.setdefault("responses", {})
-            for status in (401, 403):
+            for status in (401, 403, 429):
                 responses.setdefault(
                     str(status),
                     {

@@ -182,11 +182,17 @@ def plan_from_bytes(raw: bytes, settings: Settings) -> tuple[int, dict[str, Any]
         return 422, validation_problem(errors, max_steps=settings.max_steps)
     # Imported here, so that `migrate` and `keys` run without loading the planning (scipy).
     from service.plans import planning
+    from service.plans.store import set_parts
 
     try:
         content = planning.checked_plan_content(planning.plan_content, request, settings)
         draft = PlanDraft.model_validate(
-            {**dict(content), "parent_id": None, "revision": 1, "software_version": __version__}
+            {
+                **set_parts(content),
+                "parent_id": None,
+                "revision": 1,
+                "software_version": __version__,
+            }
         )
     except FixatorError as exc:
         return 422, fixator_problem(exc)

@@ -31,7 +31,7 @@ from service.schemas import Plan, PlanContent
 from service.trust import audit
 from service.trust.canonical import sha256_hex
 
-__all__ = ["Stored", "plan_columns", "plan_text", "stamped", "store"]
+__all__ = ["Stored", "plan_columns", "plan_text", "set_parts", "stamped", "store"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,6 +101,17 @@ def store(
     return Stored(plan.id, text, replayed=False)
 
 
+def set_parts(content: PlanContent) -> dict[str, object]:
+    """The parts of ``content`` a plan document holds: every part the planning set, and none
+    it never set (``paper_mounting`` of a plan without frame offsets), so that the document
+    holds no null it was never given."""
+    return {
+        name: value
+        for name, value in dict(content).items()
+        if value is not None or name in content.model_fields_set
+    }
+
+
 def stamped(content: PlanContent, parent: Plan | None) -> Plan:
     """The plan of ``content``: a new id, this moment, its lineage (``parent``'s id and next
     revision, or none and revision 1) and this software's version.
@@ -111,11 +122,7 @@ def stamped(content: PlanContent, parent: Plan | None) -> Plan:
     offsets) stays out of it rather than stored as null."""
     return Plan.model_validate(
         {
-            **{
-                name: value
-                for name, value in dict(content).items()
-                if value is not None or name in content.model_fields_set
-            },
+            **set_parts(content),
             "id": str(uuid.uuid4()),
             "created_at": datetime.now(UTC),
             "parent_id": None if parent is None else parent.id,

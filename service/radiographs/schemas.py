@@ -218,6 +218,15 @@ class LandmarksOut(OutputModel):
     a1_direction: Literal["anterior", "posterior", "medial", "lateral"] = Field(
         ..., description="The named direction nearest joint A1 (the rotary offset is from it)."
     )
+    bone_end_gap_mm: float = Field(
+        ...,
+        description=(
+            "The gap between the fragment ends as the views show them, along the proximal "
+            "fragment's axis, mm (negative: overlapping): a plan request's "
+            "measurements.bone_end_gap_mm, with which the deformity's axial translation "
+            "restores the length so that the ends meet."
+        ),
+    )
     frame_offsets: FrameOffsetsOut
     paper_measurements: dict[str, float] = Field(
         ...,

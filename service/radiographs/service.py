@@ -280,6 +280,8 @@ def landmarks_measured(
     return LandmarksOut(
         deformity=_deformity(measured, landmarks.bone),
         a1_direction=offsets.a1_direction,  # type: ignore[arg-type]
+        # the ends as drawn: a shortening seen on the films is the ends overlapping by it
+        bone_end_gap_mm=-measured.deformity.short_mm,
         frame_offsets=FrameOffsetsOut.model_validate(
             {
                 "ap": _worded(offsets.lateral_mm, "lateral", "medial"),

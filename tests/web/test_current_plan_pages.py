@@ -87,7 +87,7 @@ def test_the_current_plan_is_marked_and_any_two_plans_compare(
     # what the revision's request gives differently (examples/*.json, read by hand)
     for pointer, a, b in (
         ("/mounting_case", "1", "2"),
-        ("/measurements/h_0_mm", "not given", "210.5"),
+        ("/measurements/h_0_mm", "not given", "228.5"),
         ("/deformity/coronal_angulation/deg", "10", "3"),
         ("/deformity/coronal_translation/type", "not given", "lateral"),
     ):

@@ -179,11 +179,13 @@ def test_two_images_to_a_prescription_without_typing_a_measurement(
         == before
     )
 
+    # the newest landmarks measured (the page marks its values busy until they are)
     page.wait_for_function(
         "() => { const t = document.querySelector('#rg-results td[data-value=length]');"
-        " return t && !document.getElementById('rg-plan-button').disabled; }"
+        " const r = document.getElementById('rg-results');"
+        " return t && !r.hasAttribute('aria-busy')"
+        " && !document.getElementById('rg-plan-button').disabled; }"
     )
-    page.wait_for_timeout(400)  # the last measurement answered
     # The drawing: 12 varus, 7 recurvatum, 4 medial, 3 posterior, 15 short.
     for name, size, word in (
         ("coronal", 12.0, "varus"),

@@ -267,6 +267,8 @@
 
   var timer = null, sequence = 0, latest = null;
   function schedule() {
+    // the values shown are marked stale until the newest landmarks are measured
+    document.getElementById("rg-results").setAttribute("aria-busy", "true");
     if (timer) clearTimeout(timer);
     timer = setTimeout(measure, 120);
   }
@@ -292,6 +294,7 @@
       return r.json().then(function (body) { return {ok: r.ok, body: body}; });
     }).then(function (answer) {
       if (mine !== sequence) return;
+      results.removeAttribute("aria-busy");
       if (!answer.ok) {
         var where = answer.body.errors && answer.body.errors[0] && answer.body.errors[0].pointer;
         error.textContent = (where ? where + ": " : "") + (answer.body.detail || "The landmarks were refused.");
@@ -310,6 +313,8 @@
       ["b_mm", "q_x_mm", "q_y_mm", "c_L_mm", "r_x_mm", "r_y_mm", "delta_0_deg"].forEach(function (k) {
         if (k in paper) measurements[k] = round(paper[k], 2);
       });
+      // unrounded: with the axial translation as measured the ends meet exactly at the end
+      measurements.bone_end_gap_mm = answer.body.bone_end_gap_mm;
       document.getElementById("rg-request").value = JSON.stringify({
         patient_ref: document.getElementById("rg-patient").value.trim(),
         mounting_case: 1,

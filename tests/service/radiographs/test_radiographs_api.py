@@ -361,6 +361,9 @@ def test_a_plan_from_the_landmarks_mounts_the_distal_ring_where_the_drawing_has_
         for name in ("b_mm", "q_x_mm", "q_y_mm", "c_L_mm", "r_x_mm", "r_y_mm", "delta_0_deg")
     }
     request["measurements"]["bone_diameter_mm"] = 30
+    # the ends as the films show them: the drawn shortening is the fragments overlapping
+    assert got["bone_end_gap_mm"] == pytest.approx(-15.0, abs=0.5)  # drawn 15 mm short
+    request["measurements"]["bone_end_gap_mm"] = got["bone_end_gap_mm"]
     planned = client.post("/v1/plans", json=request)
     assert planned.status_code == 201, planned.text
     step0 = planned.json()["steps"][0]
