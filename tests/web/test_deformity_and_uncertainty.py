@@ -117,7 +117,7 @@ def test_a_clinical_deformity_left_blank_is_asked_for_at_its_fields() -> None:
         (
             "/deformity/a1_angle_deg",
             "30",
-            "Value error, give exactly one of a1_direction and a1_angle_deg",
+            "choose where joint A1 points or give its angle, not both",
         ),
     ],
 )
@@ -136,8 +136,8 @@ def test_a_bad_deformity_value_is_shown_next_to_its_field(
     answer = client.post("/app/plans/new", data=posted)
     assert answer.status_code == 422
     html = answer.text
-    # a refused value of the whole deformity (two forms of A1) is shown at its first fieldset
-    where = name if name != "/deformity/a1_angle_deg" else "/deformity"
+    # A1 given twice (a direction and an angle) is said in the form's words at the direction
+    where = name if name != "/deformity/a1_angle_deg" else "/deformity/a1_direction"
     anchor = forms.plan_form().anchor_ids()[where]
     errors = re.findall(rf'<p class="field-error" id="{anchor}-error-\d+">([^<]*)</p>', html)
     assert [unescape(e) for e in errors] == [expected]
