@@ -106,6 +106,9 @@ UNEXPRESSED_REFUSALS = {
     "opposite_words": "a structure's position with both words of a pair (medial and lateral)",
     "needs_deformity": "a structure placed in anatomical words without the clinical deformity",
     "frame_form": "catalogue rings with three holes on one ring and six on the other",
+    # A gap of the published schema, refused at the field meanwhile: a measurement of another
+    # mounting case (beta_AP_prox_deg in case 1) passes one of the request's variants.
+    "unused_by_case": "a measurement another mounting case uses, not yet excluded by every variant",
 }
 #: The operations whose schema-valid bodies the service must accept, each but for the refusals
 #: named (with their reasons) that no schema can say.
