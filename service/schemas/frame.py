@@ -12,6 +12,7 @@ from pydantic import Field, StringConstraints, model_validator
 from service.schemas.base import (
     InputModel,
     InputVec3,
+    Integer,
     PositiveLength,
     narrowed_model,
     raise_field_errors,
@@ -30,7 +31,7 @@ ThreeSides = Annotated[list[PositiveLength], Field(min_length=3, max_length=3)]
 SixJoints = Annotated[list[InputVec3], Field(min_length=6, max_length=6)]
 HoleLabel = (
     Annotated[str, StringConstraints(min_length=1, max_length=16)]
-    | Annotated[int, Field(ge=0, le=999)]
+    | Annotated[Integer, Field(ge=0, le=999)]
 )
 
 _SIDES = ("proximal_ring_sides_mm", "distal_ring_sides_mm")
