@@ -7,13 +7,13 @@ from collections.abc import Mapping
 from functools import cache
 from typing import Annotated, Any, Final, Self
 
-from pydantic import Field, StringConstraints, model_validator
+from pydantic import BeforeValidator, Field, StringConstraints, model_validator
 
 from service.schemas.base import (
     InputModel,
     InputVec3,
-    Integer,
     PositiveLength,
+    integral_as_int,
     narrowed_model,
     raise_field_errors,
     tagged_union,
@@ -31,7 +31,7 @@ ThreeSides = Annotated[list[PositiveLength], Field(min_length=3, max_length=3)]
 SixJoints = Annotated[list[InputVec3], Field(min_length=6, max_length=6)]
 HoleLabel = (
     Annotated[str, StringConstraints(min_length=1, max_length=16)]
-    | Annotated[Integer, Field(ge=0, le=999)]
+    | Annotated[int, Field(ge=0, le=999), BeforeValidator(integral_as_int)]
 )
 
 _SIDES = ("proximal_ring_sides_mm", "distal_ring_sides_mm")
