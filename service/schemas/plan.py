@@ -197,10 +197,10 @@ class Correction(InputModel):
         ),
         examples=[10],
     )
-    days: int | None = Field(
+    days: (
+        Annotated[int, Field(ge=1, le=STEPS_HARD_LIMIT), BeforeValidator(integral_as_int)] | None
+    ) = Field(
         None,
-        ge=1,
-        le=STEPS_HARD_LIMIT,
         description=(
             "The correction over this many days (days x adjustments_per_day adjustments); not "
             "with steps. The pace rule (docs/pace.md) still applies: too few days is refused "

@@ -87,7 +87,8 @@ UNEXPRESSED_REFUSALS = {
     "patient_mismatch": "a revision is for the patient of the stored plan it revises",
     "idempotency_key_reused": "an Idempotency-Key the service stored with another body",
     "invalid_input": "a strut size or a ring the deployment's catalogues lack (or its holes); a "
-    "ring too small to compute; frame offsets that put the ring below the osteotomy",
+    "ring too small to compute; frame offsets that put the ring below the osteotomy; steps and "
+    "days both given",
     "too_many_steps": "GSFIXATOR_MAX_STEPS is the deployment's (60 here), not the schema's",
     "date_out_of_range": "a start date whose schedule would run past 9999-12-31",
     "unreachable_lengths": "strut readings (frame_state) that no pose of the frame satisfies",
