@@ -234,7 +234,14 @@ def fuzzed(database_url: str) -> Iterator[Fuzzed]:
             spare = keys.create(session, role="integration", name="fuzz spare", origin=origin)
     finally:
         database.dispose()
-    FORWARD.target = create_app(Settings(database_url=database_url, auth="on", max_steps=60))
+    # The fuzzer sends thousands of bad keys from one address: the per-address limit of
+    # refused keys (tested in tests/service/trust/test_limits.py) is lifted here, or every
+    # later request, good keys too, would be a 429.
+    FORWARD.target = create_app(
+        Settings(
+            database_url=database_url, auth="on", max_steps=60, auth_failures_per_minute=10_000
+        )
+    )
     STATUSES.clear()
     REFUSED.clear()
     try:
