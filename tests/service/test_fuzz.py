@@ -79,6 +79,8 @@ GEOMETRY_REFUSALS = {
     "invalid_input": "a ring too small to compute, from several values together",
     "singular_configuration": "a pose at a singularity of the frame's geometry",
     "unreachable_configuration": "a pose in which the rings would pass each other",
+    # Not said by the schema yet (the catalogue-ring frame is not a union by hole count):
+    "frame_form": "catalogue rings with three holes on one ring and six on the other",
 }
 #: Refusals of a schema-valid plan request that no JSON schema can say, by problem code: what
 #: depends on stored data, on the deployment's settings, or on the geometry of values together.
@@ -106,7 +108,6 @@ UNEXPRESSED_REFUSALS = {
     "structure_position": "a structure at risk with both position_mm and position, or neither",
     "opposite_words": "a structure's position with both words of a pair (medial and lateral)",
     "needs_deformity": "a structure placed in anatomical words without the clinical deformity",
-    "frame_form": "catalogue rings with three holes on one ring and six on the other",
     # A gap of the published schema, refused at the field meanwhile: a measurement of another
     # mounting case (beta_AP_prox_deg in case 1) passes one of the request's variants.
     "unused_by_case": "a measurement another mounting case uses, not yet excluded by every variant",
