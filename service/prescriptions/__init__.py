@@ -12,6 +12,7 @@ from service.prescriptions.documents import (
     plan_checkups,
     plan_printing,
     prescription_response,
+    superseded_by,
 )
 
 __all__ = [
@@ -24,4 +25,5 @@ __all__ = [
     "plan_checkups",
     "plan_printing",
     "prescription_response",
+    "superseded_by",
 ]

@@ -33,6 +33,7 @@ __all__ = [
     "plan_checkups",
     "plan_printing",
     "prescription_response",
+    "superseded_by",
 ]
 
 JSON: Final = "application/json"
@@ -118,13 +119,19 @@ def plan_checkups(session: Session, plan_id: str, media_type: str) -> list[Check
     return access.checkups_of(session, plan_id)
 
 
+def superseded_by(session: Session, plan_id: str) -> int | None:
+    """The revision of the newest plan that revises ``plan_id``, or ``None`` while none does
+    (looked up on every read: plans are never updated)."""
+    newer = PlanRepository(session).newest_revision_of(plan_id)
+    return None if newer is None else newer.revision
+
+
 def plan_printing(session: Session, plan_id: str, media_type: str, part: Part) -> Printing:
     """How ``media_type`` prints plan ``plan_id``: the printed formats (HTML and PDF) name the
-    newest revision that supersedes it, looked up now; every format prints ``part``."""
+    newest revision that supersedes it (:func:`superseded_by`); every format prints ``part``."""
     if media_type not in (HTML, PDF):
         return Printing(None, part)
-    newer = PlanRepository(session).newest_revision_of(plan_id)
-    return Printing(None if newer is None else newer.revision, part)
+    return Printing(superseded_by(session, plan_id), part)
 
 
 def prescription_response(

@@ -31,8 +31,14 @@ from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.limits import spend_plan_budget
 from service.plans.planning import Planner, checked_plan_content, strut_catalogue
-from service.plans.repository import PlanRepository
-from service.prescriptions import HTML, PDF, plan_checkups, plan_printing, prescription_response
+from service.prescriptions import (
+    HTML,
+    PDF,
+    plan_checkups,
+    plan_printing,
+    prescription_response,
+    superseded_by,
+)
 from service.problems import HTTPProblem
 from service.render import plot
 from service.render.parts import Part
@@ -283,13 +289,6 @@ def record_read(
         plan_id=plan_id,
         document_sha256=sha256_hex(text),
     )
-
-
-def superseded_by(session: Session, plan_id: str) -> int | None:
-    """The revision of the newest plan that revises ``plan_id``, or ``None`` while none does
-    (looked up on every read: plans are never updated)."""
-    newer = PlanRepository(session).newest_revision_of(plan_id)
-    return None if newer is None else newer.revision
 
 
 def _plan_context(plan: Plan, newer: int | None = None) -> dict[str, Any]:
