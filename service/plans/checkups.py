@@ -37,6 +37,7 @@ from service.plans.planning import (
     bone_end_gap_mm,
     plan_measurements,
     ring_a1_angle_deg,
+    shortening_left_mm,
     strut_catalogue,
 )
 from service.plans.words import CLINICAL_COMPONENTS, deformity_parts
@@ -236,11 +237,8 @@ def _left(
         proximal = mounting.proximal_bone_rotation
         c = clinical_deformity(paper, known.side, a1, proximal)
         clinical = {name: float(getattr(c, name)) for name in CLINICAL_COMPONENTS}
-        # The readings' opening along the bone is the gap the ends stand apart now; the
-        # shortening left is what the plan still opens beyond it: its gap at step 0 and the
-        # shortening it corrects (as the readings at mounting are read).
         start_gap = bone_end_gap_mm(plan, 0, proximal)
-        clinical["short_mm"] += start_gap + known.signed()["short_mm"]
+        clinical["short_mm"] = shortening_left_mm(clinical["short_mm"], start_gap, plan.request)
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
 
 

@@ -440,10 +440,8 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
         assert a1 is not None
         implied = clinical_deformity(mc.implied_deformity, d.side, a1, mc.proximal_bone_rotation)
         clinical = {name: float(getattr(implied, name)) for name in CLINICAL_COMPONENTS}
-        # The readings' opening along the bone is the gap at mounting; the shortening asked
-        # is what the correction leaves as a gap at the end beyond it.
         gap = request.measurements.bone_end_gap_mm or 0.0
-        clinical["short_mm"] += gap + d.signed()["short_mm"]
+        clinical["short_mm"] = shortening_left_mm(clinical["short_mm"], gap, request)
     return MountingConsistencyOut(
         distance_mm=mc.distance_mm,
         angle_deg=mc.angle_deg,
@@ -650,6 +648,16 @@ def plan_measurements(
         **values,
     )
     return measurements, paper
+
+
+def shortening_left_mm(opening_short_mm: float, start_gap_mm: float, request: PlanRequest) -> float:
+    """The shortening a frame still has to correct, mm: ``opening_short_mm`` is the clinical
+    shortening its fragment opening reads as (minus the gap the ends stand apart), and the
+    plan of ``request`` opens the ends from ``start_gap_mm`` by its own shortening; what is
+    left is the rest of that (the readings at mounting and at a check-up are read so)."""
+    d = request.deformity
+    asked = 0.0 if d is None else d.signed()["short_mm"]
+    return opening_short_mm + start_gap_mm + asked
 
 
 def _axis(proximal: FloatArray | None) -> FloatArray:
