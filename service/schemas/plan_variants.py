@@ -178,16 +178,17 @@ _VARIANTS: Final[TypeAdapter[PlanRequest]] = TypeAdapter(PLAN_REQUEST_VARIANTS)
 def plan_request(data: object) -> PlanRequest:
     """The plan request ``data`` (a JSON object's value) holds, as its variant.
 
-    Refused with the errors of :class:`PlanRequest` (every field's own, at its own location).
-    A request :class:`PlanRequest` accepts and no variant does would be a schema narrower than
-    the service: a bug of the schema, not of the request, so the request is still planned (as
-    the wide model reads it) and the bug is logged for the operator; the fuzzing tests look
-    for it.
+    Validated once, as its variant (every variant is a :class:`PlanRequest` whose validators
+    still run). Only a request no variant accepts is validated again, as :class:`PlanRequest`,
+    to be refused with its errors (every field's own, at its own location). A request
+    :class:`PlanRequest` accepts and no variant does would be a schema narrower than the
+    service: a bug of the schema, not of the request, so the request is still planned (as the
+    wide model reads it) and the bug is logged for the operator; the fuzzing tests look for it.
     """
-    accepted = PlanRequest.model_validate(data)
     try:
         return _VARIANTS.validate_python(data)
     except ValueError as exc:
+        accepted = PlanRequest.model_validate(data)
         _log.error(
             "the published plan request schema refuses a request the service accepts (%d "
             "errors, first at %s); planned as the service reads it",
@@ -252,11 +253,12 @@ _INVERSE_VARIANTS: Final[TypeAdapter[InverseRequest]] = TypeAdapter(INVERSE_REQU
 def inverse_request(data: object) -> InverseRequest:
     """The inverse kinematics request ``data`` holds, as its variant: refused with the errors
     of :class:`InverseRequest`; one it accepts and no variant does is a bug of the schema,
-    logged, and answered as the wide model reads it (as :func:`plan_request` does)."""
-    accepted = InverseRequest.model_validate(data)
+    logged, and answered as the wide model reads it (validated once on success, as
+    :func:`plan_request` is)."""
     try:
         return _INVERSE_VARIANTS.validate_python(data)
     except ValueError as exc:
+        accepted = InverseRequest.model_validate(data)
         _log.error(
             "the published inverse kinematics request schema refuses a request the service "
             "accepts (first error at %s); answered as the service reads it",

@@ -23,7 +23,7 @@ from pydantic import ValidationError
 
 from service.app import create_app
 from service.examples import paper_example_request, safe_request
-from service.schemas import Measurements, plan_request
+from service.schemas import Measurements, PlanRequest, plan_request
 from service.schemas.measurements import B_ALTERNATIVES, DEFORMITY_FIELDS, OFFSET_FIELDS, REQUIRED
 from service.settings import Settings
 
@@ -282,3 +282,45 @@ def test_refusals_name_the_field_and_never_a_variant(client: TestClient) -> None
     )
     for pointer, _, _ in empty + unused + [bad_case]:
         assert not any(name in pointer for name in VARIANTS), pointer
+
+
+_JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-(10**6), 10**6) | st.floats() | st.text(max_size=8),
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner, max_size=3)
+    ),
+    max_leaves=6,
+)
+
+
+@given(data=st.data(), example=st.sampled_from([1, 2, 3, 0]))
+@settings(max_examples=150, derandomize=True, database=None, deadline=None)
+def test_the_variants_refuse_what_the_wide_request_refuses_with_its_errors(
+    data: st.DataObject, example: int
+) -> None:
+    """A request is validated once, as its variant; a refusal is worded by the wide request.
+
+    One value of a valid request (a measurement, a frame's, the correction's, the deformity's)
+    is replaced by any JSON value: the variant union and :class:`PlanRequest` must agree on
+    acceptance, and a refusal must carry exactly :class:`PlanRequest`'s errors."""
+    body = (
+        safe_request(patient_ref="MRN-once")
+        if example == 0
+        else paper_example_request(example, patient_ref="MRN-once")
+    )
+    section = data.draw(st.sampled_from([k for k, v in body.items() if isinstance(v, dict)]))
+    key = data.draw(st.sampled_from(sorted(body[section]) + ["not_a_field"]))
+    body[section][key] = data.draw(_JSON_VALUES)
+    try:
+        wide_errors = None
+        PlanRequest.model_validate(body)
+    except ValidationError as exc:
+        wide_errors = exc.errors(include_url=False, include_context=False)
+    try:
+        read = plan_request(body)
+    except ValidationError as exc:
+        assert wide_errors is not None, body  # the union must not refuse what the service reads
+        assert exc.errors(include_url=False, include_context=False) == wide_errors
+    else:
+        assert wide_errors is None, body  # the union must not accept what the service refuses
+        assert type(read).__name__ in VARIANTS
