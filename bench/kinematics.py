@@ -47,7 +47,7 @@ from gsfixator_core import (
     solve_pose,
     solve_poses,
 )
-from gsfixator_core.forward import TOLERANCE_MM
+from gsfixator_core.kinematics.forward import TOLERANCE_MM
 from tests.core import paper
 
 #: The targets: a 100-step plan, the speed-up over fsolve, the pose error.

@@ -651,7 +651,7 @@ def report(results: list[Result]) -> None:
 
 #: Parts of the POST path, by a frame each sample's stack holds (the first that matches).
 BUCKETS: tuple[tuple[str, str], ...] = (
-    ("assembly-mode counts (gsfixator_core.modes)", "gsfixator_core/modes/"),
+    ("assembly-mode counts (gsfixator_core.kinematics.modes)", "gsfixator_core/kinematics/modes/"),
     ("rest of the core (gsfixator_core)", "gsfixator_core/"),
     ("plan content: service/plans/planning.py (outside the core)", "service/plans/planning.py"),
     ("audit append (service/trust/audit.py)", "service/trust/audit.py"),
@@ -744,7 +744,7 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
     settings = Settings(database_url=database_url, auth="on")
     database = Database.connect(database_url, pool_size=2)
     watch = Stopwatch()
-    from gsfixator_core import schedule as core_schedule
+    from gsfixator_core import pipeline as core_schedule
 
     counts_part = "  of which: assembly-mode counts (gsfixator_core.assembly_mode_counts)"
     original_counts = core_schedule.assembly_mode_counts

@@ -14,7 +14,7 @@ overridden, the load benchmark's body), each with 0 and 1000 Monte Carlo trials,
 
 - the API key check (``service.trust.keys.authenticate``), the body's parse and validation
   (``PlanRequest.model_validate_json``);
-- the core, split into the functions ``gsfixator_core.schedule.plan_correction`` calls (each
+- the core, split into the functions ``gsfixator_core.pipeline.plan_correction`` calls (each
   timed exclusive of the others it calls back, e.g. ``realisable``'s candidates); "rest of the
   core" is what ``plan_correction`` spends outside them;
 - the service's own conversion of the core result (``schedule_content``), the stamping and
@@ -54,7 +54,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 TIBIA_FILE = ROOT / "examples" / "plan-right-tibia.json"
 
-#: The functions of ``gsfixator_core.schedule`` timed as stages (those present are wrapped).
+#: The functions of ``gsfixator_core.pipeline`` timed as stages (those present are wrapped).
 CORE_STAGES = (
     "validate_options",
     "mounting_solution",
@@ -113,7 +113,7 @@ class Clock:
 
 def _wrap_core(clock: Clock) -> Callable[[], None]:
     """Time the stages of ``plan_correction`` where it calls them; returns the undo."""
-    from gsfixator_core import schedule
+    from gsfixator_core import pipeline as schedule
 
     originals: dict[str, Any] = {}
     for name in CORE_STAGES:

@@ -24,7 +24,7 @@ Errors are :class:`FixatorError` subclasses; each names the quantity it concerns
 :class:`CorrectionOptions`) and says why, with the numbers in ``values``.
 """
 
-from gsfixator_core.checks import PlanWarning
+from gsfixator_core.checks.plan_checks import PlanWarning
 from gsfixator_core.errors import (
     AxisTiltError,
     CorrectionCrossesSingularityError,
@@ -40,35 +40,8 @@ from gsfixator_core.errors import (
     UnreachableConfigurationError,
     UnreachableLengthsError,
 )
-from gsfixator_core.forward import (
-    Poses,
-    condition_number,
-    jacobian,
-    jacobian_determinant,
-    solve_pose,
-    solve_poses,
-)
-from gsfixator_core.frame import Frame, TriangleRing
-from gsfixator_core.frame_state import MountingConsistency, implied_deformity
-from gsfixator_core.modes import AssemblyModes, assembly_mode_counts, assembly_modes
-from gsfixator_core.motion import (
-    ContinuedPoses,
-    Motion,
-    equal_strut_steps_mm,
-    follow_lengths,
-    motion_along,
-    ring_pose_from_distal_joints,
-)
-from gsfixator_core.mounting import (
-    Measurements,
-    Mounting,
-    MountingGeometry,
-    mounting_geometry,
-    mounting_solution,
-)
-from gsfixator_core.options import CorrectionOptions, FrameState, PointOfInterest, RevisionStart
-from gsfixator_core.radiographs import fragment_axis, fragment_length_mm
-from gsfixator_core.rotation import (
+from gsfixator_core.geometry.frame import Frame, TriangleRing
+from gsfixator_core.geometry.rotation import (
     FloatArray,
     exp_so3,
     rot_angles_rad,
@@ -76,15 +49,47 @@ from gsfixator_core.rotation import (
     rot_z,
     rotation_from_axis,
 )
-from gsfixator_core.schedule import PlanResult, calendar, plan_correction
-from gsfixator_core.struts import (
+from gsfixator_core.inputs.radiographs import fragment_axis, fragment_length_mm
+from gsfixator_core.kinematics.forward import (
+    Poses,
+    condition_number,
+    jacobian,
+    jacobian_determinant,
+    solve_pose,
+    solve_poses,
+)
+from gsfixator_core.kinematics.modes import AssemblyModes, assembly_mode_counts, assembly_modes
+from gsfixator_core.kinematics.motion import (
+    ContinuedPoses,
+    Motion,
+    equal_strut_steps_mm,
+    follow_lengths,
+    motion_along,
+    ring_pose_from_distal_joints,
+)
+from gsfixator_core.kinematics.mounting import (
+    Measurements,
+    Mounting,
+    MountingGeometry,
+    mounting_geometry,
+    mounting_solution,
+)
+from gsfixator_core.pipeline import PlanResult, calendar, plan_correction
+from gsfixator_core.planning.frame_state import MountingConsistency, implied_deformity
+from gsfixator_core.planning.options import (
+    CorrectionOptions,
+    FrameState,
+    PointOfInterest,
+    RevisionStart,
+)
+from gsfixator_core.planning.struts import (
     StrutAssignment,
     StrutCatalogue,
     StrutChange,
     StrutSize,
     assign_struts,
 )
-from gsfixator_core.trajectory import TRAJECTORIES, Trajectory
+from gsfixator_core.planning.trajectory import TRAJECTORIES, Trajectory
 from gsfixator_core.uncertainty import (
     MEASUREMENT_SD,
     Percentiles,

@@ -1,13 +1,14 @@
 """Compiled kernels of the core's innermost arithmetic, on plain float64 arrays.
 
-A plan evaluates the struts (eq 29), the Jacobian and Rodrigues' formula on batches of 1 to
-a few hundred poses, many times over: as numpy calls, the time went to the calls, not the
-arithmetic. These are the only implementations of those equations; the public functions
-(:meth:`gsfixator_core.frame.Frame.struts`, :func:`gsfixator_core.rotation.exp_so3`,
-:func:`gsfixator_core.forward.jacobian`, :func:`gsfixator_core.forward.solve_poses`) shape
-their arguments and call them. The condition numbers stay numpy's batched ``eigvalsh``: a
-6 x 6 eigenvalue problem costs more arithmetic than call overhead, and a compiled Jacobi
-sweep measured no faster.
+A plan evaluates the struts (eq 29), the Jacobian and Rodrigues' formula on batches of 1 to a few
+hundred poses, many times over: as numpy calls, the time went to the calls, not the arithmetic.
+These are the only implementations of those equations; the public functions
+(:meth:`gsfixator_core.geometry.frame.Frame.struts`,
+:func:`gsfixator_core.geometry.rotation.exp_so3`,
+:func:`gsfixator_core.kinematics.forward.jacobian`,
+:func:`gsfixator_core.kinematics.forward.solve_poses`) shape their arguments and call them. The
+condition numbers stay numpy's batched ``eigvalsh``: a 6 x 6 eigenvalue problem costs more
+arithmetic than call overhead, and a compiled Jacobi sweep measured no faster.
 
 They are compiled by numba (``@njit(cache=True)``) once per machine and kept on disk; a
 process loads them from there. :func:`warm_up` compiles or loads every kernel, and the
@@ -182,7 +183,7 @@ def _jacobian_into(arm: np.ndarray, v: np.ndarray, length: np.ndarray, j: np.nda
 @njit(cache=True, nogil=True)
 def jacobians(p: np.ndarray, r: np.ndarray, proximal: np.ndarray, distal: np.ndarray) -> np.ndarray:
     """Jacobians (N, m, 6) of the strut lengths by ``(p, w)`` at N poses (see
-    :func:`gsfixator_core.forward.jacobian`)."""
+    :func:`gsfixator_core.kinematics.forward.jacobian`)."""
     n, m = p.shape[0], proximal.shape[0]
     arm = np.empty((m, 3))
     v = np.empty((m, 3))

@@ -7,7 +7,7 @@ module estimates by how much, with a seeded Monte Carlo:
 - the **truth** is the measured values (:func:`gsfixator_core.mounting_solution` of them:
   the real bone geometry, the real corrected pose);
 - a **trial** draws independent normal errors for every measurement its mounting case uses
-  (:func:`gsfixator_core.measurements.case_values`), plans from the perturbed values
+  (:func:`gsfixator_core.inputs.measurements.case_values`), plans from the perturbed values
   (the same equation groups, broadcast over the trials: :func:`mounting_geometry`) and
   takes that plan's final strut lengths;
 - the true frame is driven to those lengths (the start, the mounting lengths or the frame's
@@ -64,11 +64,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.forward import MAX_ITERATIONS, solve_poses_in_groups
-from gsfixator_core.frame import Frame
-from gsfixator_core.measurements import Measurements, case_values
-from gsfixator_core.mounting import Mounting, mounting_geometry, mounting_solution
-from gsfixator_core.rotation import FloatArray, relative_rotation_vectors
+from gsfixator_core.geometry.frame import Frame
+from gsfixator_core.geometry.rotation import FloatArray, relative_rotation_vectors
+from gsfixator_core.inputs.measurements import Measurements, case_values
+from gsfixator_core.kinematics.forward import MAX_ITERATIONS, solve_poses_in_groups
+from gsfixator_core.kinematics.mounting import Mounting, mounting_geometry, mounting_solution
 
 __all__ = [
     "DEFAULT_TRIALS",

@@ -358,7 +358,7 @@ def check_catalogue_file(path: Path) -> None:
 def check_ring_catalogue_file(path: Path) -> None:
     """Refuse a ring catalogue file as :func:`check_catalogue_file` refuses a strut catalogue
     (its JSON Schema ``gsfixator_core/data/ring_catalogue.schema.json``)."""
-    from gsfixator_core.rings import RingCatalogue
+    from gsfixator_core.inputs.rings import RingCatalogue
 
     _check_json_file(
         path, "GSFIXATOR_RING_CATALOGUE", "ring_catalogue.schema.json", RingCatalogue.from_mapping

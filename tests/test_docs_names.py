@@ -150,12 +150,12 @@ def _subpackages() -> frozenset[str]:
 
 def test_the_finders_find_names_paths_and_classes() -> None:
     text = (
-        "Use `gsfixator_core.schedule.plan_correction`, then service.plans.store.stamped.\n"
+        "Use `gsfixator_core.pipeline.plan_correction`, then service.plans.store.stamped.\n"
         "See `tests/service/fakes.py` and `plans.deps.get_planner`; `PlanContent` not `JSON`.\n"
         "```\nPlanRequest --x--> Schedule (the y)\n```\n"
     )
     assert rooted_names(text) == {
-        "gsfixator_core.schedule.plan_correction",
+        "gsfixator_core.pipeline.plan_correction",
         "service.plans.store.stamped",
     }
     assert service_relative_names(text, frozenset({"plans"})) == {"service.plans.deps.get_planner"}
@@ -188,8 +188,8 @@ def test_the_tree_reader_puts_files_in_their_folders() -> None:
 
 def test_a_missing_function_does_not_resolve() -> None:
     with pytest.raises(AttributeError):
-        resolve("gsfixator_core.schedule.schedule_correction")
-    assert callable(resolve("gsfixator_core.schedule.plan_correction"))
+        resolve("gsfixator_core.pipeline.schedule_correction")
+    assert callable(resolve("gsfixator_core.pipeline.plan_correction"))
 
 
 # The real pages

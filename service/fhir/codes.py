@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from typing import Final
 
-from gsfixator_core.anatomy import CLINICAL_COMPONENTS
+from gsfixator_core.inputs.anatomy import CLINICAL_COMPONENTS
 from service.schemas import Measurements
 
 #: The service's own namespace for FHIR artefacts.

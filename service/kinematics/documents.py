@@ -10,8 +10,8 @@ import numpy as np
 
 from gsfixator_core import Frame, condition_number, mounting_solution, rot_matrix, solve_pose
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.modes import assembly_modes
-from gsfixator_core.rotation import FloatArray, rot_angles_rad, rot_z
+from gsfixator_core.geometry.rotation import FloatArray, rot_angles_rad, rot_z
+from gsfixator_core.kinematics.modes import assembly_modes
 from service.kinematics.inputs import core_frame, core_measurements
 from service.schemas import (
     Configuration,

@@ -12,16 +12,17 @@ import numpy as np
 
 from gsfixator_core import Frame, Measurements
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.rings import RingCatalogue, hole_joints_mm, hole_triangle_sides_mm
+from gsfixator_core.inputs.rings import RingCatalogue, hole_joints_mm, hole_triangle_sides_mm
 from service import schemas
 
 __all__ = ["coordinate_frame", "core_frame", "core_measurements", "planned_frame", "triangle_frame"]
 
 
 def coordinate_frame(frame: schemas.Frame, rings: RingCatalogue) -> schemas.Frame:
-    """The request's frame with catalogue rings given as what their holes make: three holes a
-    ring the triangles' sides (:func:`gsfixator_core.rings.hole_triangle_sides_mm`), six the
-    joints (:func:`gsfixator_core.rings.hole_joints_mm`); a frame of another form as it is."""
+    """The request's frame with catalogue rings given as what their holes make: three holes a ring
+    the triangles' sides (:func:`gsfixator_core.inputs.rings.hole_triangle_sides_mm`), six the
+    joints (:func:`gsfixator_core.inputs.rings.hole_joints_mm`); a frame of another form as it
+    is."""
     if frame.proximal_ring is None or frame.distal_ring is None:
         return frame
     parts = []

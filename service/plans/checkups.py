@@ -3,7 +3,7 @@
 The readings found are compared with the readings the plan prescribes when they were read:
 after the check-up day's adjustments (its last row) or before them (the last row of the day
 before); the pose they hold (direct kinematics) with the pose the
-plan gives that day. Computes through the core (:mod:`gsfixator_core.checkups`).
+plan gives that day. Computes through the core (:mod:`gsfixator_core.checks.checkups`).
 """
 
 from __future__ import annotations
@@ -18,18 +18,18 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from gsfixator_core import mounting_solution, rot_matrix
-from gsfixator_core.anatomy import (
+from gsfixator_core.checks.checkups import StrutFinding, checkup_report, strut_findings
+from gsfixator_core.errors import InvalidInputError
+from gsfixator_core.geometry.rotation import FloatArray
+from gsfixator_core.inputs.anatomy import (
     ClinicalDeformity,
     PaperDeformity,
     clinical_deformity,
     paper_deformity,
 )
-from gsfixator_core.checkups import StrutFinding, checkup_report, strut_findings
-from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.frame_state import implied_deformity
-from gsfixator_core.mounting import Mounting
-from gsfixator_core.options import FrameState, RevisionStart, off_graduation_struts
-from gsfixator_core.rotation import FloatArray
+from gsfixator_core.kinematics.mounting import Mounting
+from gsfixator_core.planning.frame_state import implied_deformity
+from gsfixator_core.planning.options import FrameState, RevisionStart, off_graduation_struts
 from service.db.engine import write_transaction
 from service.kinematics.inputs import planned_frame
 from service.plans.checkup_repository import CheckupRepository

@@ -20,7 +20,9 @@ from typing import Protocol
 import numpy as np
 
 from gsfixator_core import Frame, Measurements
-from gsfixator_core.anatomy import (
+from gsfixator_core.errors import FixatorError, InvalidInputError, RevisionMismatchError
+from gsfixator_core.geometry.rotation import FloatArray
+from gsfixator_core.inputs.anatomy import (
     ClinicalDeformity,
     PaperDeformity,
     anatomical_axes,
@@ -30,22 +32,20 @@ from gsfixator_core.anatomy import (
     paper_deformity,
     proximal_bone_rotation,
 )
-from gsfixator_core.errors import FixatorError, InvalidInputError, RevisionMismatchError
-from gsfixator_core.frame_offsets import FrameOffsets, PaperMounting, paper_mounting
-from gsfixator_core.frame_offsets import ring_a1_angle_deg as ring_a1_angle
-from gsfixator_core.mounting import ASSUMED_BONE_DIAMETER_MM
-from gsfixator_core.options import (
+from gsfixator_core.inputs.frame_offsets import FrameOffsets, PaperMounting, paper_mounting
+from gsfixator_core.inputs.frame_offsets import ring_a1_angle_deg as ring_a1_angle
+from gsfixator_core.inputs.radiographs import fragment_axis
+from gsfixator_core.inputs.rings import RingCatalogue
+from gsfixator_core.kinematics.mounting import ASSUMED_BONE_DIAMETER_MM
+from gsfixator_core.pipeline import PlanResult, plan_correction
+from gsfixator_core.planning.options import (
     CorrectionOptions,
     FrameState,
     PaceRule,
     PointOfInterest,
     RevisionStart,
 )
-from gsfixator_core.radiographs import fragment_axis
-from gsfixator_core.rings import RingCatalogue
-from gsfixator_core.rotation import FloatArray
-from gsfixator_core.schedule import PlanResult, plan_correction
-from gsfixator_core.struts import StrutCatalogue, StrutChange
+from gsfixator_core.planning.struts import StrutCatalogue, StrutChange
 from service.kinematics.documents import float_list
 from service.kinematics.inputs import coordinate_frame, core_frame, core_measurements
 from service.plans.limits import check_limits
@@ -237,9 +237,9 @@ def clinic_weekdays(request: PlanRequest, settings: Settings) -> list[Weekday]:
 def structure_position_mm(
     request: PlanRequest, structure: StructureAtRisk
 ) -> tuple[float, float, float]:
-    """Where a structure at risk lies in the distal fragment frame, mm: as given, or its
-    anatomical position there (:func:`gsfixator_core.anatomy.anatomical_position_mm`, read with
-    the deformity's side and A1 turned by the rotary frame offset)."""
+    """Where a structure at risk lies in the distal fragment frame, mm: as given, or its anatomical
+    position there (:func:`gsfixator_core.inputs.anatomy.anatomical_position_mm`, read with the
+    deformity's side and A1 turned by the rotary frame offset)."""
     if structure.position is None:
         assert structure.position_mm is not None
         x, y, z = structure.position_mm
@@ -558,8 +558,8 @@ def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: Rev
 
 
 def plan_mounting(request: PlanRequest) -> PaperMounting | None:
-    """The paper's ``b``, ``q_x``, ``q_y`` and A1's angle that the request's ``frame_offsets``
-    give (:func:`gsfixator_core.frame_offsets.paper_mounting`, along the proximal bone frame in
+    """The paper's ``b``, ``q_x``, ``q_y`` and A1's angle that the request's ``frame_offsets`` give
+    (:func:`gsfixator_core.inputs.frame_offsets.paper_mounting`, along the proximal bone frame in
     mounting case 3), or ``None`` when the request gives the paper's measurements."""
     offsets, d = request.frame_offsets, request.deformity
     if offsets is None or d is None:
@@ -592,11 +592,11 @@ def _proximal_rotation(request: PlanRequest) -> FloatArray | None:
 def plan_measurements(
     request: PlanRequest, parent: Plan | None = None, start: RevisionStart | None = None
 ) -> tuple[Measurements, PaperDeformity]:
-    """The core's measurements of ``request`` and the six deformity measurements among them:
-    as given, or from the clinical ``deformity`` (:func:`gsfixator_core.anatomy.paper_deformity`;
-    relative to the proximal bone frame in mounting case 3), with the bone ends as they are
-    (``bone_end_gap_mm``; a revision's default is the gap at its ``start``, a check-up's
-    readings, else the gap its ``parent`` left)."""
+    """The core's measurements of ``request`` and the six deformity measurements among them: as
+    given, or from the clinical ``deformity``
+    (:func:`gsfixator_core.inputs.anatomy.paper_deformity`; relative to the proximal bone frame in
+    mounting case 3), with the bone ends as they are (``bone_end_gap_mm``; a revision's default is
+    the gap at its ``start``, a check-up's readings, else the gap its ``parent`` left)."""
     given = request.measurements
     d = request.deformity
     if d is None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any, Final
 
-from gsfixator_core import anatomy
+from gsfixator_core.inputs import anatomy
 
 __all__ = ["CLINICAL_COMPONENTS", "deformity_parts", "deformity_words"]
 

@@ -6,7 +6,7 @@ the stored file's SHA-256. Who may read a radiograph follows the plans: an integ
 reads those of its owner's keys, a clinician every one; another's is a 404.
 
 Landmarks are turned into the deformity by the core
-(:func:`gsfixator_core.landmarks.landmark_deformity`); this module only translates.
+(:func:`gsfixator_core.inputs.landmarks.landmark_deformity`); this module only translates.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ from datetime import UTC, datetime
 from pydantic import ValidationError
 from sqlalchemy.orm import Session
 
-from gsfixator_core.calibration import scale_from_known_length, scale_from_pixel_spacing
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.landmarks import LandmarkDeformity, ViewLandmarks, landmark_deformity
+from gsfixator_core.inputs.calibration import scale_from_known_length, scale_from_pixel_spacing
+from gsfixator_core.inputs.landmarks import LandmarkDeformity, ViewLandmarks, landmark_deformity
 from service.db.engine import WRITE
 from service.problems import HTTPProblem
 from service.radiographs.images import ImageRefused, StoredImage, stored_image

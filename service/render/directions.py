@@ -1,7 +1,7 @@
 """Where the patient's anatomical directions point in a plan's proximal ring frame Gxyz.
 
 A plan whose request described the deformity clinically knows the side and where joint A1
-points; :func:`gsfixator_core.anatomy.anatomical_axes` gives the anterior, lateral and distal
+points; :func:`gsfixator_core.inputs.anatomy.anatomical_axes` gives the anterior, lateral and distal
 unit vectors in Gxyz from them (docs/conventions.md, "The deformity in clinical terms"). In
 mounting case 3 the anatomical axes are those of the proximal bone frame, turned by its
 rotation in Gxyz (as the planning turns the deformity). A plan given in the paper's
@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gsfixator_core.anatomy import anatomical_axes, proximal_bone_rotation
-from gsfixator_core.rotation import FloatArray
+from gsfixator_core.geometry.rotation import FloatArray
+from gsfixator_core.inputs.anatomy import anatomical_axes, proximal_bone_rotation
 from service.schemas import Plan
 
 __all__ = ["LimbDirections", "limb_directions"]

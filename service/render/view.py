@@ -25,7 +25,7 @@ from typing import Final
 
 from pydantic import TypeAdapter
 
-from gsfixator_core.anatomy import CLINICAL_COMPONENTS, cortex_direction
+from gsfixator_core.inputs.anatomy import CLINICAL_COMPONENTS, cortex_direction
 from service.render import plot
 from service.schemas import Frame, Measurements, Plan, Step
 from service.schemas.checkup import CheckupOut
@@ -991,7 +991,7 @@ def _struts(plan: Plan, mounted: tuple[Cell, ...]) -> tuple[StrutEntry, ...]:
 
 
 #: The points of interest the core names first: the distal fragment end, then its cortex
-#: every 45 deg from u' (:func:`gsfixator_core.delivery.points_of_interest`).
+#: every 45 deg from u' (:func:`gsfixator_core.planning.delivery.points_of_interest`).
 _CORTEX_POINTS: Final = range(1, 9)
 
 

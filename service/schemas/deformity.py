@@ -13,7 +13,7 @@ from typing import Annotated, Any, Final, Literal, Self
 
 from pydantic import Field, model_validator
 
-from gsfixator_core.anatomy import CLINICAL_COMPONENTS
+from gsfixator_core.inputs.anatomy import CLINICAL_COMPONENTS
 from service.schemas.base import InputModel, narrowed_model, tagged_union
 
 Side = Literal["left", "right"]

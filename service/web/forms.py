@@ -35,8 +35,8 @@ from typing import Any, Final, Literal
 
 from pydantic import BaseModel, ValidationError
 
-from gsfixator_core.anatomy import CLINICAL_COMPONENTS
 from gsfixator_core.errors import FixatorError
+from gsfixator_core.inputs.anatomy import CLINICAL_COMPONENTS
 from service.problems import fixator_problem, validation_problem
 from service.schemas import REQUIRED, Measurements, PlanRequest, plan_request
 from service.schemas.deformity import Deformity

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Final
 
-from gsfixator_core import anatomy
+from gsfixator_core.inputs import anatomy
 from service.render.view import (
     consistency_sentence,
     decimals_of,

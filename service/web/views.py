@@ -31,7 +31,7 @@ from typing import Any, Final
 import numpy as np
 
 from gsfixator_core import rot_matrix
-from gsfixator_core.rotation import FloatArray
+from gsfixator_core.geometry.rotation import FloatArray
 from service.kinematics.inputs import planned_frame
 from service.render.directions import LimbDirections, limb_directions
 from service.render.view import rows

@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from gsfixator_core import Frame, Measurements, mounting_solution
-from gsfixator_core.anatomy import (
+from gsfixator_core.geometry.rotation import rot_matrix
+from gsfixator_core.inputs.anatomy import (
     ClinicalDeformity,
     PaperDeformity,
     clinical_deformity,
     paper_deformity,
 )
-from gsfixator_core.rotation import rot_matrix
 
 # (side, A1 angle) -> the anatomical direction of +x and of +y, as words with a sign.
 FRAME_WORDS = {
@@ -190,7 +190,7 @@ def test_the_clinical_vocabulary_is_the_deformitys_own_fields() -> None:
     each word pair once."""
     import dataclasses
 
-    from gsfixator_core.anatomy import CLINICAL_COMPONENTS, CLINICAL_NAMES, ClinicalDeformity
+    from gsfixator_core.inputs.anatomy import CLINICAL_COMPONENTS, CLINICAL_NAMES, ClinicalDeformity
 
     fields = [f.name for f in dataclasses.fields(ClinicalDeformity)]
     assert fields[:2] == ["side", "a1_angle_deg"] and fields[2:] == list(CLINICAL_NAMES)

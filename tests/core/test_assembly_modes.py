@@ -1,4 +1,4 @@
-"""All real assembly modes of a 3-3 frame (gsfixator_core.modes).
+"""All real assembly modes of a 3-3 frame (gsfixator_core.kinematics.modes).
 
 The enumeration is checked against the pose that produced the lengths, against its own invariants
 (lengths reproduced, mirror images through the base plane, at most 16), against an independent brute
@@ -35,11 +35,11 @@ from gsfixator_core import (
     rot_matrix,
     rot_z,
 )
-from gsfixator_core.frame import STRUT_DISTAL_3_3, STRUT_PROXIMAL_3_3
-from gsfixator_core.modes.chain import build_chain
-from gsfixator_core.modes.count import certified_mode_counts
-from gsfixator_core.modes.enumeration import polish_candidates
-from gsfixator_core.modes.sweep import sweep
+from gsfixator_core.geometry.frame import STRUT_DISTAL_3_3, STRUT_PROXIMAL_3_3
+from gsfixator_core.kinematics.modes.chain import build_chain
+from gsfixator_core.kinematics.modes.count import certified_mode_counts
+from gsfixator_core.kinematics.modes.enumeration import polish_candidates
+from gsfixator_core.kinematics.modes.sweep import sweep
 from tests.core import paper
 
 Array = NDArray[np.float64]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from gsfixator_core.checkups import strut_findings
+from gsfixator_core.checks.checkups import strut_findings
 
 GRAD = 0.5
 #: Four rows of a plan (step 0 first): every strut but 4 moves by one graduation or more at

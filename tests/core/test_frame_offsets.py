@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.frame_offsets import FrameOffsets, paper_mounting, ring_a1_angle_deg
+from gsfixator_core.inputs.frame_offsets import FrameOffsets, paper_mounting, ring_a1_angle_deg
 from tests.core.test_anatomy import FRAME_WORDS, OPPOSITE
 
 # (side, A1 angle) -> the anatomical direction of +x and of +y: the table of

@@ -1,6 +1,6 @@
 """Plans that start from the strut readings as mounted: step 0 is the readings, the pose they
 hold is the assembly mode nearest the radiographic one, and readings that disagree with the
-radiographs are warned about or refused (gsfixator_core.frame_state)."""
+radiographs are warned about or refused (gsfixator_core.planning.frame_state)."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from gsfixator_core import (
     mounting_solution,
     plan_correction,
 )
-from gsfixator_core.frame_state import (
+from gsfixator_core.planning.frame_state import (
     MODE_NEAR_MM,
     MOUNTING_LIMIT_MM,
     MOUNTING_WARNING_MM,

@@ -17,9 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from gsfixator_core.calibration import scale_from_known_length, scale_from_pixel_spacing
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.landmarks import ViewLandmarks, landmark_deformity
+from gsfixator_core.inputs.calibration import scale_from_known_length, scale_from_pixel_spacing
+from gsfixator_core.inputs.landmarks import ViewLandmarks, landmark_deformity
 
 RING_DIAMETER_MM = 180.0
 A1_RADIUS_MM = 98.0

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from gsfixator_core import AxisTiltError, InvalidInputError, mounting_solution
-from gsfixator_core.mounting import (
+from gsfixator_core.geometry.rotation import rot_matrix
+from gsfixator_core.kinematics.mounting import (
     bone_offset_mm,
     corrected_position_mm,
     corrected_rotation,
     ring_in_bone_rotation,
 )
-from gsfixator_core.rotation import rot_matrix
 from tests.core import paper
 
 

@@ -28,9 +28,9 @@ from gsfixator_core import (
     plan_correction,
     solve_pose,
 )
-from gsfixator_core.anatomy import ClinicalDeformity, PaperDeformity, paper_deformity
-from gsfixator_core.options import PaceRule
-from gsfixator_core.pacing import pace_of
+from gsfixator_core.inputs.anatomy import ClinicalDeformity, PaperDeformity, paper_deformity
+from gsfixator_core.planning.options import PaceRule
+from gsfixator_core.planning.pacing import pace_of
 from tests.core import paper
 from tests.core.random_plans import random_frame, random_measurements
 

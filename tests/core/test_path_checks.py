@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from gsfixator_core import CorrectionOptions, Frame, Measurements, StrutCatalogue, plan_correction
-from gsfixator_core.errors import StrutCollisionError
-from gsfixator_core.path_checks import (
+from gsfixator_core.checks.path_checks import (
     bone_end_separation_mm,
     cortex_points_mm,
     day_end_positions_mm,
@@ -19,7 +18,8 @@ from gsfixator_core.path_checks import (
     segment_distances_mm,
     strut_clearance_mm,
 )
-from gsfixator_core.rotation import rot_z
+from gsfixator_core.errors import StrutCollisionError
+from gsfixator_core.geometry.rotation import rot_z
 
 
 def test_segment_distance_matches_dense_sampling() -> None:

@@ -17,7 +17,7 @@ import pytest
 
 from gsfixator_core import Frame
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.rings import Ring, RingCatalogue, hole_joints_mm, hole_triangle_sides_mm
+from gsfixator_core.inputs.rings import Ring, RingCatalogue, hole_joints_mm, hole_triangle_sides_mm
 
 DATA = resources.files("gsfixator_core") / "data"
 RING = Ring("test 180", 216.0, tuple((str(k + 1), 15.0 * k) for k in range(24)))

@@ -25,7 +25,7 @@ from gsfixator_core.errors import (
     MeasurementMismatchError,
     StrutCollisionError,
 )
-from gsfixator_core.path_limits import PathReport, path_verdicts
+from gsfixator_core.planning.path_limits import PathReport, path_verdicts
 from tests.core import paper
 
 GENERIC = StrutCatalogue.from_file(
@@ -236,7 +236,7 @@ def test_ring_sides_too_small_to_compute_are_refused_as_input(side_mm: float) ->
     # Their squares underflow to zero: the law of cosines would give 0/0 and a NaN ring,
     # which failed later as an internal error instead of naming the sides.
     from gsfixator_core.errors import InvalidInputError
-    from gsfixator_core.frame import triangle_ring
+    from gsfixator_core.geometry.frame import triangle_ring
 
     with pytest.raises(InvalidInputError, match="too small for a ring") as refused:
         triangle_ring([side_mm] * 3, field_name="proximal_ring_sides_mm")

@@ -18,8 +18,8 @@ from gsfixator_core import (
     plan_correction,
     solve_pose,
 )
-from gsfixator_core.measurements import case_values
-from gsfixator_core.rotation import relative_rotation_vectors
+from gsfixator_core.geometry.rotation import relative_rotation_vectors
+from gsfixator_core.inputs.measurements import case_values
 from gsfixator_core.uncertainty import _shares, trial_residuals
 from tests.core import paper
 

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.schedule import calendar
-from gsfixator_core.struts import StrutCatalogue, assign_struts
-from gsfixator_core.visits import MONDAY_TO_FRIDAY, clinic_visits
+from gsfixator_core.pipeline import calendar
+from gsfixator_core.planning.struts import StrutCatalogue, assign_struts
+from gsfixator_core.planning.visits import MONDAY_TO_FRIDAY, clinic_visits
 
 CATALOGUE = StrutCatalogue.from_mapping(
     json.loads(

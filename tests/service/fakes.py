@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from gsfixator_core.options import RevisionStart
+from gsfixator_core.planning.options import RevisionStart
 from service.examples import PAPER_CORRECTION, paper_example_request
 from service.schemas import Plan, PlanContent, PlanRequest
 from service.settings import Settings

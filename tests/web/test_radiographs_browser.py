@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 from PIL import Image, ImageDraw
 
-from gsfixator_core.rotation import rot_matrix
+from gsfixator_core.geometry.rotation import rot_matrix
 from tests.core.test_landmarks import (
     A1_RADIUS_MM,
     RING_DIAMETER_MM,

@@ -21,7 +21,7 @@ from pydicom.data import get_testdata_file
 from pydicom.dataset import Dataset, FileMetaDataset
 from sqlalchemy.exc import DBAPIError
 
-from gsfixator_core.rotation import rot_matrix
+from gsfixator_core.geometry.rotation import rot_matrix
 from service.db.engine import Database
 from service.examples import safe_request
 from service.radiographs.repository import RadiographRepository

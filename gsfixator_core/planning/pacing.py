@@ -1,0 +1,500 @@
+"""How many adjustments, and how many a day: the pace the surgeon prescribes (docs/pace.md).
+
+The number of days comes from the **exact** path (the planned, unrounded strut lengths): the
+fewest whole days in which no point of interest travels more than its limit on any day. The
+search starts from the bound no motion can beat (each point's straight-line distance at its
+limit), goes up by the worst speed ratio until every day fits, then down while it still fits
+(speeds are not exactly proportional to 1/days).
+
+The readings printed are the nearest graduation to each strut's planned length, so the bone
+moves by whole graduations and a day's travel on them scatters about the planned one. They
+are judged by the pace rule (:class:`gsfixator_core.planning.options.PaceRule`) on the poses they
+produce (direct kinematics): no single day far above the limit, no run of days above it on
+average, the whole correction's mean within it. Where the printed readings break the rule a
+day is added at a time, up to a bound; beyond it the plan is refused (or planned in the
+exact days with the ``rate_limit`` override).
+
+An adjustment whose readings change nothing (no reading changes, no strut is exchanged) is
+left out of the sheet: the patient cannot make it. The day keeps its other adjustments.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from gsfixator_core.checks.path_checks import day_end_positions_mm
+from gsfixator_core.errors import PlanRefusedError, RateLimitError
+from gsfixator_core.geometry.frame import Frame
+from gsfixator_core.kinematics.motion import (
+    Motion,
+    equal_strut_steps_mm,
+    follow_lengths,
+    motion_along,
+    motion_steps,
+    pose_distance_mm,
+)
+from gsfixator_core.kinematics.mounting import Mounting
+from gsfixator_core.planning.delivery import Delivery, PointsOfInterest, delivered
+from gsfixator_core.planning.options import CorrectionOptions, PaceRule, initial_strut_sizes
+from gsfixator_core.planning.readings import Start
+from gsfixator_core.planning.trajectory import straight_line_poses
+
+__all__ = [
+    "TRAJECTORY_CHECK_MM",
+    "Breach",
+    "Calendar",
+    "Candidate",
+    "Pace",
+    "candidate",
+    "fewest_days",
+    "fits",
+    "pace_breach",
+    "pace_of",
+    "rate_refusal",
+]
+
+#: The straight-line poses must be what the struts produce, to this, mm.
+TRAJECTORY_CHECK_MM = 1e-6
+#: Relative slack of every comparison with a limit (floating-point rounding only).
+LIMIT_SLACK = 1e-9
+#: How many times the adjustments that change nothing are taken out (each pass can only
+#: make the next one's strut sizes differ; one pass is the rule).
+DROP_PASSES = 3
+
+#: ``calendar(steps, adjustments_per_day) -> (day, slot, dates)`` of steps 0..n.
+Calendar = Callable[[int, int], tuple[np.ndarray, np.ndarray, tuple[dt.date | None, ...]]]
+
+
+@dataclass(frozen=True, eq=False)
+class Pace:
+    """How fast each point of interest moves, day by day, in a schedule's delivered poses.
+
+    Attributes
+    ----------
+    first_day : int
+        The calendar day of the first adjustment day.
+    day_speed_mm_per_day : ndarray, shape (D, P)
+        Each point's travel on each of the D calendar days of the correction (0 on a day
+        whose adjustments all changed nothing), mm/day.
+    worst_day_mm_per_day : ndarray, shape (P,)
+        Each point's largest travel on one day, mm/day.
+    worst_day : ndarray of int, shape (P,)
+        The calendar day of it.
+    worst_window_mean_mm_per_day : ndarray, shape (P,)
+        Each point's largest mean over ``window_days`` consecutive days (over all D days
+        when there are fewer), mm/day.
+    worst_window_first_day : ndarray of int, shape (P,)
+        The calendar day that run starts on.
+    window_days : int
+        The length of that run, days.
+    mean_mm_per_day : ndarray, shape (P,)
+        Each point's travel over the D days (run by run of ``window_days``) divided by D,
+        mm/day.
+    """
+
+    first_day: int
+    day_speed_mm_per_day: np.ndarray
+    worst_day_mm_per_day: np.ndarray
+    worst_day: np.ndarray
+    worst_window_mean_mm_per_day: np.ndarray
+    worst_window_first_day: np.ndarray
+    window_days: int
+    mean_mm_per_day: np.ndarray
+
+
+def pace_of(
+    paths_mm: np.ndarray, day: np.ndarray, first_day: int, days: int, window_days: int
+) -> Pace:
+    """The pace of points moving along ``paths_mm`` (steps 0..n, shape (n + 1, P, 3)) on the
+    calendar ``day`` (step 0's ignored) of ``days`` days from ``first_day``.
+
+    A day's speed is where it leaves a point against where the day before left it; a run's
+    mean is the point's displacement over the run divided by its days; the whole
+    correction's mean adds up the displacements of consecutive runs (a point that turns on
+    an arc travels its length, while the back-and-forth of whole graduations within a run
+    does not count twice).
+    """
+    count = max(days, 1)
+    ends = day_end_positions_mm(paths_mm, day, first_day, count)  # (count + 1, P, 3)
+    speed = np.linalg.norm(np.diff(ends, axis=0), axis=-1)  # (count, P)
+    width = min(window_days, count)
+    window = np.linalg.norm(ends[width:] - ends[:-width], axis=-1) / width
+    blocks = np.append(np.arange(0, count, width), count)
+    mean = np.linalg.norm(np.diff(ends[blocks], axis=0), axis=-1).sum(axis=0) / count
+    worst = np.argmax(speed, axis=0)
+    worst_window = np.argmax(window, axis=0)
+    columns = np.arange(speed.shape[1])
+    return Pace(
+        first_day=first_day,
+        day_speed_mm_per_day=speed,
+        worst_day_mm_per_day=speed[worst, columns],
+        worst_day=first_day + worst,
+        worst_window_mean_mm_per_day=window[worst_window, columns],
+        worst_window_first_day=first_day + worst_window,
+        window_days=width,
+        mean_mm_per_day=mean,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Candidate:
+    """A schedule of some number of adjustments: its planned motion, calendar and delivery.
+
+    Attributes
+    ----------
+    motion : Motion
+        The planned steps 0..n (the adjustments that change no reading left out).
+    adjustments_per_day : int
+        As asked.
+    day, slot : ndarray of int, shape (n + 1,)
+        The calendar of the steps kept (slots numbered 1.. within each day).
+    dates : tuple of date or None
+    delivery : Delivery
+        The readings, the poses they produce and the points' speeds on each day.
+    pace : Pace
+        The points' travel on each calendar day, in the delivered poses.
+    days : int
+        Calendar days of the correction.
+    planned_adjustments : int
+        ``days * adjustments_per_day`` (or the steps asked) before the adjustments that
+        change nothing were left out.
+    exact_days : int or None
+        The fewest days of the exact (unrounded) motion, where a search found them.
+    """
+
+    motion: Motion
+    adjustments_per_day: int
+    day: np.ndarray
+    slot: np.ndarray
+    dates: tuple[dt.date | None, ...]
+    delivery: Delivery
+    pace: Pace
+    days: int
+    planned_adjustments: int
+    exact_days: int | None = None
+
+
+def _motion_for(
+    frame: Frame, mounting: Mounting, options: CorrectionOptions, start: Start, steps: int
+) -> Motion:
+    """The planned motion of ``steps`` adjustments on the options' trajectory (eqs 56-74)."""
+    p0, r0, l0 = start
+    if options.trajectory == "straight_line":
+        pos, rot = straight_line_poses(mounting, steps, start_position_mm=p0, start_rotation=r0)
+        lengths = frame.strut_lengths_mm(pos, rot)
+        lengths[0] = l0
+    else:
+        lengths = equal_strut_steps_mm(l0, mounting.final_lengths_mm, steps)
+    path = follow_lengths(
+        frame,
+        lengths,
+        p0,
+        r0,
+        end_position_mm=mounting.final_position_mm,
+        end_rotation=mounting.final_rotation,
+    )
+    if options.trajectory == "straight_line":
+        gap = float(np.max(pose_distance_mm(frame, path.position_mm, path.rotation, pos, rot)))
+        if gap > TRAJECTORY_CHECK_MM:
+            raise PlanRefusedError(
+                "turning the struts to the straight-line lengths would not move the ring along "
+                f"the straight line (it strays {gap:.3g} mm onto another assembly position)",
+                field="trajectory",
+                values={"trajectory_gap_mm": gap},
+            )
+    return motion_along(frame, mounting, lengths, path)
+
+
+def _kept_steps(steps: int, empty: tuple[int, ...]) -> np.ndarray:
+    """Steps 0..n without the adjustments that change nothing; where the last adjustments
+    change nothing, the last step is kept (it ends on the planned target) and the first of
+    their run is left out instead (it shows the same readings)."""
+    drop = set(empty)
+    if steps in drop:
+        first = steps
+        while first - 1 in drop:
+            first -= 1
+        run_start = first - 1  # the step whose readings the run repeats
+        drop.discard(steps)
+        if run_start > 0:
+            drop.add(run_start)
+    return np.array([i for i in range(steps + 1) if i not in drop], dtype=np.int64)
+
+
+def _slots(day: np.ndarray) -> np.ndarray:
+    """Adjustment of the day (1..) of each step; 0 for step 0."""
+    slot = np.zeros_like(day)
+    for i in range(1, day.shape[0]):
+        slot[i] = slot[i - 1] + 1 if i > 1 and day[i] == day[i - 1] else 1
+    return slot
+
+
+def candidate(
+    frame: Frame,
+    mounting: Mounting,
+    options: CorrectionOptions,
+    start: Start,
+    points: PointsOfInterest,
+    calendar: Calendar,
+    steps: int,
+    adjustments_per_day: int,
+) -> Candidate:
+    """The schedule of ``steps`` adjustments, ``adjustments_per_day`` a day, as delivered,
+    without the adjustments whose readings would change nothing."""
+    motion = _motion_for(frame, mounting, options, start, steps)
+    day, slot, dates = calendar(steps, adjustments_per_day)
+    first_day, days = int(day[1]), int(day[-1] - day[1] + 1)
+
+    def deliver(m: Motion, d: np.ndarray, s: np.ndarray) -> Delivery:
+        return delivered(
+            frame,
+            mounting,
+            options.catalogue,
+            m,
+            d,
+            s,
+            points,
+            initial_sizes=initial_strut_sizes(options),
+            initial_readings_mm=(
+                None if options.frame_state is None else options.frame_state.strut_readings_mm
+            ),
+        )
+
+    delivery = deliver(motion, day, slot)
+    for _ in range(DROP_PASSES):
+        n = motion.lengths_mm.shape[0] - 1
+        keep = _kept_steps(n, delivery.empty_steps)
+        if keep.shape[0] == n + 1:
+            break
+        motion = motion_steps(motion, keep)
+        day = day[keep]
+        slot = _slots(day)
+        dates = tuple(dates[int(i)] for i in keep)
+        delivery = deliver(motion, day, slot)
+    pace = pace_of(delivery.paths_mm, day, first_day, days, options.pace.window_days)
+    return Candidate(motion, adjustments_per_day, day, slot, dates, delivery, pace, days, steps)
+
+
+def fits(cand: Candidate, points: PointsOfInterest) -> bool:
+    """No point travels more than its limit on any day (the exact path's test)."""
+    return bool(
+        np.all(cand.pace.worst_day_mm_per_day <= points.limits_mm_per_day * (1 + LIMIT_SLACK))
+    )
+
+
+@dataclass(frozen=True)
+class Breach:
+    """The worst way a schedule breaks the pace rule.
+
+    Attributes
+    ----------
+    point : int
+        The point (index into the points of interest).
+    kind : {"day", "window", "mean"}
+        A single day, a run of days on average, or the whole correction's mean.
+    first_day, last_day : int
+        The calendar days concerned.
+    speed_mm_per_day : float
+        The point's travel on that day, or its mean over those days, mm/day.
+    allowed_mm_per_day : float
+        What the rule allows there, mm/day.
+    ratio : float
+        ``speed / allowed``, above 1.
+    """
+
+    point: int
+    kind: str
+    first_day: int
+    last_day: int
+    speed_mm_per_day: float
+    allowed_mm_per_day: float
+    ratio: float
+
+
+def pace_breach(cand: Candidate, points: PointsOfInterest, rule: PaceRule) -> Breach | None:
+    """The worst breach of the pace rule on a schedule's delivered poses, or ``None`` when
+    every point keeps it."""
+    pace = cand.pace
+    limit = points.limits_mm_per_day
+    day_bound = limit * np.where(points.own_limit, rule.structure_day_factor, rule.day_factor)
+    window_bound = limit * np.where(
+        points.own_limit, rule.structure_window_factor, rule.window_factor
+    )
+    last = pace.first_day + cand.days - 1
+    checks = (
+        ("day", pace.worst_day_mm_per_day, day_bound, pace.worst_day, pace.worst_day),
+        (
+            "window",
+            pace.worst_window_mean_mm_per_day,
+            window_bound,
+            pace.worst_window_first_day,
+            pace.worst_window_first_day + pace.window_days - 1,
+        ),
+        (
+            "mean",
+            pace.mean_mm_per_day,
+            limit,
+            np.full(limit.shape, pace.first_day),
+            np.full(limit.shape, last),
+        ),
+    )
+    worst: Breach | None = None
+    for kind, speed, bound, first, end in checks:
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            ratio = speed / bound
+        p = int(np.argmax(ratio))
+        if ratio[p] > 1 + LIMIT_SLACK and (worst is None or ratio[p] > worst.ratio):
+            worst = Breach(
+                p,
+                kind,
+                int(first[p]),
+                int(end[p]),
+                float(speed[p]),
+                float(bound[p]),
+                float(ratio[p]),
+            )
+    return worst
+
+
+def _breach_words(b: Breach, points: PointsOfInterest, rule: PaceRule) -> str:
+    """What the breach is, in the rule's terms."""
+    name = points.names[b.point]
+    limit = float(points.limits_mm_per_day[b.point])
+    own = bool(points.own_limit[b.point])
+    if b.kind == "day":
+        factor = rule.structure_day_factor if own else rule.day_factor
+        return (
+            f"{name} would move {b.speed_mm_per_day:.2f} mm on day {b.first_day}, more than "
+            f"{factor:g} x its limit of {limit:g} mm/day"
+        )
+    if b.kind == "window":
+        factor = rule.structure_window_factor if own else rule.window_factor
+        return (
+            f"{name} would move {b.speed_mm_per_day:.2f} mm/day on average over days "
+            f"{b.first_day}-{b.last_day}, more than {factor:g} x its limit of {limit:g} mm/day"
+        )
+    return (
+        f"{name} would move {b.speed_mm_per_day:.2f} mm/day on average over the whole "
+        f"correction, more than its limit of {limit:g} mm/day"
+    )
+
+
+def rate_refusal(
+    cand: Candidate,
+    points: PointsOfInterest,
+    rule: PaceRule,
+    breach: Breach,
+    fewest: int | None,
+    *,
+    field: str,
+) -> RateLimitError:
+    """The refusal of a schedule whose printed readings break the pace rule: the point, the
+    day(s), its speed, and the fewest days that would hold (``fewest``, or ``None`` when
+    none would)."""
+    n = cand.motion.lengths_mm.shape[0] - 1
+    k = cand.adjustments_per_day
+    if fewest is not None:
+        leave = "leave steps and days out" if field in ("steps", "days") else "ask"
+        instead = (
+            f"the fewest days that keep the pace are {fewest} ({fewest * k} adjustments at "
+            f"{k} a day); {leave} to get them"
+        )
+    else:
+        instead = (
+            "no schedule the service can plan keeps the pace on the readings the scales "
+            "show: struts whose scales have a finer graduation move it in smaller steps"
+        )
+    return RateLimitError(
+        f"over {cand.days} days ({n} adjustments, {k} a day) {_breach_words(breach, points, rule)}"
+        f" (on the readings as printed); {instead}, or override rate_limit for an acute "
+        "correction",
+        field=field,
+        values={
+            "day": float(breach.first_day),
+            "speed_mm_per_day": breach.speed_mm_per_day,
+            "allowed_mm_per_day": breach.allowed_mm_per_day,
+            "limit_mm_per_day": float(points.limits_mm_per_day[breach.point]),
+            "days": float(cand.days),
+            **({} if fewest is None else {"fewest_days": float(fewest)}),
+        },
+    )
+
+
+def fewest_days(
+    frame: Frame,
+    mounting: Mounting,
+    options: CorrectionOptions,
+    start: Start,
+    points: PointsOfInterest,
+    calendar: Calendar,
+    adjustments_per_day: int,
+) -> Candidate:
+    """The schedule of the fewest whole days of ``adjustments_per_day`` adjustments whose
+    printed readings keep the pace rule.
+
+    First the fewest days of the exact (unrounded) motion within every point's limit: from
+    the bound no motion can beat, up by the worst speed ratio, down while it fits. Then, on
+    the printed readings, one day more at a time while the pace rule is broken, at most
+    ``options.pace.most_added_days``; where it is still broken the exact days' schedule is
+    returned as it is (the caller refuses it, or plans it under the ``rate_limit``
+    override). ``exact_days`` of the result holds the exact days.
+
+    Raises
+    ------
+    RateLimitError
+        More than ``max_steps`` adjustments would be needed (``max_rate_mm_per_day``).
+    """
+    k = adjustments_per_day
+    max_days = options.max_steps // k
+    planned_only = replace(options, catalogue=None)
+
+    def make(days: int, o: CorrectionOptions = options) -> Candidate:
+        return candidate(frame, mounting, o, start, points, calendar, days * k, k)
+
+    def ratio(c: Candidate) -> float:
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            return float(np.max(c.pace.worst_day_mm_per_day / points.limits_mm_per_day))
+
+    first = make(1, planned_only)
+    travel = np.linalg.norm(first.delivery.paths_mm[-1] - first.delivery.paths_mm[0], axis=-1)
+    with np.errstate(over="ignore", divide="ignore"):
+        need = float(np.max(travel / points.limits_mm_per_day))
+    days = (
+        max_days + 1 if not np.isfinite(need) or need > max_days else max(1, math.ceil(need - 1e-9))
+    )
+    too_long = RateLimitError(
+        f"within the rate limits this correction needs more than {max_days} days of {k} "
+        f"adjustments (limit {options.max_steps} adjustments); raise the limit, or stage the "
+        "correction",
+        field="max_rate_mm_per_day",
+        values={"max_days": float(max_days)},
+    )
+    while True:
+        if days > max_days:
+            raise too_long
+        cand = first if days == 1 else make(days, planned_only)
+        if fits(cand, points):
+            break
+        days = max(days + 1, min(math.ceil(days * ratio(cand) - 1e-9), max_days + 1))
+    while days > 1:
+        fewer = make(days - 1, planned_only)
+        if not fits(fewer, points):
+            break
+        days = days - 1
+    exact = days
+    if options.catalogue is None:
+        return replace(make(exact), exact_days=exact)
+    rule = options.pace
+    at_exact = make(exact)
+    if pace_breach(at_exact, points, rule) is None:
+        return replace(at_exact, exact_days=exact)
+    for more in range(exact + 1, min(exact + rule.most_added_days(exact), max_days) + 1):
+        cand = make(more)
+        if pace_breach(cand, points, rule) is None:
+            return replace(cand, exact_days=exact)
+    return replace(at_exact, exact_days=exact)
