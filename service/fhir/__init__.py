@@ -9,7 +9,8 @@
 from typing import Final
 
 from service.fhir.bundle_in import plan_request_from_bundle
-from service.fhir.bundle_out import plan_bundle, request_bundle
+from service.fhir.bundle_out.plan import plan_bundle
+from service.fhir.bundle_out.request import request_bundle
 from service.fhir.errors import FhirInputError
 
 #: Media type of FHIR JSON; R4B is FHIR version 4.3.
