@@ -8,7 +8,7 @@
 
 from typing import Final
 
-from service.fhir.bundle_in import plan_request_from_bundle
+from service.fhir.bundle_in.request import plan_request_from_bundle
 from service.fhir.bundle_out.plan import plan_bundle
 from service.fhir.bundle_out.request import request_bundle
 from service.fhir.errors import FhirInputError

@@ -20,7 +20,7 @@ from starlette.datastructures import Headers
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from service.body_checks import PARSED_BODY
-from service.fhir.bundle_in import plan_request_from_bundle
+from service.fhir.bundle_in.request import plan_request_from_bundle
 from service.fhir.errors import FhirInputError
 from service.problems import problem
 
