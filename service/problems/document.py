@@ -12,11 +12,7 @@ from fastapi.responses import JSONResponse
 from pydantic import BaseModel, ConfigDict, Field
 
 PROBLEM_JSON: Final = "application/problem+json"
-
-
 PROBLEM_BASE: Final = "https://gsfixator.example/problems/"
-
-
 REQUEST_ID_HEADER: Final = "X-Request-ID"
 
 

@@ -38,11 +38,7 @@ from service.schemas.plan import (
 )
 
 _PARTICIPANT_TYPE = "http://terminology.hl7.org/CodeSystem/provenance-participant-type"
-
-
 _DATA_OPERATION = "http://terminology.hl7.org/CodeSystem/v3-DataOperation"
-
-
 _SHA256_HEX = re.compile(r"^[0-9a-f]{64}$")
 
 

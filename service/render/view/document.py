@@ -12,14 +12,11 @@ from service.render import plot
 #: Struts of a hexapod, numbered as the paper's L1..L6 (docs/conventions.md).
 STRUTS = range(1, 7)
 
-
 #: Printed on every page of a plan made on the illustrative strut catalogue.
 ILLUSTRATIVE_BAND: Final = "ILLUSTRATIVE STRUT CATALOGUE: NOT FOR CLINICAL USE"
 
-
 #: Clip colour of each strut number 1-6 when the plan names none.
 DEFAULT_STRUT_COLOURS: Final = ("red", "orange", "yellow", "green", "blue", "violet")
-
 
 #: How the pages name each check the surgeon may override.
 OVERRIDE_TEXT: Final[dict[str, str]] = {
@@ -27,7 +24,6 @@ OVERRIDE_TEXT: Final[dict[str, str]] = {
     "bone_contact": "Bone contact check overridden by the surgeon",
     "measurement_mismatch": "Measurement mismatch check overridden by the surgeon",
 }
-
 
 #: "Stop and call the clinic if ..." when the clinic gave no notes of its own.
 DEFAULT_CALL_IF: Final = (

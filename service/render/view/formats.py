@@ -10,8 +10,6 @@ import re
 from typing import Final
 
 _HEX_COLOUR = re.compile(r"^#(?:[0-9a-fA-F]{3}){1,2}$")
-
-
 #: Colour names a catalogue may use instead of #rrggbb (CSS names, lower case).
 _NAMED_COLOURS: dict[str, tuple[int, int, int]] = {
     "black": (0, 0, 0),

@@ -111,8 +111,6 @@ _MEASUREMENT_WORDS = {
     "b_L_mm": "the proximal fragment length (b_L)",
     "h_0_mm": "the mounting height (h_0)",
 }
-
-
 #: What to do about a measurement that drives the uncertainty.
 _CONFIRM = {
     "delta_Ax_deg": "confirm it on CT",

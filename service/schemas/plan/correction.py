@@ -28,14 +28,11 @@ from service.settings import STEPS_HARD_LIMIT
 
 #: Highest speed limit accepted, mm/day (an acute correction in one sitting is not scheduled).
 MAX_RATE_MM_PER_DAY = 50.0
-
-
 #: Most structures at risk one plan may name.
 MAX_STRUCTURES = 20
 
 
 _Offset = Annotated[float, Field(ge=0, le=MAX_LENGTH_MM, allow_inf_nan=False)] | None
-
 
 #: The pairs of words of an anatomical position, the first of each positive.
 ANATOMICAL_PAIRS: Final = (

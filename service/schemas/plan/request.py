@@ -34,15 +34,11 @@ PatientRef = Annotated[
 
 
 _FRAME_DOC = "The fixator frame: ring triangles (3-3 frame) or explicit joints (6-6 frame)."
-
-
 _CASE_DOC = (
     "How the fragments are fixed to the rings (paper Section 2): 1 = both fragments "
     "perpendicular to their rings (2.1); 2 = proximal fragment perpendicular, distal oblique, "
     "rings parallel at mounting (2.2); 3 = both fragments oblique (2.3)."
 )
-
-
 _MEASUREMENTS_DOC = "Radiographic and clinical measurements; which ones depends on mounting_case."
 
 
@@ -50,8 +46,6 @@ _Readings = Annotated[
     list[Annotated[float, Field(ge=-100, le=400, allow_inf_nan=False)]],
     Field(min_length=6, max_length=6),
 ]
-
-
 _SizeName = Annotated[str, StringConstraints(min_length=1, max_length=32)]
 
 

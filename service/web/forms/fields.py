@@ -15,11 +15,8 @@ from service.schemas.plan import MAX_STRUCTURES
 
 Kind = Literal["text", "number", "integer", "date", "choice", "radio"]
 
-
 #: The two ways of giving a frame, as the form's ``frame_kind`` field names them.
 FRAME_KINDS: Final = {"triangles": "Ring triangles (3-3 frame)", "joints": "Six joints (6-6 frame)"}
-
-
 #: The two ways of giving the deformity, as the form's ``deformity_kind`` field names them.
 DEFORMITY_KINDS: Final = {
     "clinical": "In clinical terms: side, bone, angulations, rotation and translations",
@@ -33,8 +30,6 @@ DEFORMITY_POINTER: Final = "/deformity"
 
 #: The parts of a clinical deformity, each a fieldset of its size and its direction.
 DEFORMITY_PARTS: Final = tuple(c.part for c in CLINICAL_COMPONENTS)
-
-
 #: Rows of the structures-at-risk table (blank rows are left out of the request).
 STRUCTURE_ROWS: Final = min(4, MAX_STRUCTURES)
 

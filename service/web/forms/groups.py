@@ -58,8 +58,6 @@ MEASUREMENT_LABELS: Final = {
     "h_0_mm": ("Distance between the rings", "h_0"),
     "bone_diameter_mm": ("Bone diameter at the fracture", ""),
 }
-
-
 #: The offsets a new plan's form fills in as 0 (a centred bone and rings not turned).
 ZERO_OFFSETS: Final = ("q_x_mm", "q_y_mm", "r_x_mm", "r_y_mm", "delta_0_deg")
 
