@@ -111,6 +111,7 @@ def problem(
 
 
 def finite_values(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` with each non-finite float as its text, which JSON can hold."""
     # JSON has no NaN: a non-finite number is told as text rather than dropped.
     return {
         key: (str(value) if isinstance(value, float) and not math.isfinite(value) else value)

@@ -41,6 +41,8 @@ PatientId = tuple[str | None, str]
 
 
 def fail(code: str, detail: str, pointer: str) -> FhirInputError:
+    """The refusal of the Bundle: ``code``, what is wrong (``detail``) and the element at fault
+    (``pointer``, FHIRPath-style)."""
     return FhirInputError(code, detail, pointer)
 
 
@@ -98,6 +100,8 @@ def quantity_value(q: Quantity, unit: str, pointer: str) -> float:
 def component_value_error(
     part: ObservationComponent, pointer: str, expected: str
 ) -> FhirInputError:
+    """The refusal of an Observation component that lacks its ``expected`` value element, or
+    holds another one (then pointed at)."""
     other = value_element(part)
     if other is not None:
         return fail("wrong_value_type", f"the component is a {expected}", f"{pointer}.{other}")
@@ -105,6 +109,8 @@ def component_value_error(
 
 
 def value_error(ext: Extension, pointer: str, expected: str) -> FhirInputError:
+    """The refusal of an extension that lacks its ``expected`` value element, or holds another
+    one (then pointed at)."""
     other = value_element(ext)
     if other is not None:
         return fail("wrong_value_type", f"{ext.url} is a {expected}", f"{pointer}.{other}")
@@ -112,6 +118,7 @@ def value_error(ext: Extension, pointer: str, expected: str) -> FhirInputError:
 
 
 def integer_value(ext: Extension, pointer: str) -> int:
+    """An extension's integer (``valueInteger`` or ``valuePositiveInt``)."""
     for value in (ext.valueInteger, ext.valuePositiveInt):
         if value is not None:
             return int(value)
@@ -119,12 +126,14 @@ def integer_value(ext: Extension, pointer: str) -> int:
 
 
 def code_value(ext: Extension, pointer: str) -> str:
+    """An extension's ``valueCode``."""
     if ext.valueCode is None:
         raise value_error(ext, pointer, "valueCode")
     return str(ext.valueCode)
 
 
 def rate_value(ext: Extension, pointer: str) -> float:
+    """An extension's rate, mm/day (its ``valueQuantity`` in ``mm/d``)."""
     if ext.valueQuantity is None:
         raise value_error(ext, pointer, "valueQuantity")
     return quantity_value(ext.valueQuantity, c.MM_PER_DAY, f"{pointer}.valueQuantity")

@@ -131,6 +131,8 @@ def care_plan_resource(
     today: dt.date,
     clinic: ClinicReferences,
 ) -> CarePlan:
+    """The plan's schedule as a CarePlan for ``patient``: its period, status on ``today``,
+    activities, overrides and warnings, the ``supporting`` resources and the clinic."""
     s = plan.schedule
     period = None
     if s.start_date is not None and s.end_date is not None:

@@ -59,6 +59,7 @@ def _urn(seed: str, name: str) -> str:
 
 
 def reference_to(url: str, kind: str, display: str | None = None) -> Reference:
+    """A reference to the entry of fullUrl ``url``, a resource of type ``kind``."""
     return Reference(reference=url, type=kind, display=display)
 
 
@@ -74,6 +75,7 @@ def fhir_date(day: dt.date) -> dt.datetime:
 
 
 def day_period(day: dt.date) -> Period:
+    """A period of one day."""
     return Period(start=fhir_date(day), end=fhir_date(day))
 
 

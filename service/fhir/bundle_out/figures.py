@@ -115,6 +115,8 @@ def figure_observation(
     patient: Reference,
     care_plan: Reference,
 ) -> Observation:
+    """One of the plan's figures (``code``, its ``parts``, how it was found: ``method``) as an
+    Observation of ``patient`` with the care plan as its focus."""
     return Observation(
         status="final",
         code=fixator_concept(code),
@@ -129,6 +131,8 @@ def figure_observation(
 def checkup_observation(
     checkup: CheckupOut, patient: Reference, care_plan: Reference
 ) -> Observation:
+    """A recorded check-up as an Observation: its day and step, the strut readings (mm) and
+    sizes, the residual distance (mm) and angle (deg), the struts off the plan."""
     parts = [
         component(_figure("day"), valueInteger=checkup.day),
         component(_figure("step"), valueInteger=checkup.step),

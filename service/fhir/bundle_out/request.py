@@ -137,6 +137,7 @@ def _service_request(
 
 
 def component(code: CodeableConcept, **value: Any) -> ObservationComponent:
+    """An Observation component of ``code`` holding ``value`` (one ``value[x]`` element)."""
     return ObservationComponent(code=code, **value)
 
 

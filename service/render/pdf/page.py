@@ -64,6 +64,7 @@ def latin(text: str) -> str:
 
 
 def hex_rgb(colour: str) -> RGB:
+    """A ``#rrggbb`` colour as RGB (0..255 each)."""
     digits = colour.lstrip("#")
     return (int(digits[0:2], 16), int(digits[2:4], 16), int(digits[4:6], 16))
 

@@ -90,6 +90,7 @@ def css_colour(colour: str) -> str | None:
 
 
 def css_of(rgb: tuple[int, int, int] | None) -> str | None:
+    """An RGB colour as CSS ``#rrggbb`` (``None`` stays ``None``)."""
     return None if rgb is None else "#{:02x}{:02x}{:02x}".format(*rgb)
 
 

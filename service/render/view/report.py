@@ -18,6 +18,7 @@ from service.schemas.plan import (
 
 
 def frame_lines(frame: Frame) -> tuple[str, ...]:
+    """The frame in the report's words: its rings' sides or joints, mm."""
     if frame.proximal_ring_sides_mm is not None:
         proximal = " / ".join(fmt_number(v) for v in frame.proximal_ring_sides_mm)
         distal = " / ".join(fmt_number(v) for v in frame.distal_ring_sides_mm or ())
@@ -58,10 +59,14 @@ def measurements(measurements: Measurements) -> tuple[tuple[str, str], ...]:
 
 
 def facts(plan: Plan) -> tuple[tuple[str, str], ...]:
+    """The report's facts as (name, value) pairs: the schedule's, the uncertainty's, the
+    mounting consistency's."""
     return (*schedule_facts(plan), *_uncertainty_facts(plan), *_consistency_facts(plan))
 
 
 def schedule_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
+    """The schedule's facts as (name, value) pairs: its dates, adjustments,
+    trajectory, strut catalogue and rounding."""
     s = plan.schedule
     per_day = s.adjustments_per_day
     counts = set(adjustments_by_day(plan).values())
@@ -184,12 +189,14 @@ def _consistency_facts(plan: Plan) -> tuple[tuple[str, str], ...]:
 
 
 def limb(plan: Plan) -> str:
+    """The patient's side and bone (``Right tibia``), empty without a patient."""
     if plan.patient is None:
         return ""
     return f"{plan.patient.side} {plan.patient.bone}".capitalize()
 
 
 def deformity(plan: Plan) -> tuple[str, ...]:
+    """The request's clinical deformity, one line a component (none without one)."""
     d = plan.request.deformity
     if d is None:
         return ()
@@ -218,6 +225,8 @@ def deformity(plan: Plan) -> tuple[str, ...]:
 
 
 def paper_measurements(plan: Plan) -> tuple[tuple[str, str], ...]:
+    """The paper's measurements the planning used, as (name, value) pairs (none if the plan
+    has none)."""
     if plan.paper_measurements is None:
         return ()
     entries = []

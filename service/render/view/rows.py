@@ -25,6 +25,7 @@ from service.schemas.plan import (
 
 
 def size_entries(plan: Plan) -> dict[str, SizeEntry]:
+    """Each strut size of the plan by its name, as the sheet lists it."""
     entries: dict[str, SizeEntry] = {}
     for size in plan.strut_sizes:
         entries[size.name] = SizeEntry(
@@ -41,6 +42,7 @@ def size_entries(plan: Plan) -> dict[str, SizeEntry]:
 
 
 def graduations(plan: Plan) -> dict[str, int]:
+    """The decimals of each strut size's graduation, by size name."""
     return {size.name: decimals_of(size.graduation_mm) for size in plan.strut_sizes}
 
 

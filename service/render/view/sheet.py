@@ -53,6 +53,7 @@ def calendar(plan: Plan) -> tuple[str, ...]:
 
 
 def latency(plan: Plan) -> tuple[str, ...]:
+    """The latency and mounting lines of the sheet, and the provisional line if any."""
     provisional = provisional_line(plan)
     return (*_latency_lines(plan), _mounting_note(plan), *((provisional,) if provisional else ()))
 
@@ -128,6 +129,7 @@ def _clip_rgb(colour: str) -> tuple[int, int, int] | None:
 
 
 def struts(plan: Plan, mounted: tuple[Cell, ...]) -> tuple[StrutEntry, ...]:
+    """Each strut with its colour and its cell as mounted (``mounted``: step 0's cells)."""
     colours = strut_colours(plan)
     return tuple(
         StrutEntry(
@@ -152,6 +154,7 @@ def adjustments_by_day(plan: Plan) -> dict[int, int]:
 
 
 def changes(plan: Plan) -> tuple[ChangeEntry, ...]:
+    """Each strut change of the plan, its readings with its size's decimals."""
     decimals = graduations(plan)
     return tuple(
         ChangeEntry(

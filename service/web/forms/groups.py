@@ -249,6 +249,8 @@ def struts_section(strut_sizes: Sequence[str] = ()) -> Section:
 
 
 def joint_fields(ring: str, frame_of: str) -> tuple[Field, ...]:
+    """The fields of one ring's six joints (``ring``: proximal or distal), each [x, y, z] in mm
+    in the coordinate frame ``frame_of`` names."""
     letter = "A" if ring == "proximal" else "B"
     return tuple(
         Field(
@@ -263,6 +265,7 @@ def joint_fields(ring: str, frame_of: str) -> tuple[Field, ...]:
 
 
 def structure_group(row: int) -> Group:
+    """The fieldset of the structure at risk of row ``row`` (from 0)."""
     base = f"{STRUCTURES_POINTER}/{row}"
     return Group(
         f"Structure {row + 1}",
