@@ -14,7 +14,9 @@ level (:func:`gsfixator_core.path_checks.cortex_points_mm`) and the structures a
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -34,7 +36,40 @@ __all__ = [
     "delivered",
     "point_paths_mm",
     "points_of_interest",
+    "step_labels",
 ]
+
+
+class _StepLabels(Sequence[str]):
+    """How errors and warnings name steps 0..n, each worded only when one is read (a
+    candidate schedule that is weighed and dropped names none)."""
+
+    def __init__(self, day: np.ndarray, slot: np.ndarray) -> None:
+        self._day = day
+        self._slot = slot
+
+    def __len__(self) -> int:
+        return int(self._day.shape[0])
+
+    @overload
+    def __getitem__(self, i: int) -> str: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> Sequence[str]: ...
+
+    def __getitem__(self, i: int | slice) -> str | Sequence[str]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(len(self))[i]]
+        k = range(len(self))[i]  # an IndexError past the end, like a list's
+        if k == 0:
+            return "mounting (step 0)"
+        return f"step {k} (day {self._day[k]}, adjustment {self._slot[k]})"
+
+
+def step_labels(day: np.ndarray, slot: np.ndarray) -> Sequence[str]:
+    """The name of each step 0..n in errors and warnings: "mounting (step 0)", then
+    "step i (day d, adjustment s)" from the calendar ``day``, ``slot`` (shape (n + 1,))."""
+    return _StepLabels(day, slot)
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,10 +233,11 @@ def delivered(
         set_lengths = motion.lengths_mm
         position, rotation = motion.position_mm, motion.rotation
     else:
-        labels = [f"step {i} (day {day[i]}, adjustment {slot[i]})" for i in range(n + 1)]
-        labels[0] = "mounting (step 0)"
         struts = assign_struts(
-            catalogue, motion.lengths_mm, initial_sizes=initial_sizes, step_label=labels
+            catalogue,
+            motion.lengths_mm,
+            initial_sizes=initial_sizes,
+            step_label=step_labels(day, slot),
         )
         readings = catalogue.reading_mm(struts.size_index, motion.lengths_mm)
         if initial_readings_mm is not None:

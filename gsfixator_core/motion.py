@@ -21,6 +21,7 @@ its joints (eqs 59-65).
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -399,10 +400,10 @@ class Motion:
         ``G1'_i`` (eq 69), mm.
     fracture_opening_mm : ndarray, shape (n + 1, 3)
         ``KG1'_i`` (eq 11 rearranged), mm.
-    condition_number : ndarray, shape (n + 1,)
-        Of the dimensionless Jacobian; grows without bound towards a singularity.
     jacobian_determinant : ndarray, shape (n + 1,)
         Of the dimensionless Jacobian; one sign along the whole path.
+    dimensionless_jacobian : ndarray, shape (n + 1, 6, 6)
+        ``forward.dimensionless_jacobian`` at every pose.
     """
 
     lengths_mm: FloatArray
@@ -412,8 +413,15 @@ class Motion:
     distal_joints_mm: FloatArray
     distal_fragment_end_mm: FloatArray
     fracture_opening_mm: FloatArray
-    condition_number: FloatArray
     jacobian_determinant: FloatArray
+    dimensionless_jacobian: FloatArray
+
+    @cached_property
+    def condition_number(self) -> FloatArray:
+        """Of the dimensionless Jacobian at every step, shape (n + 1,); grows without bound
+        towards a singularity. Computed when first read: a planner weighs many candidate
+        schedules and only the chosen one's are reported."""
+        return condition_numbers_of(self.dimensionless_jacobian)
 
 
 def motion_along(
@@ -440,8 +448,8 @@ def motion_along(
         distal_joints_mm=frame.distal_joints_world_mm(p, r),
         distal_fragment_end_mm=mounting.distal_fragment_end_mm(p, r),
         fracture_opening_mm=mounting.fracture_opening_mm(p, r),
-        condition_number=condition_numbers_of(poses.dimensionless_jacobian),
         jacobian_determinant=poses.jacobian_determinant,
+        dimensionless_jacobian=poses.dimensionless_jacobian,
     )
 
 

@@ -165,6 +165,8 @@ class Candidate:
         change nothing were left out.
     exact_days : int or None
         The fewest days of the exact (unrounded) motion, where a search found them.
+    planned : Motion or None
+        The planned motion of all ``planned_adjustments`` steps, before any was left out.
     """
 
     motion: Motion
@@ -177,6 +179,7 @@ class Candidate:
     days: int
     planned_adjustments: int
     exact_days: int | None = None
+    planned: Motion | None = None
 
 
 def _motion_for(
@@ -243,10 +246,16 @@ def candidate(
     calendar: Calendar,
     steps: int,
     adjustments_per_day: int,
+    *,
+    planned: Motion | None = None,
 ) -> Candidate:
     """The schedule of ``steps`` adjustments, ``adjustments_per_day`` a day, as delivered,
-    without the adjustments whose readings would change nothing."""
-    motion = _motion_for(frame, mounting, options, start, steps)
+    without the adjustments whose readings would change nothing. ``planned`` is the planned
+    motion of ``steps`` adjustments when the caller has it already (it does not depend on
+    the catalogue)."""
+    if planned is None:
+        planned = _motion_for(frame, mounting, options, start, steps)
+    motion = planned
     day, slot, dates = calendar(steps, adjustments_per_day)
     first_day, days = int(day[1]), int(day[-1] - day[1] + 1)
 
@@ -277,7 +286,9 @@ def candidate(
         dates = tuple(dates[int(i)] for i in keep)
         delivery = deliver(motion, day, slot)
     pace = pace_of(delivery.paths_mm, day, first_day, days, options.pace.window_days)
-    return Candidate(motion, adjustments_per_day, day, slot, dates, delivery, pace, days, steps)
+    return Candidate(
+        motion, adjustments_per_day, day, slot, dates, delivery, pace, days, steps, planned=planned
+    )
 
 
 def fits(cand: Candidate, points: PointsOfInterest) -> bool:
@@ -452,9 +463,26 @@ def fewest_days(
     k = adjustments_per_day
     max_days = options.max_steps // k
     planned_only = replace(options, catalogue=None)
+    # The search weighs some day counts twice (up, then down; exact, then on the readings):
+    # each candidate is built once, and each planned motion once for both.
+    made: dict[tuple[int, bool], Candidate] = {}
 
     def make(days: int, o: CorrectionOptions = options) -> Candidate:
-        return candidate(frame, mounting, o, start, points, calendar, days * k, k)
+        key = (days, o.catalogue is None)
+        if key not in made:
+            twin = made.get((days, not key[1]))
+            made[key] = candidate(
+                frame,
+                mounting,
+                o,
+                start,
+                points,
+                calendar,
+                days * k,
+                k,
+                planned=None if twin is None else twin.planned,
+            )
+        return made[key]
 
     def ratio(c: Candidate) -> float:
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):

@@ -18,6 +18,7 @@ at every step:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -118,7 +119,7 @@ def path_verdicts(
     catalogue: StrutCatalogue | None,
     overrides: frozenset[str],
     *,
-    step_names: list[str],
+    step_names: Sequence[str],
     ends_as_cut: bool = False,
 ) -> list[PlanWarning]:
     """Refuse a path that breaks a limit, and the warnings of one that comes near.
@@ -130,7 +131,7 @@ def path_verdicts(
         Strut diameter and joint limit; without one only the bone ends are judged.
     overrides : frozenset of str
         ``"bone_contact"`` plans a path whose bone ends run into each other, with a warning.
-    step_names : list of str
+    step_names : sequence of str
         How errors name each step ("step 4 (day 2, adjustment 2)").
     ends_as_cut : bool
         The bone ends are as they are (:attr:`Mounting.ends_as_cut`): an overlap is judged
@@ -225,7 +226,7 @@ def path_verdicts(
     }
     if angle > catalogue.max_joint_angle_deg:
         raise JointAngleError(
-            f"at {step_names[i]} strut {s + 1} would stand {angle:.1f} deg from the {ring} "
+            f"at {step_names[int(i)]} strut {s + 1} would stand {angle:.1f} deg from the {ring} "
             f"ring's normal, beyond the {catalogue.max_joint_angle_deg:g} deg its joints "
             "allow; choose other ring holes, another ring rotation, or longer struts",
             field="frame",
@@ -235,7 +236,7 @@ def path_verdicts(
         warnings.append(
             PlanWarning(
                 "joint_angle_near_limit",
-                f"at {step_names[i]} strut {s + 1} stands {angle:.1f} deg from the {ring} "
+                f"at {step_names[int(i)]} strut {s + 1} stands {angle:.1f} deg from the {ring} "
                 f"ring's normal, near the {catalogue.max_joint_angle_deg:g} deg its joints "
                 "allow",
                 values,

@@ -26,7 +26,7 @@ from gsfixator_core.checks import (
     condition_warnings,
     measurement_warnings,
 )
-from gsfixator_core.delivery import Delivery, PointsOfInterest, points_of_interest
+from gsfixator_core.delivery import Delivery, PointsOfInterest, points_of_interest, step_labels
 from gsfixator_core.errors import BoneContactError, InvalidInputError, RateLimitError
 from gsfixator_core.frame import Frame
 from gsfixator_core.frame_state import MountingConsistency
@@ -224,12 +224,6 @@ def calendar(
             field="start_date",
         ) from None
     return day.astype(np.int64), slot.astype(np.int64), tuple(dates)
-
-
-def _step_names(day: np.ndarray, slot: np.ndarray) -> list[str]:
-    names = [f"step {i} (day {day[i]}, adjustment {slot[i]})" for i in range(day.shape[0])]
-    names[0] = "mounting (step 0)"
-    return names
 
 
 def _ring_positions_mm(mounting: Mounting, local_mm: FloatArray) -> FloatArray:
@@ -463,7 +457,7 @@ def plan_correction(
     delivery = _at_visits(delivery, calendar_of_clinic, motion, options)
     warnings += _closed_day_warnings(calendar_of_clinic, options)
     n = motion.lengths_mm.shape[0] - 1
-    step_names = _step_names(cand.day, cand.slot)
+    step_names = step_labels(cand.day, cand.slot)
     report = path_report(frame, mounting, delivery, options.catalogue, diameter)
     warnings += path_verdicts(
         report,
