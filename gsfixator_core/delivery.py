@@ -36,7 +36,9 @@ __all__ = [
     "delivered",
     "point_paths_mm",
     "points_of_interest",
+    "rounding_errors_mm",
     "step_labels",
+    "step_speeds_mm_per_day",
 ]
 
 
@@ -163,15 +165,8 @@ class Delivery:
         The distal ring centre those lengths hold (direct kinematics from the planned pose), mm.
     rotation : ndarray, shape (n + 1, 3, 3)
         The distal ring orientation they hold.
-    rounding_error_mm : ndarray, shape (n + 1,)
-        Distance of the distal fragment end from the planned one, mm.
-    rounding_joint_error_mm : ndarray, shape (n + 1,)
-        Largest distal joint displacement from the planned pose, mm.
     paths_mm : ndarray, shape (n + 1, P, 3)
         The points of interest in those poses, mm.
-    speed_mm_per_day : ndarray, shape (n + 1, P)
-        Each point's speed on the day of each step (the distance it travels over that day's
-        adjustments; 0 at step 0), mm/day.
     empty_steps : tuple of int
         Adjustments (1..n) at which no reading changes and no strut is exchanged.
     """
@@ -181,11 +176,39 @@ class Delivery:
     set_lengths_mm: FloatArray
     position_mm: FloatArray
     rotation: FloatArray
-    rounding_error_mm: FloatArray
-    rounding_joint_error_mm: FloatArray
     paths_mm: FloatArray
-    speed_mm_per_day: FloatArray
     empty_steps: tuple[int, ...]
+
+
+def rounding_errors_mm(
+    frame: Frame, mounting: Mounting, motion: Motion, delivery: Delivery
+) -> tuple[FloatArray, FloatArray]:
+    """How far the set readings put the bone from the planned motion at each step: the
+    distance of the distal fragment end from the planned one, and the largest distal joint
+    displacement from the planned pose, each shape (n + 1,), mm. Made for the schedule
+    chosen, not for every candidate weighed."""
+    position, rotation = delivery.position_mm, delivery.rotation
+    rounding = np.linalg.norm(
+        mounting.distal_fragment_end_mm(position, rotation) - motion.distal_fragment_end_mm,
+        axis=-1,
+    )
+    rounding_joint = pose_distance_mm(
+        frame, position, rotation, motion.position_mm, motion.rotation
+    )
+    return rounding, rounding_joint
+
+
+def step_speeds_mm_per_day(delivery: Delivery, day: np.ndarray) -> FloatArray:
+    """Each point's speed on the day of each step 0..n, shape (n + 1, P): the distance it
+    travels over that day's adjustments in the delivered poses (0 at step 0), mm/day. Made
+    for the schedule chosen."""
+    paths = delivery.paths_mm
+    n = paths.shape[0] - 1
+    days, per_day = day_speeds_mm_per_day(paths, day)
+    speed = np.zeros((n + 1, paths.shape[1]))
+    if n:
+        speed[1:] = per_day[np.searchsorted(days, day[1:])]
+    return speed
 
 
 def delivered(
@@ -227,7 +250,6 @@ def delivered(
     UnreachableLengthsError
         The set lengths hold no pose near the planned one.
     """
-    n = motion.lengths_mm.shape[0] - 1
     struts = readings = None
     if catalogue is None:
         set_lengths = motion.lengths_mm
@@ -247,18 +269,7 @@ def delivered(
             frame, set_lengths, motion.position_mm, motion.rotation, field="correction"
         )
         position, rotation = actual.position_mm, actual.rotation
-    rounding = np.linalg.norm(
-        mounting.distal_fragment_end_mm(position, rotation) - motion.distal_fragment_end_mm,
-        axis=-1,
-    )
-    rounding_joint = pose_distance_mm(
-        frame, position, rotation, motion.position_mm, motion.rotation
-    )
     paths = point_paths_mm(mounting, position, rotation, points.local_mm)
-    days, per_day = day_speeds_mm_per_day(paths, day)
-    speed = np.zeros((n + 1, paths.shape[1]))
-    if n:
-        speed[1:] = per_day[np.searchsorted(days, day[1:])]
     empty: tuple[int, ...] = ()
     if readings is not None and struts is not None:
         exchanged = {c.step for c in struts.changes}
@@ -270,9 +281,6 @@ def delivered(
         set_lengths_mm=set_lengths,
         position_mm=position,
         rotation=rotation,
-        rounding_error_mm=rounding,
-        rounding_joint_error_mm=rounding_joint,
         paths_mm=paths,
-        speed_mm_per_day=speed,
         empty_steps=empty,
     )

@@ -26,7 +26,14 @@ from gsfixator_core.checks import (
     condition_warnings,
     measurement_warnings,
 )
-from gsfixator_core.delivery import Delivery, PointsOfInterest, points_of_interest, step_labels
+from gsfixator_core.delivery import (
+    Delivery,
+    PointsOfInterest,
+    points_of_interest,
+    rounding_errors_mm,
+    step_labels,
+    step_speeds_mm_per_day,
+)
 from gsfixator_core.errors import BoneContactError, InvalidInputError, RateLimitError
 from gsfixator_core.frame import Frame
 from gsfixator_core.frame_state import MountingConsistency
@@ -491,6 +498,11 @@ def plan_correction(
                     },
                 )
             )
+    rounding = (
+        None
+        if delivery.readings_mm is None
+        else rounding_errors_mm(frame, mounting, motion, delivery)
+    )
     return PlanResult(
         mounting=mounting,
         motion=motion,
@@ -501,7 +513,7 @@ def plan_correction(
         point_positions_mm=points.local_mm,
         point_ring_positions_mm=_ring_positions_mm(mounting, points.local_mm),
         point_paths_mm=delivery.paths_mm,
-        point_speed_mm_per_day=delivery.speed_mm_per_day,
+        point_speed_mm_per_day=step_speeds_mm_per_day(delivery, cand.day),
         point_limit_mm_per_day=points.limits_mm_per_day,
         point_worst_window_mean_mm_per_day=cand.pace.worst_window_mean_mm_per_day,
         point_mean_mm_per_day=cand.pace.mean_mm_per_day,
@@ -517,10 +529,8 @@ def plan_correction(
         struts=delivery.struts,
         readings_mm=delivery.readings_mm,
         set_lengths_mm=None if delivery.readings_mm is None else delivery.set_lengths_mm,
-        rounding_error_mm=None if delivery.readings_mm is None else delivery.rounding_error_mm,
-        rounding_joint_error_mm=(
-            None if delivery.readings_mm is None else delivery.rounding_joint_error_mm
-        ),
+        rounding_error_mm=None if rounding is None else rounding[0],
+        rounding_joint_error_mm=None if rounding is None else rounding[1],
         real_assembly_modes=modes,
         mounting_consistency=consistency,
         uncertainty=uncertainty,
