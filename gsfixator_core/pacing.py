@@ -27,6 +27,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from gsfixator_core import kernels
 from gsfixator_core.delivery import Delivery, PointsOfInterest, delivered
 from gsfixator_core.errors import PlanRefusedError, RateLimitError
 from gsfixator_core.frame import Frame
@@ -40,7 +41,6 @@ from gsfixator_core.motion import (
 )
 from gsfixator_core.mounting import Mounting
 from gsfixator_core.options import CorrectionOptions, PaceRule, initial_strut_sizes
-from gsfixator_core.path_checks import day_end_positions_mm
 from gsfixator_core.readings import Start
 from gsfixator_core.trajectory import straight_line_poses
 
@@ -120,14 +120,16 @@ def pace_of(
     does not count twice).
     """
     count = max(days, 1)
-    ends = day_end_positions_mm(paths_mm, day, first_day, count)  # (count + 1, P, 3)
-    speed = np.linalg.norm(np.diff(ends, axis=0), axis=-1)  # (count, P)
     width = min(window_days, count)
-    window = np.linalg.norm(ends[width:] - ends[:-width], axis=-1) / width
-    blocks = np.append(np.arange(0, count, width), count)
-    mean = np.linalg.norm(np.diff(ends[blocks], axis=0), axis=-1).sum(axis=0) / count
-    worst = np.argmax(speed, axis=0)
-    worst_window = np.argmax(window, axis=0)
+    # One compiled pass (docs/performance.md): as numpy calls on (days, P) arrays the pace
+    # of a candidate cost its calls, not its arithmetic.
+    speed, window, mean, worst, worst_window = kernels.pace_figures(
+        kernels.plain(paths_mm, paths_mm.shape),
+        np.ascontiguousarray(day, dtype=np.int64),
+        first_day,
+        count,
+        width,
+    )
     columns = np.arange(speed.shape[1])
     return Pace(
         first_day=first_day,

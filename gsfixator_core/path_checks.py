@@ -22,6 +22,7 @@ from itertools import combinations
 
 import numpy as np
 
+from gsfixator_core import kernels
 from gsfixator_core.frame import Frame
 from gsfixator_core.rotation import FloatArray
 
@@ -59,8 +60,8 @@ def day_end_positions_mm(
     first_day, days : int
         The calendar: its first day and how many days it has.
     """
-    last = np.searchsorted(day[1:], first_day + np.arange(days), side="right")
-    out: FloatArray = paths_mm[np.concatenate([[0], last])]
+    steps = kernels.day_end_steps(np.ascontiguousarray(day, dtype=np.int64), first_day, days)
+    out: FloatArray = paths_mm[steps]
     return out
 
 
