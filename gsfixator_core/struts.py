@@ -299,24 +299,34 @@ def assign_struts(
                 raise refuse(j + 1, 0, [float(col[0])])
             current = runs.index(best)
         size_index[0, j] = current
-        for i in range(1, steps):
-            if not held[current][j][i]:
-                candidates = [(_run_length(held[k][j], i), -k) for k in sizes if held[k][j][i - 1]]
-                run, neg_k = max(candidates, default=(0, 0))
-                if run == 0:
-                    raise refuse(j + 1, i, [float(col[i - 1]), float(col[i])])
-                new = -neg_k
-                changes.append(
-                    StrutChange(
-                        strut=j + 1,
-                        step=i,
-                        from_size=catalogue.sizes[current].name,
-                        to_size=catalogue.sizes[new].name,
-                        length_mm=float(col[i - 1]),
-                        set_reading_mm=float(catalogue.reading_mm(new, col[i - 1])),
-                    )
+        i = 1
+        while i < steps:
+            # The strut stays on its size up to the first step the size does not hold.
+            try:
+                leaves = held[current][j].index(False, i)
+            except ValueError:
+                leaves = steps
+            size_index[i:leaves, j] = current
+            if leaves == steps:
+                break
+            i = leaves
+            candidates = [(_run_length(held[k][j], i), -k) for k in sizes if held[k][j][i - 1]]
+            run, neg_k = max(candidates, default=(0, 0))
+            if run == 0:
+                raise refuse(j + 1, i, [float(col[i - 1]), float(col[i])])
+            new = -neg_k
+            changes.append(
+                StrutChange(
+                    strut=j + 1,
+                    step=i,
+                    from_size=catalogue.sizes[current].name,
+                    to_size=catalogue.sizes[new].name,
+                    length_mm=float(col[i - 1]),
+                    set_reading_mm=float(catalogue.reading_mm(new, col[i - 1])),
                 )
-                current = new
+            )
+            current = new
             size_index[i, j] = current
+            i += 1
     changes.sort(key=lambda c: (c.step, c.strut))
     return StrutAssignment(size_index, tuple(changes))
