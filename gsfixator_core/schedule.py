@@ -482,7 +482,11 @@ def plan_correction(
     uncertainty = None
     if options.uncertainty_trials > 0:
         uncertainty = correction_uncertainty(
-            frame, measurements, trials=options.uncertainty_trials, sd=options.uncertainty_sd
+            frame,
+            measurements,
+            trials=options.uncertainty_trials,
+            sd=options.uncertainty_sd,
+            truth=mounting,
         )
         if uncertainty.failed_trials:
             warnings.append(

@@ -297,6 +297,7 @@ def correction_uncertainty(
     *,
     trials: int = DEFAULT_TRIALS,
     sd: Mapping[str, float] | None = None,
+    truth: Mounting | None = None,
 ) -> Uncertainty:
     """How sure the correction is: the residuals' percentiles and each measurement's share.
 
@@ -314,6 +315,9 @@ def correction_uncertainty(
     sd : mapping of str to float, optional
         Standard deviations by measurement name (mm or deg as named); the others from
         ``MEASUREMENT_SD``.
+    truth : Mounting, optional
+        ``mounting_solution(frame, measurements)`` when the caller has it already (the
+        planner does): it is not solved a second time.
 
     Returns
     -------
@@ -329,7 +333,8 @@ def correction_uncertainty(
         raise InvalidInputError(
             f"the Monte Carlo needs at least one trial, got {trials}", field="uncertainty_trials"
         )
-    truth = mounting_solution(frame, measurements)
+    if truth is None:
+        truth = mounting_solution(frame, measurements)
     values = case_values(measurements)
     names = list(values)
     sds = _standard_deviations(measurements, sd)
