@@ -20,7 +20,7 @@ from typing import overload
 
 import numpy as np
 
-from gsfixator_core.errors import InvalidInputError
+from gsfixator_core.errors import FixatorError, InvalidInputError
 from gsfixator_core.forward import solve_poses
 from gsfixator_core.frame import Frame
 from gsfixator_core.motion import Motion, pose_distance_mm
@@ -34,6 +34,7 @@ __all__ = [
     "Delivery",
     "PointsOfInterest",
     "delivered",
+    "delivered_many",
     "point_paths_mm",
     "points_of_interest",
     "rounding_errors_mm",
@@ -250,37 +251,139 @@ def delivered(
     UnreachableLengthsError
         The set lengths hold no pose near the planned one.
     """
-    struts = readings = None
-    if catalogue is None:
-        set_lengths = motion.lengths_mm
-        position, rotation = motion.position_mm, motion.rotation
-    else:
-        struts = assign_struts(
-            catalogue,
-            motion.lengths_mm,
-            initial_sizes=initial_sizes,
-            step_label=step_labels(day, slot),
-        )
+    (out,) = delivered_many(
+        frame,
+        mounting,
+        catalogue,
+        [(motion, day, slot)],
+        points,
+        initial_sizes=initial_sizes,
+        initial_readings_mm=initial_readings_mm,
+    )
+    if isinstance(out, FixatorError):
+        raise out
+    return out
+
+
+def delivered_many(
+    frame: Frame,
+    mounting: Mounting,
+    catalogue: StrutCatalogue | None,
+    schedules: Sequence[tuple[Motion, np.ndarray, np.ndarray]],
+    points: PointsOfInterest,
+    *,
+    initial_sizes: tuple[str, ...] | None,
+    initial_readings_mm: tuple[float, ...] | None = None,
+) -> list[Delivery | FixatorError]:
+    """:func:`delivered` of several schedules ``(motion, day, slot)``, their direct kinematics
+    and points in one batch: the delivery each would have alone, or the error it would raise
+    (``StrutRangeError``, ``UnreachableLengthsError``)."""
+    # The readings of each, and the lengths they set.
+    sets: list[tuple[StrutAssignment | None, FloatArray | None, FloatArray] | FixatorError] = []
+    for motion, day, slot in schedules:
+        if catalogue is None:
+            sets.append((None, None, motion.lengths_mm))
+            continue
+        try:
+            struts = assign_struts(
+                catalogue,
+                motion.lengths_mm,
+                initial_sizes=initial_sizes,
+                step_label=step_labels(day, slot),
+            )
+        except FixatorError as error:
+            sets.append(error)
+            continue
         readings = catalogue.reading_mm(struts.size_index, motion.lengths_mm)
         if initial_readings_mm is not None:
             readings[0] = initial_readings_mm
-        set_lengths = catalogue.length_of_reading_mm(struts.size_index, readings)
-        actual = solve_poses(
-            frame, set_lengths, motion.position_mm, motion.rotation, field="correction"
+        sets.append((struts, readings, catalogue.length_of_reading_mm(struts.size_index, readings)))
+    # The poses those lengths hold, from the planned ones (one batch; a batch that fails is
+    # solved schedule by schedule, for each one's own error).
+    solved = [k for k, v in enumerate(sets) if not isinstance(v, FixatorError)]
+    poses: dict[int, tuple[FloatArray, FloatArray] | FixatorError] = {}
+    if catalogue is None:
+        poses = {k: (schedules[k][0].position_mm, schedules[k][0].rotation) for k in solved}
+    elif solved:
+        try:
+            actual = solve_poses(
+                frame,
+                np.concatenate([_set_lengths(sets[k]) for k in solved]),
+                np.concatenate([schedules[k][0].position_mm for k in solved]),
+                np.concatenate([schedules[k][0].rotation for k in solved]),
+                field="correction",
+            )
+            first = 0
+            for k in solved:
+                rows = slice(first, first + schedules[k][0].lengths_mm.shape[0])
+                first = rows.stop
+                poses[k] = (actual.position_mm[rows], actual.rotation[rows])
+        except FixatorError:
+            for k in solved:
+                m = schedules[k][0]
+                try:
+                    one = solve_poses(
+                        frame, _set_lengths(sets[k]), m.position_mm, m.rotation, field="correction"
+                    )
+                    poses[k] = (one.position_mm, one.rotation)
+                except FixatorError as error:
+                    poses[k] = error
+    good = [k for k in solved if not isinstance(poses[k], FixatorError)]
+    paths: dict[int, FloatArray] = {}
+    if good:
+        every = point_paths_mm(
+            mounting,
+            np.concatenate([_pose(poses[k])[0] for k in good]),
+            np.concatenate([_pose(poses[k])[1] for k in good]),
+            points.local_mm,
         )
-        position, rotation = actual.position_mm, actual.rotation
-    paths = point_paths_mm(mounting, position, rotation, points.local_mm)
-    empty: tuple[int, ...] = ()
-    if readings is not None and struts is not None:
-        exchanged = {c.step for c in struts.changes}
-        unchanged = np.all(np.abs(np.diff(readings, axis=0)) < 1e-9, axis=1)
-        empty = tuple(int(i) + 1 for i in np.flatnonzero(unchanged) if int(i) + 1 not in exchanged)
-    return Delivery(
-        struts=struts,
-        readings_mm=readings,
-        set_lengths_mm=set_lengths,
-        position_mm=position,
-        rotation=rotation,
-        paths_mm=paths,
-        empty_steps=empty,
-    )
+        first = 0
+        for k in good:
+            rows = slice(first, first + schedules[k][0].lengths_mm.shape[0])
+            first = rows.stop
+            paths[k] = every[rows]
+    out: list[Delivery | FixatorError] = []
+    for k, made in enumerate(sets):
+        if isinstance(made, FixatorError):
+            out.append(made)
+            continue
+        pose = poses[k]
+        if isinstance(pose, FixatorError):
+            out.append(pose)
+            continue
+        assignment, shown, set_lengths = made
+        empty: tuple[int, ...] = ()
+        if shown is not None and assignment is not None:
+            exchanged = {c.step for c in assignment.changes}
+            unchanged = np.all(np.abs(np.diff(shown, axis=0)) < 1e-9, axis=1)
+            empty = tuple(
+                int(i) + 1 for i in np.flatnonzero(unchanged) if int(i) + 1 not in exchanged
+            )
+        out.append(
+            Delivery(
+                struts=assignment,
+                readings_mm=shown,
+                set_lengths_mm=set_lengths,
+                position_mm=pose[0],
+                rotation=pose[1],
+                paths_mm=paths[k],
+                empty_steps=empty,
+            )
+        )
+    return out
+
+
+def _set_lengths(
+    made: tuple[StrutAssignment | None, FloatArray | None, FloatArray] | FixatorError,
+) -> FloatArray:
+    """The set lengths of a schedule whose readings were made."""
+    assert not isinstance(made, FixatorError)
+    return made[2]
+
+
+def _pose(
+    pose: tuple[FloatArray, FloatArray] | FixatorError,
+) -> tuple[FloatArray, FloatArray]:
+    """A pose that was solved."""
+    assert not isinstance(pose, FixatorError)
+    return pose

@@ -20,6 +20,7 @@ its joints (eqs 59-65).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from functools import cached_property
 
@@ -28,6 +29,7 @@ from numpy.typing import ArrayLike
 
 from gsfixator_core.errors import (
     CorrectionCrossesSingularityError,
+    FixatorError,
     InvalidInputError,
     SingularConfigurationError,
     UnreachableLengthsError,
@@ -51,6 +53,7 @@ __all__ = [
     "Motion",
     "equal_strut_steps_mm",
     "follow_lengths",
+    "follow_lengths_many",
     "motion_along",
     "motion_steps",
     "pose_distance_mm",
@@ -156,46 +159,75 @@ def _path_at(frame: Frame, p: FloatArray, r: FloatArray) -> ContinuedPoses:
     return ContinuedPoses(p, r, np.asarray(np.linalg.det(j), dtype=np.float64), j)
 
 
-def _batch_path(
+def _batch_paths(
     frame: Frame,
-    lengths: FloatArray,
+    lengths: list[FloatArray],
     p0: FloatArray,
     r0: FloatArray,
     p_end: FloatArray,
     r_end: FloatArray,
     sign0: float,
-) -> ContinuedPoses | None:
-    """All steps at once from interpolated guesses; ``None`` unless provably continuous."""
-    n = lengths.shape[0] - 1
-    s = np.linspace(0.0, 1.0, n + 1)
+) -> list[ContinuedPoses | None]:
+    """Each sequence of lengths solved at all its steps at once from interpolated guesses;
+    ``None`` for a sequence not provably continuous. The sequences share every numpy call
+    and kernel call (each pose and step is computed on its own, as it would be alone)."""
+    if not lengths:
+        return []
+    sizes = [a.shape[0] for a in lengths]
+    first = np.cumsum([0, *sizes[:-1]])
+    every = np.concatenate(lengths)
+    s = np.concatenate([np.linspace(0.0, 1.0, k) for k in sizes])
     w = relative_rotation_vectors(r0, r_end)
     guess_r = exp_so3(s[:, None] * w[None, :]) @ r0
     guess_p = p0 + s[:, None] * (p_end - p0)
-    guess_p[0], guess_r[0] = p0, r0
+    guess_p[first], guess_r[first] = p0, r0
     try:
-        poses = solve_poses(frame, lengths, guess_p, guess_r, max_iterations=20)
+        poses = solve_poses(frame, every, guess_p, guess_r, max_iterations=20)
     except UnreachableLengthsError:
-        return None
+        if len(lengths) == 1:
+            return [None]
+        # One sequence no pose holds: the others on their own.
+        return [_batch_paths(frame, [a], p0, r0, p_end, r_end, sign0)[0] for a in lengths]
     p, r = poses.position_mm, poses.rotation
     path = _path_at(frame, p, r)
-    if (np.sign(path.jacobian_determinant) != sign0).any():
-        return None
+    # Steps: from each pose to the next within a sequence.
+    step_from = np.concatenate([f + np.arange(k - 1) for f, k in zip(first, sizes, strict=True)])
+    step_to = step_from + 1
     # Each step must be what the tangent at its start predicts, to second order.
     try:
         scaled = np.linalg.solve(
-            path.dimensionless_jacobian[:-1], (lengths[1:] - lengths[:-1])[..., None]
+            path.dimensionless_jacobian[step_from], (every[step_to] - every[step_from])[..., None]
         )
     except np.linalg.LinAlgError:
-        return None
+        if len(lengths) == 1:
+            return [None]
+        return [_batch_paths(frame, [a], p0, r0, p_end, r_end, sign0)[0] for a in lengths]
     predicted: FloatArray = np.array(scaled[..., 0], dtype=np.float64)
     predicted[:, 3:] /= frame.distal_radius_mm
-    actual_dp = p[1:] - p[:-1]
-    actual_dw = relative_rotation_vectors(r[:-1], r[1:])
+    actual_dp = p[step_to] - p[step_from]
+    actual_dw = relative_rotation_vectors(r[step_from], r[step_to])
     miss = _scaled_motion(frame, actual_dp - predicted[:, :3], actual_dw - predicted[:, 3:])
     size = _scaled_motion(frame, predicted[:, :3], predicted[:, 3:])
-    if (miss > CONTINUATION_RATIO * size + 1e-9).any():
-        return None
-    return path
+    strays = miss > CONTINUATION_RATIO * size + 1e-9
+    flips = np.sign(path.jacobian_determinant) != sign0
+    out: list[ContinuedPoses | None] = []
+    step_first = 0
+    for f, k in zip(first, sizes, strict=True):
+        pose = slice(int(f), int(f) + k)
+        step = slice(step_first, step_first + k - 1)
+        step_first += k - 1
+        if flips[pose].any() or strays[step].any():
+            out.append(None)
+        else:
+            out.append(
+                ContinuedPoses(
+                    p[pose],
+                    r[pose],
+                    path.jacobian_determinant[pose],
+                    path.dimensionless_jacobian[pose],
+                )
+            )
+    return out
 
 
 def _sequential_path(
@@ -291,7 +323,64 @@ def follow_lengths(
     SingularConfigurationError
         The path meets a singular configuration on the way.
     """
-    lengths = np.asarray(lengths_mm, dtype=np.float64)
+    (path,) = _follow(
+        frame,
+        [np.asarray(lengths_mm, dtype=np.float64)],
+        start_position_mm,
+        start_rotation,
+        end_position_mm,
+        end_rotation,
+        stepwise=stepwise,
+        field=field,
+    )
+    if isinstance(path, FixatorError):
+        raise path
+    return path
+
+
+def follow_lengths_many(
+    frame: Frame,
+    lengths_mm: Sequence[FloatArray],
+    start_position_mm: ArrayLike,
+    start_rotation: ArrayLike,
+    *,
+    end_position_mm: ArrayLike,
+    end_rotation: ArrayLike,
+    field: str = "correction",
+) -> list[ContinuedPoses | FixatorError]:
+    """:func:`follow_lengths` of several sequences of strut lengths from the same start to the
+    same end, their all-steps-at-once solves in one batch: the poses each would have alone,
+    or the error it would raise (the errors of the start and end poses are raised).
+
+    Parameters
+    ----------
+    lengths_mm : sequence of ndarray, each shape (n_i + 1, 6)
+        Row 0 of each must be the strut lengths of the start pose, mm.
+    """
+    return _follow(
+        frame,
+        [np.asarray(a, dtype=np.float64) for a in lengths_mm],
+        start_position_mm,
+        start_rotation,
+        end_position_mm,
+        end_rotation,
+        stepwise=False,
+        field=field,
+    )
+
+
+def _follow(
+    frame: Frame,
+    lengths: list[FloatArray],
+    start_position_mm: ArrayLike,
+    start_rotation: ArrayLike,
+    end_position_mm: ArrayLike | None,
+    end_rotation: ArrayLike | None,
+    *,
+    stepwise: bool,
+    field: str,
+) -> list[ContinuedPoses | FixatorError]:
+    """:func:`follow_lengths` of each sequence: its poses, or the error of its path."""
     p0 = np.asarray(start_position_mm, dtype=np.float64)
     r0 = np.asarray(start_rotation, dtype=np.float64)
     have_end = end_position_mm is not None and end_rotation is not None
@@ -308,7 +397,7 @@ def follow_lengths(
             "the frame as mounted is in a singular configuration", field=field
         )
     sign0 = float(np.sign(det0))
-    path: ContinuedPoses | None = None
+    batch: list[ContinuedPoses | None] = [None] * len(lengths)
     if have_end:
         if np.sign(det_end) != sign0:
             raise CorrectionCrossesSingularityError(
@@ -324,20 +413,31 @@ def follow_lengths(
                 },
             )
         if not stepwise:
-            path = _batch_path(frame, lengths, p0, r0, pe, re, sign0)
-    if path is None:
-        path = _sequential_path(frame, lengths, p0, r0, sign0, field)
-    if have_end:
-        gap = float(pose_distance_mm(frame, path.position_mm[-1], path.rotation[-1], pe, re))
-        if gap > ARRIVAL_TOLERANCE_MM:
-            raise CorrectionCrossesSingularityError(
-                "the struts reach their corrected lengths with the ring in another assembly "
-                f"position, {gap:.1f} mm from the planned one: the planned correction is not "
-                "reachable continuously with this frame as mounted",
-                field=field,
-                values={"arrival_gap_mm": gap},
+            batch = _batch_paths(frame, lengths, p0, r0, pe, re, sign0)
+    out: list[ContinuedPoses | FixatorError] = []
+    for sequence, found in zip(lengths, batch, strict=True):
+        try:
+            path = (
+                _sequential_path(frame, sequence, p0, r0, sign0, field) if found is None else found
             )
-    return path
+        except SingularConfigurationError as error:
+            out.append(error)
+            continue
+        if have_end:
+            gap = float(pose_distance_mm(frame, path.position_mm[-1], path.rotation[-1], pe, re))
+            if gap > ARRIVAL_TOLERANCE_MM:
+                out.append(
+                    CorrectionCrossesSingularityError(
+                        "the struts reach their corrected lengths with the ring in another "
+                        f"assembly position, {gap:.1f} mm from the planned one: the planned "
+                        "correction is not reachable continuously with this frame as mounted",
+                        field=field,
+                        values={"arrival_gap_mm": gap},
+                    )
+                )
+                continue
+        out.append(path)
+    return out
 
 
 def ring_pose_from_distal_joints(

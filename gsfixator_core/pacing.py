@@ -22,19 +22,19 @@ from __future__ import annotations
 
 import datetime as dt
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from gsfixator_core import kernels
-from gsfixator_core.delivery import Delivery, PointsOfInterest, delivered
-from gsfixator_core.errors import PlanRefusedError, RateLimitError
+from gsfixator_core.delivery import Delivery, PointsOfInterest, delivered_many
+from gsfixator_core.errors import FixatorError, PlanRefusedError, RateLimitError
 from gsfixator_core.frame import Frame
 from gsfixator_core.motion import (
     Motion,
     equal_strut_steps_mm,
-    follow_lengths,
+    follow_lengths_many,
     motion_along,
     motion_steps,
     pose_distance_mm,
@@ -42,6 +42,7 @@ from gsfixator_core.motion import (
 from gsfixator_core.mounting import Mounting
 from gsfixator_core.options import CorrectionOptions, PaceRule, initial_strut_sizes
 from gsfixator_core.readings import Start
+from gsfixator_core.rotation import FloatArray
 from gsfixator_core.trajectory import straight_line_poses
 
 __all__ = [
@@ -51,6 +52,7 @@ __all__ = [
     "Candidate",
     "Pace",
     "candidate",
+    "candidates",
     "fewest_days",
     "fits",
     "pace_breach",
@@ -184,18 +186,32 @@ class Candidate:
     planned: Motion | None = None
 
 
-def _motion_for(
-    frame: Frame, mounting: Mounting, options: CorrectionOptions, start: Start, steps: int
-) -> Motion:
-    """The planned motion of ``steps`` adjustments on the options' trajectory (eqs 56-74)."""
+def _motions_for(
+    frame: Frame,
+    mounting: Mounting,
+    options: CorrectionOptions,
+    start: Start,
+    steps: Sequence[int],
+) -> list[Motion | FixatorError]:
+    """The planned motion of each number of adjustments on the options' trajectory
+    (eqs 56-74), their paths followed in one batch; for each, the motion or the error its
+    path raises."""
+    if not steps:
+        return []
     p0, r0, l0 = start
-    if options.trajectory == "straight_line":
-        pos, rot = straight_line_poses(mounting, steps, start_position_mm=p0, start_rotation=r0)
-        lengths = frame.strut_lengths_mm(pos, rot)
-        lengths[0] = l0
-    else:
-        lengths = equal_strut_steps_mm(l0, mounting.final_lengths_mm, steps)
-    path = follow_lengths(
+    lengths: list[FloatArray] = []
+    lines: list[tuple[FloatArray, FloatArray] | None] = []
+    for n in steps:
+        if options.trajectory == "straight_line":
+            pos, rot = straight_line_poses(mounting, n, start_position_mm=p0, start_rotation=r0)
+            along = frame.strut_lengths_mm(pos, rot)
+            along[0] = l0
+            lengths.append(along)
+            lines.append((pos, rot))
+        else:
+            lengths.append(equal_strut_steps_mm(l0, mounting.final_lengths_mm, n))
+            lines.append(None)
+    paths = follow_lengths_many(
         frame,
         lengths,
         p0,
@@ -203,16 +219,26 @@ def _motion_for(
         end_position_mm=mounting.final_position_mm,
         end_rotation=mounting.final_rotation,
     )
-    if options.trajectory == "straight_line":
-        gap = float(np.max(pose_distance_mm(frame, path.position_mm, path.rotation, pos, rot)))
-        if gap > TRAJECTORY_CHECK_MM:
-            raise PlanRefusedError(
-                "turning the struts to the straight-line lengths would not move the ring along "
-                f"the straight line (it strays {gap:.3g} mm onto another assembly position)",
-                field="trajectory",
-                values={"trajectory_gap_mm": gap},
-            )
-    return motion_along(frame, mounting, lengths, path)
+    out: list[Motion | FixatorError] = []
+    for along, line, path in zip(lengths, lines, paths, strict=True):
+        if isinstance(path, FixatorError):
+            out.append(path)
+            continue
+        if line is not None:
+            gap = float(np.max(pose_distance_mm(frame, path.position_mm, path.rotation, *line)))
+            if gap > TRAJECTORY_CHECK_MM:
+                out.append(
+                    PlanRefusedError(
+                        "turning the struts to the straight-line lengths would not move the "
+                        f"ring along the straight line (it strays {gap:.3g} mm onto another "
+                        "assembly position)",
+                        field="trajectory",
+                        values={"trajectory_gap_mm": gap},
+                    )
+                )
+                continue
+        out.append(motion_along(frame, mounting, along, path))
+    return out
 
 
 def _kept_steps(steps: int, empty: tuple[int, ...]) -> np.ndarray:
@@ -255,42 +281,125 @@ def candidate(
     without the adjustments whose readings would change nothing. ``planned`` is the planned
     motion of ``steps`` adjustments when the caller has it already (it does not depend on
     the catalogue)."""
-    if planned is None:
-        planned = _motion_for(frame, mounting, options, start, steps)
-    motion = planned
-    day, slot, dates = calendar(steps, adjustments_per_day)
-    first_day, days = int(day[1]), int(day[-1] - day[1] + 1)
+    (out,) = candidates(
+        frame,
+        mounting,
+        options,
+        start,
+        points,
+        calendar,
+        [steps],
+        adjustments_per_day,
+        planned=[planned],
+    )
+    if isinstance(out, FixatorError):
+        raise out
+    return out
 
-    def deliver(m: Motion, d: np.ndarray, s: np.ndarray) -> Delivery:
-        return delivered(
+
+def candidates(
+    frame: Frame,
+    mounting: Mounting,
+    options: CorrectionOptions,
+    start: Start,
+    points: PointsOfInterest,
+    calendar: Calendar,
+    steps: Sequence[int],
+    adjustments_per_day: int,
+    *,
+    planned: Sequence[Motion | None] | None = None,
+) -> list[Candidate | FixatorError]:
+    """:func:`candidate` of each number of adjustments in ``steps``, their paths and direct
+    kinematics in shared batches (each computed as it would be alone): for each, the
+    schedule or the error building it raises. ``planned`` holds the planned motions the
+    caller has (``None`` where not)."""
+    k = adjustments_per_day
+    given = list(planned) if planned is not None else [None] * len(steps)
+    missing = [i for i, m in enumerate(given) if m is None]
+    made = _motions_for(frame, mounting, options, start, [steps[i] for i in missing])
+    motions: list[Motion | FixatorError] = [
+        m if m is not None else made[missing.index(i)] for i, m in enumerate(given)
+    ]
+    out: list[Candidate | FixatorError] = []
+    calendars: dict[int, tuple[np.ndarray, np.ndarray, tuple[dt.date | None, ...]]] = {}
+    errors: dict[int, FixatorError] = {}
+    for i, motion in enumerate(motions):
+        if isinstance(motion, FixatorError):
+            errors[i] = motion
+            continue
+        try:
+            calendars[i] = calendar(steps[i], k)
+        except FixatorError as error:
+            errors[i] = error
+    initial_sizes = initial_strut_sizes(options)
+    initial_readings = (
+        None if options.frame_state is None else options.frame_state.strut_readings_mm
+    )
+
+    def deliver(
+        schedules: list[tuple[Motion, np.ndarray, np.ndarray]],
+    ) -> list[Delivery | FixatorError]:
+        return delivered_many(
             frame,
             mounting,
             options.catalogue,
-            m,
-            d,
-            s,
+            schedules,
             points,
-            initial_sizes=initial_strut_sizes(options),
-            initial_readings_mm=(
-                None if options.frame_state is None else options.frame_state.strut_readings_mm
-            ),
+            initial_sizes=initial_sizes,
+            initial_readings_mm=initial_readings,
         )
 
-    delivery = deliver(motion, day, slot)
-    for _ in range(DROP_PASSES):
-        n = motion.lengths_mm.shape[0] - 1
-        keep = _kept_steps(n, delivery.empty_steps)
-        if keep.shape[0] == n + 1:
-            break
-        motion = motion_steps(motion, keep)
-        day = day[keep]
-        slot = _slots(day)
-        dates = tuple(dates[int(i)] for i in keep)
-        delivery = deliver(motion, day, slot)
-    pace = pace_of(delivery.paths_mm, day, first_day, days, options.pace.window_days)
-    return Candidate(
-        motion, adjustments_per_day, day, slot, dates, delivery, pace, days, steps, planned=planned
-    )
+    ready = [i for i in range(len(steps)) if i not in errors]
+    firsts = deliver([(_motion(motions[i]), calendars[i][0], calendars[i][1]) for i in ready])
+    deliveries = dict(zip(ready, firsts, strict=True))
+    for i in range(len(steps)):
+        if i in errors:
+            out.append(errors[i])
+            continue
+        motion = _motion(motions[i])
+        day, slot, dates = calendars[i]
+        first_day, days = int(day[1]), int(day[-1] - day[1] + 1)
+        delivery = deliveries[i]
+        try:
+            for _ in range(DROP_PASSES):
+                if isinstance(delivery, FixatorError):
+                    raise delivery
+                n = motion.lengths_mm.shape[0] - 1
+                keep = _kept_steps(n, delivery.empty_steps)
+                if keep.shape[0] == n + 1:
+                    break
+                motion = motion_steps(motion, keep)
+                day = day[keep]
+                slot = _slots(day)
+                dates = tuple(dates[int(j)] for j in keep)
+                (delivery,) = deliver([(motion, day, slot)])
+            if isinstance(delivery, FixatorError):
+                raise delivery
+        except FixatorError as error:
+            out.append(error)
+            continue
+        pace = pace_of(delivery.paths_mm, day, first_day, days, options.pace.window_days)
+        out.append(
+            Candidate(
+                motion,
+                k,
+                day,
+                slot,
+                dates,
+                delivery,
+                pace,
+                days,
+                steps[i],
+                planned=_motion(motions[i]),
+            )
+        )
+    return out
+
+
+def _motion(motion: Motion | FixatorError) -> Motion:
+    """A planned motion that was made."""
+    assert not isinstance(motion, FixatorError)
+    return motion
 
 
 def fits(cand: Candidate, points: PointsOfInterest) -> bool:
@@ -523,8 +632,29 @@ def fewest_days(
     at_exact = make(exact)
     if pace_breach(at_exact, points, rule) is None:
         return replace(at_exact, exact_days=exact)
-    for more in range(exact + 1, min(exact + rule.most_added_days(exact), max_days) + 1):
-        cand = make(more)
-        if pace_breach(cand, points, rule) is None:
-            return replace(cand, exact_days=exact)
+    # One day more at a time, built in batches of 1, 2, 4, ... days (the first that keeps
+    # the rule is taken, as one at a time would; a batch shares its numpy and kernel calls,
+    # and at most half of the last one is built in vain).
+    more = list(range(exact + 1, min(exact + rule.most_added_days(exact), max_days) + 1))
+    done, size = 0, 1
+    while done < len(more):
+        batch = more[done : done + size]
+        twins = [made.get((d, True)) for d in batch]
+        built = candidates(
+            frame,
+            mounting,
+            options,
+            start,
+            points,
+            calendar,
+            [d * k for d in batch],
+            k,
+            planned=[None if t is None else t.planned for t in twins],
+        )
+        for one in built:
+            if isinstance(one, FixatorError):
+                raise one
+            if pace_breach(one, points, rule) is None:
+                return replace(one, exact_days=exact)
+        done, size = done + size, 2 * size
     return replace(at_exact, exact_days=exact)
