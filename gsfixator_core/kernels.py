@@ -5,9 +5,11 @@ a few hundred poses, many times over: as numpy calls, the time went to the calls
 arithmetic. These are the only implementations of those equations; the public functions
 (:meth:`gsfixator_core.frame.Frame.struts`, :func:`gsfixator_core.rotation.exp_so3`,
 :func:`gsfixator_core.forward.jacobian`, :func:`gsfixator_core.forward.solve_poses`) shape
-their arguments and call them. The condition numbers stay numpy's batched ``eigvalsh``: a
-6 x 6 eigenvalue problem costs more arithmetic than call overhead, and a compiled Jacobi
-sweep measured no faster.
+their arguments and call them. The same holds for the pace of a schedule on its delivered
+poses (:func:`gsfixator_core.pacing.pace_of`: the day ends, day speeds, runs of days and
+whole mean of every point), which each candidate of the fewest-days search needs. The
+condition numbers stay numpy's batched ``eigvalsh``: a 6 x 6 eigenvalue problem costs more
+arithmetic than call overhead, and a compiled Jacobi sweep measured no faster.
 
 They are compiled by numba (``@njit(cache=True)``) once per machine and kept on disk; a
 process loads them from there. :func:`warm_up` compiles or loads every kernel, and the
@@ -425,4 +427,6 @@ def warm_up() -> None:
         jacobians(p, r, a, b)
         newton_poses(length, p, r, a, b, 1e-13, 2)
     paths = np.zeros((3, 2, 3))
-    pace_figures(paths, np.array([0, 1, 2], dtype=np.int64), 1, 2, 1)
+    day = np.array([0, 1, 2], dtype=np.int64)
+    pace_figures(paths, day, 1, 2, 1)
+    day_end_steps(day, 1, 2)
