@@ -47,16 +47,9 @@ class StrutSize:
     graduation_mm: float
     colour: str
 
-    @property
-    def held_range_mm(self) -> tuple[float, float]:
-        """The joint-to-joint lengths this size holds, ends included, mm: its range widened by
-        1e-9 mm for the rounding of lengths computed to its ends."""
-        return self.min_length_mm - 1e-9, self.max_length_mm + 1e-9
-
     def holds(self, length_mm: float) -> bool:
         """Whether a joint-to-joint length is within this size's range."""
-        low, high = self.held_range_mm
-        return low <= length_mm <= high
+        return self.min_length_mm - 1e-9 <= length_mm <= self.max_length_mm + 1e-9
 
 
 #: Colour of each strut by number (1-6) when the catalogue names none: the scheme numbered
@@ -221,21 +214,14 @@ class StrutAssignment:
     changes: tuple[StrutChange, ...]
 
 
-def _held(catalogue: StrutCatalogue, lengths: FloatArray) -> list[list[list[bool]]]:
-    """``held[s][j][i]``: size ``s`` holds strut ``j``'s length at step ``i``
-    (:meth:`StrutSize.holds`, for every size, strut and step in one comparison each)."""
-    low, high = np.array([s.held_range_mm for s in catalogue.sizes]).T[:, :, None, None]
-    t = lengths.T[None]
-    out: list[list[list[bool]]] = ((low <= t) & (t <= high)).tolist()
-    return out
-
-
-def _run_length(held: list[bool], start: int) -> int:
-    """How many consecutive steps from ``start`` on ``held`` is true (a size's run)."""
-    try:
-        return held.index(False, start) - start
-    except ValueError:
-        return len(held) - start
+def _run_length(size: StrutSize, lengths: FloatArray, start: int) -> int:
+    """How many consecutive lengths from ``start`` on the size holds."""
+    n = 0
+    for v in lengths[start:]:
+        if not size.holds(float(v)):
+            break
+        n += 1
+    return n
 
 
 def assign_struts(
@@ -284,49 +270,41 @@ def assign_struts(
             values={"strut": float(strut), "step": float(i), "length_mm": float(need[-1])},
         )
 
-    held = _held(catalogue, lengths)
-    sizes = range(len(catalogue.sizes))
     for j in range(6):
         col = lengths[:, j]
         if initial_sizes is not None:
             current = catalogue.index_of(initial_sizes[j])
-            if not held[current][j][0]:
+            if not catalogue.sizes[current].holds(float(col[0])):
                 raise refuse(j + 1, 0, [float(col[0])])
         else:
-            runs = [_run_length(held[s][j], 0) for s in sizes]
+            runs = [_run_length(s, col, 0) for s in catalogue.sizes]
             best = max(runs)
             if best == 0:
                 raise refuse(j + 1, 0, [float(col[0])])
             current = runs.index(best)
         size_index[0, j] = current
-        i = 1
-        while i < steps:
-            # The strut stays on its size up to the first step the size does not hold.
-            try:
-                leaves = held[current][j].index(False, i)
-            except ValueError:
-                leaves = steps
-            size_index[i:leaves, j] = current
-            if leaves == steps:
-                break
-            i = leaves
-            candidates = [(_run_length(held[k][j], i), -k) for k in sizes if held[k][j][i - 1]]
-            run, neg_k = max(candidates, default=(0, 0))
-            if run == 0:
-                raise refuse(j + 1, i, [float(col[i - 1]), float(col[i])])
-            new = -neg_k
-            changes.append(
-                StrutChange(
-                    strut=j + 1,
-                    step=i,
-                    from_size=catalogue.sizes[current].name,
-                    to_size=catalogue.sizes[new].name,
-                    length_mm=float(col[i - 1]),
-                    set_reading_mm=float(catalogue.reading_mm(new, col[i - 1])),
+        for i in range(1, steps):
+            if not catalogue.sizes[current].holds(float(col[i])):
+                candidates = [
+                    (_run_length(s, col, i), -k)
+                    for k, s in enumerate(catalogue.sizes)
+                    if s.holds(float(col[i - 1]))
+                ]
+                run, neg_k = max(candidates, default=(0, 0))
+                if run == 0:
+                    raise refuse(j + 1, i, [float(col[i - 1]), float(col[i])])
+                new = -neg_k
+                changes.append(
+                    StrutChange(
+                        strut=j + 1,
+                        step=i,
+                        from_size=catalogue.sizes[current].name,
+                        to_size=catalogue.sizes[new].name,
+                        length_mm=float(col[i - 1]),
+                        set_reading_mm=float(catalogue.reading_mm(new, col[i - 1])),
+                    )
                 )
-            )
-            current = new
+                current = new
             size_index[i, j] = current
-            i += 1
     changes.sort(key=lambda c: (c.step, c.strut))
     return StrutAssignment(size_index, tuple(changes))
