@@ -36,7 +36,14 @@ from gsfixator_core.kinematics.mounting import (
     Mounting,
     mounting_solution,
 )
-from gsfixator_core.planning.delivery import Delivery, PointsOfInterest, points_of_interest
+from gsfixator_core.planning.delivery import (
+    Delivery,
+    PointsOfInterest,
+    points_of_interest,
+    rounding_errors_mm,
+    step_labels,
+    step_speeds_mm_per_day,
+)
 from gsfixator_core.planning.frame_state import MountingConsistency
 from gsfixator_core.planning.options import CorrectionOptions, PaceRule, validate_options
 from gsfixator_core.planning.pacing import (
@@ -223,12 +230,6 @@ def calendar(
             field="start_date",
         ) from None
     return day.astype(np.int64), slot.astype(np.int64), tuple(dates)
-
-
-def _step_names(day: np.ndarray, slot: np.ndarray) -> list[str]:
-    names = [f"step {i} (day {day[i]}, adjustment {slot[i]})" for i in range(day.shape[0])]
-    names[0] = "mounting (step 0)"
-    return names
 
 
 def _ring_positions_mm(mounting: Mounting, local_mm: FloatArray) -> FloatArray:
@@ -462,7 +463,7 @@ def plan_correction(
     delivery = _at_visits(delivery, calendar_of_clinic, motion, options)
     warnings += _closed_day_warnings(calendar_of_clinic, options)
     n = motion.lengths_mm.shape[0] - 1
-    step_names = _step_names(cand.day, cand.slot)
+    step_names = step_labels(cand.day, cand.slot)
     report = path_report(frame, mounting, delivery, options.catalogue, diameter)
     warnings += path_verdicts(
         report,
@@ -480,7 +481,11 @@ def plan_correction(
     uncertainty = None
     if options.uncertainty_trials > 0:
         uncertainty = correction_uncertainty(
-            frame, measurements, trials=options.uncertainty_trials, sd=options.uncertainty_sd
+            frame,
+            measurements,
+            trials=options.uncertainty_trials,
+            sd=options.uncertainty_sd,
+            truth=mounting,
         )
         if uncertainty.failed_trials:
             warnings.append(
@@ -496,6 +501,11 @@ def plan_correction(
                     },
                 )
             )
+    rounding = (
+        None
+        if delivery.readings_mm is None
+        else rounding_errors_mm(frame, mounting, motion, delivery)
+    )
     return PlanResult(
         mounting=mounting,
         motion=motion,
@@ -506,7 +516,7 @@ def plan_correction(
         point_positions_mm=points.local_mm,
         point_ring_positions_mm=_ring_positions_mm(mounting, points.local_mm),
         point_paths_mm=delivery.paths_mm,
-        point_speed_mm_per_day=delivery.speed_mm_per_day,
+        point_speed_mm_per_day=step_speeds_mm_per_day(delivery, cand.day),
         point_limit_mm_per_day=points.limits_mm_per_day,
         point_worst_window_mean_mm_per_day=cand.pace.worst_window_mean_mm_per_day,
         point_mean_mm_per_day=cand.pace.mean_mm_per_day,
@@ -522,10 +532,8 @@ def plan_correction(
         struts=delivery.struts,
         readings_mm=delivery.readings_mm,
         set_lengths_mm=None if delivery.readings_mm is None else delivery.set_lengths_mm,
-        rounding_error_mm=None if delivery.readings_mm is None else delivery.rounding_error_mm,
-        rounding_joint_error_mm=(
-            None if delivery.readings_mm is None else delivery.rounding_joint_error_mm
-        ),
+        rounding_error_mm=None if rounding is None else rounding[0],
+        rounding_joint_error_mm=None if rounding is None else rounding[1],
         real_assembly_modes=modes,
         mounting_consistency=consistency,
         uncertainty=uncertainty,

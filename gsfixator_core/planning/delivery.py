@@ -14,12 +14,14 @@ level (:func:`gsfixator_core.checks.path_checks.cortex_points_mm`) and the struc
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
 from gsfixator_core.checks.path_checks import cortex_points_mm, day_speeds_mm_per_day
-from gsfixator_core.errors import InvalidInputError
+from gsfixator_core.errors import FixatorError, InvalidInputError
 from gsfixator_core.geometry.frame import Frame
 from gsfixator_core.geometry.rotation import FloatArray
 from gsfixator_core.kinematics.forward import solve_poses
@@ -32,9 +34,45 @@ __all__ = [
     "Delivery",
     "PointsOfInterest",
     "delivered",
+    "delivered_many",
     "point_paths_mm",
     "points_of_interest",
+    "rounding_errors_mm",
+    "step_labels",
+    "step_speeds_mm_per_day",
 ]
+
+
+class _StepLabels(Sequence[str]):
+    """How errors and warnings name steps 0..n, each worded only when one is read (a
+    candidate schedule that is weighed and dropped names none)."""
+
+    def __init__(self, day: np.ndarray, slot: np.ndarray) -> None:
+        self._day = day
+        self._slot = slot
+
+    def __len__(self) -> int:
+        return int(self._day.shape[0])
+
+    @overload
+    def __getitem__(self, i: int) -> str: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> Sequence[str]: ...
+
+    def __getitem__(self, i: int | slice) -> str | Sequence[str]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(len(self))[i]]
+        k = range(len(self))[i]  # an IndexError past the end, like a list's
+        if k == 0:
+            return "mounting (step 0)"
+        return f"step {k} (day {self._day[k]}, adjustment {self._slot[k]})"
+
+
+def step_labels(day: np.ndarray, slot: np.ndarray) -> Sequence[str]:
+    """The name of each step 0..n in errors and warnings: "mounting (step 0)", then
+    "step i (day d, adjustment s)" from the calendar ``day``, ``slot`` (shape (n + 1,))."""
+    return _StepLabels(day, slot)
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,15 +166,8 @@ class Delivery:
         The distal ring centre those lengths hold (direct kinematics from the planned pose), mm.
     rotation : ndarray, shape (n + 1, 3, 3)
         The distal ring orientation they hold.
-    rounding_error_mm : ndarray, shape (n + 1,)
-        Distance of the distal fragment end from the planned one, mm.
-    rounding_joint_error_mm : ndarray, shape (n + 1,)
-        Largest distal joint displacement from the planned pose, mm.
     paths_mm : ndarray, shape (n + 1, P, 3)
         The points of interest in those poses, mm.
-    speed_mm_per_day : ndarray, shape (n + 1, P)
-        Each point's speed on the day of each step (the distance it travels over that day's
-        adjustments; 0 at step 0), mm/day.
     empty_steps : tuple of int
         Adjustments (1..n) at which no reading changes and no strut is exchanged.
     """
@@ -146,11 +177,39 @@ class Delivery:
     set_lengths_mm: FloatArray
     position_mm: FloatArray
     rotation: FloatArray
-    rounding_error_mm: FloatArray
-    rounding_joint_error_mm: FloatArray
     paths_mm: FloatArray
-    speed_mm_per_day: FloatArray
     empty_steps: tuple[int, ...]
+
+
+def rounding_errors_mm(
+    frame: Frame, mounting: Mounting, motion: Motion, delivery: Delivery
+) -> tuple[FloatArray, FloatArray]:
+    """How far the set readings put the bone from the planned motion at each step: the
+    distance of the distal fragment end from the planned one, and the largest distal joint
+    displacement from the planned pose, each shape (n + 1,), mm. Made for the schedule
+    chosen, not for every candidate weighed."""
+    position, rotation = delivery.position_mm, delivery.rotation
+    rounding = np.linalg.norm(
+        mounting.distal_fragment_end_mm(position, rotation) - motion.distal_fragment_end_mm,
+        axis=-1,
+    )
+    rounding_joint = pose_distance_mm(
+        frame, position, rotation, motion.position_mm, motion.rotation
+    )
+    return rounding, rounding_joint
+
+
+def step_speeds_mm_per_day(delivery: Delivery, day: np.ndarray) -> FloatArray:
+    """Each point's speed on the day of each step 0..n, shape (n + 1, P): the distance it
+    travels over that day's adjustments in the delivered poses (0 at step 0), mm/day. Made
+    for the schedule chosen."""
+    paths = delivery.paths_mm
+    n = paths.shape[0] - 1
+    days, per_day = day_speeds_mm_per_day(paths, day)
+    speed = np.zeros((n + 1, paths.shape[1]))
+    if n:
+        speed[1:] = per_day[np.searchsorted(days, day[1:])]
+    return speed
 
 
 def delivered(
@@ -192,51 +251,139 @@ def delivered(
     UnreachableLengthsError
         The set lengths hold no pose near the planned one.
     """
-    n = motion.lengths_mm.shape[0] - 1
-    struts = readings = None
-    if catalogue is None:
-        set_lengths = motion.lengths_mm
-        position, rotation = motion.position_mm, motion.rotation
-    else:
-        labels = [f"step {i} (day {day[i]}, adjustment {slot[i]})" for i in range(n + 1)]
-        labels[0] = "mounting (step 0)"
-        struts = assign_struts(
-            catalogue, motion.lengths_mm, initial_sizes=initial_sizes, step_label=labels
-        )
+    (out,) = delivered_many(
+        frame,
+        mounting,
+        catalogue,
+        [(motion, day, slot)],
+        points,
+        initial_sizes=initial_sizes,
+        initial_readings_mm=initial_readings_mm,
+    )
+    if isinstance(out, FixatorError):
+        raise out
+    return out
+
+
+def delivered_many(
+    frame: Frame,
+    mounting: Mounting,
+    catalogue: StrutCatalogue | None,
+    schedules: Sequence[tuple[Motion, np.ndarray, np.ndarray]],
+    points: PointsOfInterest,
+    *,
+    initial_sizes: tuple[str, ...] | None,
+    initial_readings_mm: tuple[float, ...] | None = None,
+) -> list[Delivery | FixatorError]:
+    """:func:`delivered` of several schedules ``(motion, day, slot)``, their direct kinematics
+    and points in one batch: the delivery each would have alone, or the error it would raise
+    (``StrutRangeError``, ``UnreachableLengthsError``)."""
+    # The readings of each, and the lengths they set.
+    sets: list[tuple[StrutAssignment | None, FloatArray | None, FloatArray] | FixatorError] = []
+    for motion, day, slot in schedules:
+        if catalogue is None:
+            sets.append((None, None, motion.lengths_mm))
+            continue
+        try:
+            struts = assign_struts(
+                catalogue,
+                motion.lengths_mm,
+                initial_sizes=initial_sizes,
+                step_label=step_labels(day, slot),
+            )
+        except FixatorError as error:
+            sets.append(error)
+            continue
         readings = catalogue.reading_mm(struts.size_index, motion.lengths_mm)
         if initial_readings_mm is not None:
             readings[0] = initial_readings_mm
-        set_lengths = catalogue.length_of_reading_mm(struts.size_index, readings)
-        actual = solve_poses(
-            frame, set_lengths, motion.position_mm, motion.rotation, field="correction"
+        sets.append((struts, readings, catalogue.length_of_reading_mm(struts.size_index, readings)))
+    # The poses those lengths hold, from the planned ones (one batch; a batch that fails is
+    # solved schedule by schedule, for each one's own error).
+    solved = [k for k, v in enumerate(sets) if not isinstance(v, FixatorError)]
+    poses: dict[int, tuple[FloatArray, FloatArray] | FixatorError] = {}
+    if catalogue is None:
+        poses = {k: (schedules[k][0].position_mm, schedules[k][0].rotation) for k in solved}
+    elif solved:
+        try:
+            actual = solve_poses(
+                frame,
+                np.concatenate([_set_lengths(sets[k]) for k in solved]),
+                np.concatenate([schedules[k][0].position_mm for k in solved]),
+                np.concatenate([schedules[k][0].rotation for k in solved]),
+                field="correction",
+            )
+            first = 0
+            for k in solved:
+                rows = slice(first, first + schedules[k][0].lengths_mm.shape[0])
+                first = rows.stop
+                poses[k] = (actual.position_mm[rows], actual.rotation[rows])
+        except FixatorError:
+            for k in solved:
+                m = schedules[k][0]
+                try:
+                    one = solve_poses(
+                        frame, _set_lengths(sets[k]), m.position_mm, m.rotation, field="correction"
+                    )
+                    poses[k] = (one.position_mm, one.rotation)
+                except FixatorError as error:
+                    poses[k] = error
+    good = [k for k in solved if not isinstance(poses[k], FixatorError)]
+    paths: dict[int, FloatArray] = {}
+    if good:
+        every = point_paths_mm(
+            mounting,
+            np.concatenate([_pose(poses[k])[0] for k in good]),
+            np.concatenate([_pose(poses[k])[1] for k in good]),
+            points.local_mm,
         )
-        position, rotation = actual.position_mm, actual.rotation
-    rounding = np.linalg.norm(
-        mounting.distal_fragment_end_mm(position, rotation) - motion.distal_fragment_end_mm,
-        axis=-1,
-    )
-    rounding_joint = pose_distance_mm(
-        frame, position, rotation, motion.position_mm, motion.rotation
-    )
-    paths = point_paths_mm(mounting, position, rotation, points.local_mm)
-    days, per_day = day_speeds_mm_per_day(paths, day)
-    speed = np.zeros((n + 1, paths.shape[1]))
-    if n:
-        speed[1:] = per_day[np.searchsorted(days, day[1:])]
-    empty: tuple[int, ...] = ()
-    if readings is not None and struts is not None:
-        exchanged = {c.step for c in struts.changes}
-        unchanged = np.all(np.abs(np.diff(readings, axis=0)) < 1e-9, axis=1)
-        empty = tuple(int(i) + 1 for i in np.flatnonzero(unchanged) if int(i) + 1 not in exchanged)
-    return Delivery(
-        struts=struts,
-        readings_mm=readings,
-        set_lengths_mm=set_lengths,
-        position_mm=position,
-        rotation=rotation,
-        rounding_error_mm=rounding,
-        rounding_joint_error_mm=rounding_joint,
-        paths_mm=paths,
-        speed_mm_per_day=speed,
-        empty_steps=empty,
-    )
+        first = 0
+        for k in good:
+            rows = slice(first, first + schedules[k][0].lengths_mm.shape[0])
+            first = rows.stop
+            paths[k] = every[rows]
+    out: list[Delivery | FixatorError] = []
+    for k, made in enumerate(sets):
+        if isinstance(made, FixatorError):
+            out.append(made)
+            continue
+        pose = poses[k]
+        if isinstance(pose, FixatorError):
+            out.append(pose)
+            continue
+        assignment, shown, set_lengths = made
+        empty: tuple[int, ...] = ()
+        if shown is not None and assignment is not None:
+            exchanged = {c.step for c in assignment.changes}
+            unchanged = np.all(np.abs(np.diff(shown, axis=0)) < 1e-9, axis=1)
+            empty = tuple(
+                int(i) + 1 for i in np.flatnonzero(unchanged) if int(i) + 1 not in exchanged
+            )
+        out.append(
+            Delivery(
+                struts=assignment,
+                readings_mm=shown,
+                set_lengths_mm=set_lengths,
+                position_mm=pose[0],
+                rotation=pose[1],
+                paths_mm=paths[k],
+                empty_steps=empty,
+            )
+        )
+    return out
+
+
+def _set_lengths(
+    made: tuple[StrutAssignment | None, FloatArray | None, FloatArray] | FixatorError,
+) -> FloatArray:
+    """The set lengths of a schedule whose readings were made."""
+    assert not isinstance(made, FixatorError)
+    return made[2]
+
+
+def _pose(
+    pose: tuple[FloatArray, FloatArray] | FixatorError,
+) -> tuple[FloatArray, FloatArray]:
+    """A pose that was solved."""
+    assert not isinstance(pose, FixatorError)
+    return pose
