@@ -654,8 +654,8 @@ BUCKETS: tuple[tuple[str, str], ...] = (
     ("assembly-mode counts (gsfixator_core.modes)", "gsfixator_core/modes/"),
     ("rest of the core (gsfixator_core)", "gsfixator_core/"),
     ("plan content: service/plans/planning.py (outside the core)", "service/plans/planning.py"),
-    ("audit append (service/trust/audit.py)", "service/trust/audit.py"),
-    ("API key check (service/trust/keys.py)", "service/trust/keys.py"),
+    ("audit append (service/audit/service.py)", "service/audit/service.py"),
+    ("API key check (service/keys/service.py)", "service/keys/service.py"),
     ("idempotency (service/plans/idempotency.py)", "service/plans/idempotency.py"),
     ("storing: PlanRepository.insert", "service/plans/repository.py"),
     ("plan stamping (store.stamped)", "stamped (service/plans/store.py"),
@@ -733,13 +733,14 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
     (medians of ``repeats`` calls after 3 warm-ups; each part as the service calls it)."""
     import statistics
 
+    from service.audit import service as audit
+    from service.auth.canonical import sha256_hex
     from service.db.engine import WRITE, Database
+    from service.keys import service as keys
     from service.plans import planning, store
     from service.plans.repository import PlanRepository
     from service.schemas import PlanRequest
     from service.settings import Settings
-    from service.trust import audit, keys
-    from service.trust.canonical import sha256_hex
 
     settings = Settings(database_url=database_url, auth="on")
     database = Database.connect(database_url, pool_size=2)

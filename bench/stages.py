@@ -12,7 +12,7 @@ overridden, the load benchmark's body), each with 0 and 1000 Monte Carlo trials,
 (``time.process_time``, one thread, no HTTP) of every stage the service runs for
 ``POST /v1/plans``, in the order it runs them:
 
-- the API key check (``service.trust.keys.authenticate``), the body's parse and validation
+- the API key check (``service.keys.service.authenticate``), the body's parse and validation
   (``PlanRequest.model_validate_json``);
 - the core, split into the functions ``gsfixator_core.schedule.plan_correction`` calls (each
   timed exclusive of the others it calls back, e.g. ``realisable``'s candidates); "rest of the
@@ -167,15 +167,16 @@ def bench_plans(args: argparse.Namespace, directory: Path) -> None:
     from fastapi.testclient import TestClient
 
     from service.app import create_app
+    from service.audit import service as audit
+    from service.auth.canonical import sha256_hex
     from service.db.engine import WRITE, Database
+    from service.keys import service as keys
     from service.plans import planning, store
     from service.plans.repository import PlanRepository
     from service.render.html import render_html
     from service.render.pdf import render_pdf
     from service.schemas import PlanRequest
     from service.settings import Settings
-    from service.trust import audit, keys
-    from service.trust.canonical import sha256_hex
     from tests.service import procs
 
     url = f"sqlite+pysqlite:///{directory / 'stages.sqlite3'}"

@@ -5,9 +5,9 @@ globals); it never migrates: ``gsfixator migrate`` is its own step, and ``/ready
 until it has run.
 
 Every route but ``/livez`` and ``/readyz`` needs an API key of the roles it declares
-(:func:`service.trust.auth.require_roles`), checked before its body is read
+(:func:`service.auth.dependencies.require_roles`), checked before its body is read
 (:class:`service.trust.credentials.CredentialsMiddleware`); a route that declares none admits
-no key at all (:func:`service.trust.auth.deny_undeclared`). Refused requests are appended to
+no key at all (:func:`service.auth.dependencies.deny_undeclared`). Refused requests are appended to
 the audit log (:mod:`service.trust.refusals`).
 """
 
@@ -24,10 +24,14 @@ from fastapi.openapi.utils import get_openapi
 
 from gsfixator_core import kernels
 from service import __version__, docs_assets, health, problems
+from service.audit import routes as audit_routes
+from service.auth import dependencies as auth
+from service.auth.limits import WindowCounter
 from service.body_checks import JsonBodyMiddleware
 from service.db.engine import Database
 from service.db.migrate import script_head
 from service.fhir.edge import FhirBodyMiddleware
+from service.keys import routes as key_routes
 from service.kinematics import routes as kinematics_routes
 from service.logging import configure_once, quiet_uvicorn_access
 from service.middleware import (
@@ -43,9 +47,8 @@ from service.prescriptions import routes as prescription_routes
 from service.prescriptions.cache import RenderedCache
 from service.radiographs import routes as radiograph_routes
 from service.settings import Settings, check_production_catalogue
-from service.trust import audit_routes, auth, key_routes, refusals
+from service.trust import refusals
 from service.trust.credentials import CredentialsMiddleware
-from service.trust.limits import WindowCounter
 from service.web import install as install_pages
 from service.web import radiograph_pages
 

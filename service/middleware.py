@@ -69,8 +69,8 @@ class AccessLogMiddleware:
 
     The path is the matched route's template (``/v1/plans/{plan_id}``), ``(unmatched)`` when no
     route matched: never the raw path nor the query, which may name a patient. The key id is
-    what :func:`service.trust.auth.require_roles` left in ``scope["state"]["key_id"]``. A health
-    probe's success (``/livez``, ``/readyz`` below 400) is logged at debug, not info.
+    what :func:`service.auth.dependencies.require_roles` left in ``scope["state"]["key_id"]``.
+    A health probe's success (``/livez``, ``/readyz`` below 400) is logged at debug, not info.
     """
 
     def __init__(self, app: ASGIApp) -> None:

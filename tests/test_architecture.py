@@ -306,7 +306,7 @@ def test_the_walker_finds_private_imports_and_private_attributes() -> None:
 
 def test_the_walker_sees_the_real_imports() -> None:
     graph = import_graph(module_sources(ROOT, PACKAGES))
-    assert "service.trust.audit" in graph["service.plans.store"]
+    assert "service.audit.service" in graph["service.plans.store"]
     assert "service.cli.admin" in graph["service.cli.commands"]  # imported inside a function
     assert "gsfixator_core.schedule" in graph["service.plans.planning"]
 

@@ -14,10 +14,12 @@ from datetime import datetime
 
 from sqlalchemy.exc import SQLAlchemyError
 
+from service.audit import service as audit
+from service.audit import verification
 from service.db.engine import Database
+from service.keys import service as keys
 from service.roles import Role
 from service.settings import Settings
-from service.trust import audit, keys, verification
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_FAILURE", "run"]
 

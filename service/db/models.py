@@ -168,7 +168,7 @@ class IdempotencyRow(Base):
 
 class AuditRow(Base):
     """One entry of the audit chain: ``hash`` is the SHA-256 of the canonical entry, which
-    includes ``prev_hash``, the hash of the entry before (:mod:`service.trust.audit`)."""
+    includes ``prev_hash``, the hash of the entry before (:mod:`service.audit.service`)."""
 
     __tablename__ = "audit_log"
 
@@ -190,7 +190,7 @@ class AuditRow(Base):
     """The key created or revoked, for ``key.*`` actions."""
     request_sha256: Mapped[str] = mapped_column(sa.String(64), nullable=False)
     """HMAC-SHA256 of the canonical request under the server's secret
-    (:func:`service.trust.canonical.canonical_request`); plain SHA-256 before revision 0006."""
+    (:func:`service.auth.canonical.canonical_request`); plain SHA-256 before revision 0006."""
     document_sha256: Mapped[str | None] = mapped_column(sa.String(64))
     """Hex SHA-256 of the plan document stored (plan creation) or served."""
     software_version: Mapped[str] = mapped_column(sa.String(64), nullable=False)
@@ -249,7 +249,7 @@ class CheckupRow(Base):
 
 
 class WebSessionRow(Base):
-    """A sign-in to the clinician's pages (:mod:`service.web.sessions`): the session cookie
+    """A sign-in to the clinician's pages (:mod:`service.sessions.service`): the session cookie
     holds a random token, this row only its SHA-256."""
 
     __tablename__ = "web_sessions"

@@ -6,13 +6,13 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends
 
+from service.auth.dependencies import require_roles
+from service.auth.principal import Principal
 from service.body_checks import ParsedBodyRoute
 from service.kinematics.documents import forward_response, inverse_response
 from service.problems import problem_responses
 from service.roles import USE_KINEMATICS
 from service.schemas import ForwardRequest, ForwardResponse, InverseRequestBody, InverseResponse
-from service.trust.auth import require_roles
-from service.trust.principal import Principal
 
 __all__ = ["router"]
 

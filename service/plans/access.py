@@ -19,11 +19,12 @@ from typing import Final
 
 from sqlalchemy.orm import Session
 
-from service.plans.checkup_repository import CheckupRepository
+from service.audit import service as audit
+from service.auth.principal import Principal
+from service.keys import service as keys
+from service.plans.checkups.repository import CheckupRepository
 from service.plans.repository import PlanKey, PlanRecord, PlanRepository, SummaryPage
 from service.schemas.checkup import CheckupOut
-from service.trust import audit, keys
-from service.trust.principal import Principal
 
 __all__ = ["checkup_of", "checkups_of", "plan_for", "plans_of_patient"]
 

@@ -6,11 +6,11 @@ from __future__ import annotations
 import datetime as dt
 
 from gsfixator_core.errors import InvalidInputError
+from service.auth.limits import WindowCounter
 from service.problems import StepLimitError
 from service.schemas import Plan, PlanRequest
 from service.settings import Settings
 from service.trust.credentials import too_many_problem
-from service.trust.limits import WindowCounter
 
 __all__ = ["DateRangeError", "StepLimitError", "check_limits", "spend_plan_budget"]
 

@@ -14,6 +14,10 @@ from typing import Annotated, Literal
 
 from fastapi import APIRouter, Depends, Header, Query, Request, Response
 
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
+from service.auth.dependencies import request_origin, require_roles
+from service.auth.principal import Principal
 from service.body_checks import ParsedBodyRoute
 from service.deps import RawBodyDep, SessionDep, SettingsDep
 from service.fhir import FHIR_JSON, FHIR_JSON_R4B, plan_bundle
@@ -21,7 +25,7 @@ from service.fhir.edge import wants_fhir
 from service.paging import Limit, page_size
 from service.plans import access, store
 from service.plans.capacity import planning_slot
-from service.plans.checkups import checkup_document, checkup_revision_start, store_checkup
+from service.plans.checkups.service import checkup_document, checkup_revision_start, store_checkup
 from service.plans.cursor import cursor_of, key_of
 from service.plans.deps import PlannerDep
 from service.plans.idempotency import HEADER, KEY_PATTERN
@@ -38,10 +42,6 @@ from service.schemas.base import (
     PATIENT_REF_PATTERN,
 )
 from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
-from service.trust import audit
-from service.trust.auth import request_origin, require_roles
-from service.trust.canonical import sha256_hex
-from service.trust.principal import Principal
 
 __all__ = ["router"]
 

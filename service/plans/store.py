@@ -24,12 +24,12 @@ from datetime import UTC, datetime
 from sqlalchemy.orm import Session
 
 from service import __version__
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
 from service.db.engine import write_transaction
 from service.plans import idempotency
 from service.plans.repository import PlanRepository, PlanSummaryRow
 from service.schemas import Plan, PlanContent
-from service.trust import audit
-from service.trust.canonical import sha256_hex
 
 __all__ = ["Stored", "plan_columns", "plan_text", "set_parts", "stamped", "store"]
 

@@ -9,12 +9,12 @@ from typing import Annotated
 from fastapi import Path
 from sqlalchemy.orm import Session
 
+from service.audit import service as audit
+from service.auth.principal import Principal
 from service.plans import access
 from service.plans.repository import PlanRecord
 from service.problems import HTTPProblem
 from service.schemas.base import ID_PATTERN, MAX_ID_LENGTH
-from service.trust import audit
-from service.trust.principal import Principal
 
 __all__ = ["PlanId", "not_found", "visible_record"]
 

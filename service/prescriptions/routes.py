@@ -13,6 +13,9 @@ from typing import Annotated, Any, Final, Literal
 from fastapi import APIRouter, Depends, Query, Request, Response
 from sqlalchemy.orm import Session
 
+from service.audit import service as audit
+from service.auth.dependencies import request_origin, require_roles
+from service.auth.principal import Principal
 from service.deps import SessionDep
 from service.plans.negotiation import negotiate
 from service.plans.visibility import PlanId, visible_record
@@ -31,9 +34,6 @@ from service.render.parts import Part
 from service.roles import READ_SCHEDULES
 from service.schemas import Plan
 from service.schemas.schedule import PlanSchedule
-from service.trust import audit
-from service.trust.auth import request_origin, require_roles
-from service.trust.principal import Principal
 
 __all__ = ["OFFERED", "router"]
 

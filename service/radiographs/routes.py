@@ -14,6 +14,10 @@ from typing import Annotated, Final
 
 from fastapi import APIRouter, Depends, Path, Query, Request, Response
 
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
+from service.auth.dependencies import request_origin, require_roles
+from service.auth.principal import Principal
 from service.deps import RawBodyDep, SessionDep
 from service.problems import problem_responses
 from service.radiographs.images import display_png
@@ -26,10 +30,6 @@ from service.radiographs.service import (
 )
 from service.roles import CREATE_PLANS, READ_PLANS, USE_KINEMATICS
 from service.schemas.plan import PatientRef
-from service.trust import audit
-from service.trust.auth import request_origin, require_roles
-from service.trust.canonical import sha256_hex
-from service.trust.principal import Principal
 
 __all__ = ["router"]
 

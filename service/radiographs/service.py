@@ -20,7 +20,11 @@ from sqlalchemy.orm import Session
 from gsfixator_core.calibration import scale_from_known_length, scale_from_pixel_spacing
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.landmarks import LandmarkDeformity, ViewLandmarks, landmark_deformity
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
+from service.auth.principal import Principal
 from service.db.engine import WRITE
+from service.keys import service as keys
 from service.problems import HTTPProblem
 from service.radiographs.images import ImageRefused, StoredImage, stored_image
 from service.radiographs.repository import RadiographRepository, StoredRadiograph
@@ -33,9 +37,6 @@ from service.radiographs.schemas import (
     ViewName,
 )
 from service.schemas.deformity import Deformity
-from service.trust import audit, keys
-from service.trust.canonical import sha256_hex
-from service.trust.principal import Principal
 
 __all__ = [
     "landmarks_measured",

@@ -11,8 +11,8 @@ Bad keys are limited per client address (``GSFIXATOR_AUTH_FAILURES_PER_MINUTE``)
 limit, a request with a key is answered **429** (with ``Retry-After``) before the key is even
 looked up. Every refusal is recorded in the audit log, aggregated per client address
 (:mod:`service.trust.refusals`). A valid key is left in ``scope["state"]``
-(:data:`~service.trust.auth.AUTHENTICATED_KEY`) for :func:`service.trust.auth.require_roles`,
-which checks its role.
+(:data:`~service.auth.dependencies.AUTHENTICATED_KEY`) for
+:func:`service.auth.dependencies.require_roles`, which checks its role.
 """
 
 from __future__ import annotations
@@ -25,21 +25,21 @@ from fastapi.routing import APIRoute
 from starlette.datastructures import Headers
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from service.db.engine import Database
-from service.problems import HTTPProblem, send_problem
-from service.route_index import RouteIndex
-from service.settings import Settings
-from service.trust import keys
-from service.trust.audit import Origin
-from service.trust.auth import (
+from service.auth.canonical import canonical_request
+from service.auth.dependencies import (
     ACTION_ATTRIBUTE,
     AUTHENTICATED_KEY,
     PUBLIC_PATHS,
     ROLES_ATTRIBUTE,
     unauthenticated_problem,
 )
-from service.trust.canonical import canonical_request
-from service.trust.limits import WindowCounter
+from service.auth.limits import WindowCounter
+from service.auth.principal import Origin
+from service.db.engine import Database
+from service.keys import service as keys
+from service.problems import HTTPProblem, send_problem
+from service.route_index import RouteIndex
+from service.settings import Settings
 from service.trust.refusals import RefusalTally, client_address, record_refusal
 
 __all__ = ["SESSION_ATTRIBUTE", "CredentialsMiddleware", "too_many_problem"]

@@ -9,7 +9,7 @@ still counted when the service stops. Nothing is lost, and a minute of refusals 
 
 :func:`observe_problem` is the problem handlers' observer (:func:`service.problems.install`);
 :func:`record_refusal` is what it and :class:`service.trust.credentials.CredentialsMiddleware`
-call. Both take plain values (:class:`~service.trust.audit.Origin`), never the HTTP request.
+call. Both take plain values (:class:`~service.audit.service.Origin`), never the HTTP request.
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from typing import Final
 
 from fastapi import Request
 
+from service.audit import service as audit
+from service.auth.dependencies import AuditContext, request_origin
 from service.db.engine import Database
-from service.trust import audit
-from service.trust.auth import AuditContext, request_origin
 
 __all__ = [
     "AGGREGATED_STATUSES",

@@ -4,16 +4,17 @@ Each page declares the roles it admits (a set of :mod:`service.web.roles`) with
 :func:`page`, a FastAPI dependency that gives the :class:`Caller` or raises
 :class:`PageRefusal`: 401 without a valid session (none, ended, expired, or its key revoked),
 403 for a key of another role, and 403 for a form posted without the right CSRF token. Like
-the API's :func:`service.trust.auth.require_roles` it leaves in ``request.state`` what the
-audit log and the access log need, and it names its roles on the dependency, so that the
-app-wide rule that closes routes which declare none (:func:`service.trust.auth.deny_undeclared`)
-sees them. The session is looked up before the body is read: a post without a valid session
-is refused 401 without its form being read, parsed or hashed. The sign-in pages declare an
+the API's :func:`service.auth.dependencies.require_roles` it leaves in ``request.state`` what
+the audit log and the access log need, and it names its roles on the dependency, so that the
+app-wide rule that closes routes which declare none
+(:func:`service.auth.dependencies.deny_undeclared`) sees them. The session is looked up before
+the body is read: a post without a valid session is refused 401 without its form being read,
+parsed or hashed. The sign-in pages declare an
 empty role set (:func:`visitor`): they are reached before any key is known, the key being
 what their form asks for.
 
 With ``GSFIXATOR_AUTH=off`` (development only) every page is served to
-:data:`~service.trust.principal.DEVELOPMENT` without signing in; forms still carry a CSRF
+:data:`~service.auth.principal.DEVELOPMENT` without signing in; forms still carry a CSRF
 token (of the pre-session cookie).
 """
 
@@ -27,14 +28,15 @@ from urllib.parse import parse_qsl
 
 from fastapi import Depends, Request
 
+from service.auth.dependencies import ROLES_ATTRIBUTE, AuditContext, request_digest
+from service.auth.principal import DEVELOPMENT, Principal
 from service.deps import RawBodyDep, SessionDep, SettingsDep, get_raw_body
 from service.roles import Role
-from service.trust.auth import ROLES_ATTRIBUTE, AuditContext, request_digest
+from service.sessions import service as sessions
+from service.sessions.service import SignedIn
 from service.trust.credentials import SESSION_ATTRIBUTE
-from service.trust.principal import DEVELOPMENT, Principal
-from service.web import csrf, sessions
+from service.web import csrf
 from service.web.roles import may
-from service.web.sessions import SignedIn
 
 __all__ = [
     "FORM_MEDIA_TYPE",

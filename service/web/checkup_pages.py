@@ -5,8 +5,8 @@ date, the six readings found (each strut named by its number and clip colour, as
 prescription names it), the sizes where struts were changed, and new radiographic
 measurements if taken. The posted fields become the API's request value, checked by the API's
 model (:class:`~service.schemas.checkup.CheckupRequest`) and computed by the API's code
-(:func:`~service.plans.checkups.checkup_document`, stored by
-:func:`~service.plans.checkups.store_checkup` under the API's audit action,
+(:func:`~service.plans.checkups.service.checkup_document`, stored by
+:func:`~service.plans.checkups.service.store_checkup` under the API's audit action,
 ``checkup.create``); each error is shown at the field its problem pointer names
 (:func:`service.web.forms.place_errors`). The roles are the API's (``RECORD_CHECKUPS``; an
 integration key only on its owner's plans, any other plan being 404 as in the API).
@@ -38,9 +38,12 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from gsfixator_core.errors import FixatorError
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
+from service.auth.dependencies import request_origin
 from service.deps import SessionDep, SettingsDep
-from service.plans.checkup_repository import CheckupRepository
-from service.plans.checkups import checkup_document, checkup_step, store_checkup
+from service.plans.checkups.repository import CheckupRepository
+from service.plans.checkups.service import checkup_document, checkup_step, store_checkup
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import strut_catalogue
 from service.problems import validation_problem
@@ -48,9 +51,6 @@ from service.render.view import css_colour, fmt_fixed, strut_colours
 from service.schemas import Plan
 from service.schemas.checkup import CheckupMeasurements, CheckupOut, CheckupRequest
 from service.settings import Settings
-from service.trust import audit
-from service.trust.auth import request_origin
-from service.trust.canonical import sha256_hex
 from service.web import csrf, forms
 from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render

@@ -44,7 +44,7 @@ def _signature(key: bytes, nonce: str) -> str:
 
 def new_secret(key: bytes) -> str:
     """A new pre-session secret: 256 random bits and their signature under the server's
-    ``key`` (:func:`service.trust.auth.request_hash_key`)."""
+    ``key`` (:func:`service.auth.dependencies.request_hash_key`)."""
     nonce = secrets.token_urlsafe(32)
     return f"{nonce}.{_signature(key, nonce)}"
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 from fastapi import Request
 from fastapi.responses import HTMLResponse
 
-from service.trust.principal import Principal
+from service.auth.principal import Principal
+from service.sessions import service as sessions
 from service.trust.refusals import observe_problem
-from service.web import csrf, sessions
+from service.web import csrf
 from service.web.access import Caller, PageRefusal, presession
 from service.web.pages import PREFIX, render
 

@@ -22,8 +22,9 @@ from markupsafe import Markup
 
 from service import __version__
 from service.render.html import svg_font_size, svg_number
+from service.sessions import service as sessions
 from service.settings import Settings
-from service.web import csrf, sessions
+from service.web import csrf
 from service.web.access import Caller
 from service.web.roles import (
     AUDIT_PAGE,

@@ -29,6 +29,9 @@ from fastapi import APIRouter, Depends, Request, Response
 from fastapi.responses import JSONResponse
 from pydantic import ValidationError
 
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
+from service.auth.dependencies import request_origin
 from service.deps import SessionDep
 from service.problems import HTTPProblem, validation_problem
 from service.radiographs.images import display_png
@@ -39,9 +42,6 @@ from service.radiographs.service import (
     stored_spacings,
     visible_radiograph,
 )
-from service.trust import audit
-from service.trust.auth import request_origin
-from service.trust.canonical import sha256_hex
 from service.web import forms
 from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render

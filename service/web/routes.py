@@ -23,10 +23,15 @@ from fastapi.responses import RedirectResponse
 from sqlalchemy.orm import Session
 
 from gsfixator_core.errors import FixatorError
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
+from service.auth.dependencies import request_origin
+from service.auth.limits import WindowCounter
 from service.db.models import AuditHeadRow
 from service.deps import SessionDep, SettingsDep
+from service.keys import service as keys
 from service.plans import access, store
-from service.plans.checkups import checkup_revision_start, revision_request
+from service.plans.checkups.service import checkup_revision_start, revision_request
 from service.plans.deps import PlannerDep, RepositoryDep
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.limits import spend_plan_budget
@@ -50,13 +55,10 @@ from service.schemas.base import (
     PATIENT_REF_PATTERN,
 )
 from service.schemas.checkup import CheckupOut
+from service.sessions import service as sessions
 from service.settings import Settings
-from service.trust import audit, keys
-from service.trust.auth import request_origin
-from service.trust.canonical import sha256_hex
-from service.trust.limits import WindowCounter
 from service.trust.refusals import client_address, record_refusal
-from service.web import forms, frame_forms, sessions, summaries, views
+from service.web import forms, frame_forms, summaries, views
 from service.web.access import Caller, FormDep, PageRefusal, page, visitor
 from service.web.pages import PREFIX, clear_session_cookie, render, set_session_cookie
 from service.web.roles import (

@@ -437,7 +437,7 @@ def test_the_request_part_carries_deformity_frame_state_and_clinic() -> None:
 
 
 def test_checkups_are_observations_when_given() -> None:
-    from service.plans.checkups import checkup_document
+    from service.plans.checkups.service import checkup_document
     from service.schemas.checkup import CheckupRequest
     from service.settings import Settings
 

@@ -26,11 +26,12 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.exc import OperationalError
 
 from service.app import create_app
+from service.audit import service as audit
 from service.db import migrate
 from service.db.engine import Database
+from service.keys import service as keys
 from service.plans.deps import get_planner
 from service.settings import Settings
-from service.trust import audit, keys
 from tests.service.fakes import FakePlanner
 
 PG_ENV = "GSFIXATOR_TEST_DATABASE_URL"

@@ -57,10 +57,11 @@ from schemathesis.specs.openapi.checks import (
 from starlette.types import ASGIApp
 
 from service.app import create_app
+from service.audit import service as audit
 from service.db.engine import Database
 from service.examples import paper_example_request
+from service.keys import service as keys
 from service.settings import Settings
-from service.trust import audit, keys
 from tests.service.fakes import example_request
 from tests.service.radiographs.test_radiographs_api import measure_body, png_bytes
 

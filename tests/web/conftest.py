@@ -15,9 +15,10 @@ import pytest
 from fastapi.testclient import TestClient
 
 from service.app import create_app
+from service.audit import service as audit
 from service.db.engine import Database
+from service.keys import service as keys
 from service.settings import Settings
-from service.trust import audit, keys
 from tests.service import conftest as service_fixtures
 from tests.service.conftest import KeyMaker
 from tests.web.live import LiveServer, chromium_or_skip, launch

@@ -17,13 +17,14 @@ import pytest
 import sqlalchemy as sa
 from fastapi.testclient import TestClient
 
+from service.auth.canonical import sha256_hex
 from service.db.engine import Database
 from service.db.models import AuditRow, CheckupRow
 from service.examples import safe_request
 from service.plans.repository import PlanRepository
 from service.schemas import Plan
-from service.trust.canonical import sha256_hex
-from service.web import csrf, forms, sessions
+from service.sessions import service as sessions
+from service.web import csrf, forms
 from tests.service.conftest import KeyMaker, bearer
 from tests.web.conftest import csrf_of, signed_in
 

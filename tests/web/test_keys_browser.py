@@ -8,7 +8,7 @@ from __future__ import annotations
 import uuid
 from typing import Any
 
-from service.trust import keys
+from service.keys import service as keys
 from tests.service.conftest import KeyMaker
 from tests.web.live import LiveServer, sign_in
 

@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 from fastapi.testclient import TestClient
 
-from service.trust import keys
+from service.keys import service as keys
 from tests.service.conftest import KeyMaker
 from tests.web.conftest import csrf_of, signed_in
 

@@ -24,11 +24,12 @@ from fastapi.routing import iter_route_contexts
 from fastapi.testclient import TestClient
 
 from service.app import create_app
+from service.audit import verification
 from service.db.engine import Database
 from service.db.models import AuditRow, WebSessionRow
+from service.sessions import service as sessions
 from service.settings import Settings
-from service.trust import verification
-from service.web import csrf, sessions
+from service.web import csrf
 from tests.service.conftest import KeyMaker, bearer, key_maker
 from tests.service.fakes import example_request
 from tests.web.conftest import csrf_of, revoke, signed_in

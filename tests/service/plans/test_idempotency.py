@@ -15,12 +15,12 @@ import sqlalchemy as sa
 from fastapi.testclient import TestClient
 
 from gsfixator_core.errors import ImpossibleTriangleError
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
 from service.db.engine import Database
 from service.db.models import IdempotencyRow
 from service.plans import idempotency
 from service.settings import Settings
-from service.trust import audit
-from service.trust.canonical import sha256_hex
 from tests.service.conftest import KeyMaker, bearer
 from tests.service.fakes import FakePlanner, example_request
 

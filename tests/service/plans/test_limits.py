@@ -7,7 +7,7 @@ Where each limit is tested:
   ``tests/service/test_uvicorn.py``;
 * page size of ``GET /v1/plans`` (``GSFIXATOR_MAX_PAGE_SIZE``, 422): ``test_plans_api.py``
   (``test_listing_page_size_is_bounded``); of ``GET /v1/audit``:
-  ``tests/service/trust/test_audit.py``;
+  ``tests/service/audit/test_audit.py``;
 * number of steps (``GSFIXATOR_MAX_STEPS``, 422 ``too_many_steps``):
   ``tests/service/test_problems_http.py``
   (``test_more_steps_than_the_settings_allow_is_named``);

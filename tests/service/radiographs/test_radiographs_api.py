@@ -22,11 +22,11 @@ from pydicom.dataset import Dataset, FileMetaDataset
 from sqlalchemy.exc import DBAPIError
 
 from gsfixator_core.rotation import rot_matrix
+from service.auth.canonical import sha256_hex
 from service.db.engine import Database
 from service.examples import safe_request
 from service.radiographs.repository import RadiographRepository
 from service.settings import Settings
-from service.trust.canonical import sha256_hex
 from tests.core.test_landmarks import (
     AP,
     LATERAL,

@@ -24,11 +24,12 @@ from fastapi.routing import iter_route_contexts
 from fastapi.testclient import TestClient
 
 from service.app import create_app
+from service.audit import service as audit
 from service.db.engine import Database
 from service.db.models import ApiKeyRow
+from service.keys import service as keys
 from service.problems import PROBLEM_BASE, PROBLEM_JSON
 from service.settings import Settings
-from service.trust import audit, keys
 from tests.service.conftest import KeyMaker, bearer, key_maker
 from tests.service.fakes import example_request
 

@@ -19,10 +19,10 @@ import sqlalchemy as sa
 from fastapi.testclient import TestClient
 
 from service import body_checks
+from service.audit import service as audit
+from service.auth.canonical import canonical_json, sha256_hex
 from service.db.models import AuditRow
 from service.settings import Settings
-from service.trust import audit
-from service.trust.canonical import canonical_json, sha256_hex
 from tests.service.conftest import KeyMaker, bearer
 from tests.service.fakes import example_request
 

@@ -12,11 +12,11 @@ import pytest
 from fastapi.testclient import TestClient
 from starlette.types import Message, Receive, Scope, Send
 
+from service.auth.limits import WindowCounter
 from service.examples import safe_request
 from service.middleware import BodyTimeoutMiddleware
 from service.render import pdf as pdf_render
 from service.settings import Settings
-from service.trust.limits import WindowCounter
 from tests.service.conftest import KeyMaker, bearer
 from tests.service.fakes import example_request
 

@@ -1,5 +1,6 @@
 """The roles are a leaf: ``service/roles.py`` imports nothing of the service, so the storage
-models, the key schemas and the trust package name them without importing each other."""
+models, the key schemas and the authentication package name them without importing each
+other."""
 
 from __future__ import annotations
 
@@ -26,8 +27,10 @@ def test_roles_import_nothing_of_the_service() -> None:
     assert not [name for name in imported if name.split(".")[0] == "service"]
 
 
-def test_storage_and_key_schemas_reach_no_trust_module() -> None:
-    for module in ("db/models.py", "schemas/keys.py"):
+def test_storage_and_key_schemas_reach_no_authentication_module() -> None:
+    for module in ("db/models.py", "keys/schemas.py"):
         imported = _imported(ROOT / "service" / module)
         assert "service.roles" in imported, module
-        assert not [name for name in imported if name.startswith("service.trust")], module
+        assert not [
+            name for name in imported if name.startswith(("service.trust", "service.auth"))
+        ], module

@@ -9,8 +9,8 @@ from pathlib import Path
 from fastapi.routing import iter_route_contexts
 
 from service.app import create_app
+from service.auth.dependencies import PUBLIC_PATHS, declared_roles
 from service.settings import Settings
-from service.trust.auth import PUBLIC_PATHS, declared_roles
 
 DOC = Path(__file__).resolve().parents[3] / "docs" / "security.md"
 _ROW = re.compile(r"^\| `(GET|POST) (/[^`]*)` \| (.+?) \|$")

@@ -26,10 +26,11 @@ import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from service.audit import service as audit
+from service.auth.principal import KeyRecord
 from service.db.engine import write_transaction
 from service.db.models import ApiKeyRow
 from service.roles import ROLES, Role
-from service.trust import audit
 
 __all__ = [
     "MAX_NAME_LENGTH",
@@ -55,19 +56,6 @@ _DUMMY_HASH: Final = hashlib.sha256(b"no such key").hexdigest()
 #: Longest key name.
 MAX_NAME_LENGTH: Final = 128
 _NAME: Final = re.compile(r"^[^\x00-\x1f\x7f]{1,128}$")
-
-
-class KeyRecord(NamedTuple):
-    """A stored key (the hash is never shown)."""
-
-    id: str
-    name: str
-    role: Role
-    created_at: datetime
-    revoked_at: datetime | None
-    owner_id: str
-    """The key whose plans it reads as an integration key: its own id unless it was made by
-    rotation, then its predecessor's owner."""
 
 
 class NewKey(NamedTuple):

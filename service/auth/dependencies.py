@@ -8,14 +8,14 @@ The key itself is checked first, before the body is read, parsed or hashed, by
 :class:`service.trust.credentials.CredentialsMiddleware`: a request without a key, or with an
 unknown or revoked one, is answered 401 (problem+json, ``WWW-Authenticate: Bearer``) there, at
 the cost of one key lookup whatever the body. The dependency then answers 403 to a key whose
-role is not admitted, and otherwise returns the :class:`~service.trust.principal.Principal`; it
+role is not admitted, and otherwise returns the :class:`~service.auth.principal.Principal`; it
 runs before the request's parameters are validated, so nobody learns anything of the API's
 checks without a key. Whatever the outcome, it leaves in ``request.state`` what the audit log
 and the access log need (:class:`AuditContext`, ``key_id``); :func:`request_origin` turns it
 into the plain values an audit entry takes.
 
 With ``GSFIXATOR_AUTH=off`` (development only; production refuses it) every request is
-served as :data:`~service.trust.principal.DEVELOPMENT`, which has every role and owns nothing.
+served as :data:`~service.auth.principal.DEVELOPMENT`, which has every role and owns nothing.
 """
 
 from __future__ import annotations
@@ -30,15 +30,13 @@ from fastapi.routing import APIRoute, RouteContext, iter_route_contexts
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.routing import BaseRoute
 
+from service.auth.canonical import NOT_PARSED, canonical_request
+from service.auth.principal import DEVELOPMENT, KeyRecord, Origin, Principal
 from service.body_checks import PARSED_BODY
 from service.deps import RawBodyDep, SettingsDep
 from service.problems import HTTPProblem
 from service.roles import Role
 from service.settings import Settings
-from service.trust.audit import Origin
-from service.trust.canonical import NOT_PARSED, canonical_request
-from service.trust.keys import KeyRecord
-from service.trust.principal import DEVELOPMENT, Principal
 
 __all__ = [
     "ACTION_ATTRIBUTE",
@@ -75,7 +73,7 @@ ROLES_ATTRIBUTE: Final = "gsfixator_roles"
 #: Attribute of a :func:`require_roles` dependency naming its audit action (``None``: the
 #: route's name), read by the credentials middleware to record a refusal under it.
 ACTION_ATTRIBUTE: Final = "gsfixator_action"
-#: Key of ``scope["state"]`` holding the :class:`~service.trust.keys.KeyRecord` of the key the
+#: Key of ``scope["state"]`` holding the :class:`~service.keys.service.KeyRecord` of the key the
 #: credentials middleware found valid.
 AUTHENTICATED_KEY: Final = "api_key"
 

@@ -19,11 +19,10 @@ from typing import Final, cast
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
+from service.auth.principal import KeyRecord, Principal
 from service.db.engine import write_transaction
 from service.db.models import ApiKeyRow, WebSessionRow
 from service.roles import Role
-from service.trust.keys import KeyRecord
-from service.trust.principal import Principal
 
 __all__ = ["COOKIE", "MAX_TOKEN_LENGTH", "SignedIn", "begin", "end", "find", "token_sha256"]
 

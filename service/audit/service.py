@@ -23,7 +23,6 @@ never the HTTP request. Record with :func:`record` (its own transaction) or :fun
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any, Final, cast
 
@@ -31,9 +30,10 @@ import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
 from service import __version__
+from service.auth.canonical import canonical_json, sha256_hex
+from service.auth.principal import Origin
 from service.db.engine import SQLITE_BEGIN_OPTION, write_transaction
 from service.db.models import AuditHeadRow, AuditRow
-from service.trust.canonical import canonical_json, sha256_hex
 
 __all__ = [
     "CREATE_ACTIONS",
@@ -85,22 +85,6 @@ def entry_hash(fields: Mapping[str, Any]) -> str:
     )
     values["created_at"] = created_at.astimezone(UTC).isoformat(timespec="microseconds")
     return sha256_hex(canonical_json(values))
-
-
-@dataclass(frozen=True, slots=True)
-class Origin:
-    """Who asked, and what: the parts of an entry that come from the request (or command)."""
-
-    api_key_id: str | None
-    request_id: str | None
-    request_sha256: str
-    client_request_id: str | None = None
-    """The X-Request-ID the client sent (``request_id`` is the server's own)."""
-
-    @classmethod
-    def of_command(cls, command: Mapping[str, Any]) -> Origin:
-        """The origin of a command line action (``command`` is its canonical form)."""
-        return cls(None, None, sha256_hex(canonical_json(dict(command))))
 
 
 # The statements of an append, built once: SQLAlchemy then finds each compiled form in its

@@ -6,15 +6,15 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Path, Request
 
+from service.auth.dependencies import request_origin, require_roles
+from service.auth.principal import Principal
 from service.body_checks import ParsedBodyRoute
 from service.deps import SessionDep
+from service.keys import service as keys
+from service.keys.schemas import KeyInfo, KeyList, KeyRequest, NewKeyInfo
 from service.problems import HTTPProblem, problem_responses
 from service.roles import MANAGE_KEYS
 from service.schemas.base import ID_PATTERN
-from service.schemas.keys import KeyInfo, KeyList, KeyRequest, NewKeyInfo
-from service.trust import keys
-from service.trust.auth import request_origin, require_roles
-from service.trust.principal import Principal
 
 __all__ = ["router"]
 

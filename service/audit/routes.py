@@ -6,14 +6,14 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, Query
 
+from service.audit import service as audit
+from service.audit.schemas import AuditEntry, AuditPage
+from service.auth.dependencies import require_roles
+from service.auth.principal import Principal
 from service.deps import SessionDep, SettingsDep
 from service.paging import Limit, not_a_cursor, page_size
 from service.problems import problem_responses
 from service.roles import READ_AUDIT
-from service.schemas.audit import AuditEntry, AuditPage
-from service.trust import audit
-from service.trust.auth import require_roles
-from service.trust.principal import Principal
 
 __all__ = ["router"]
 

@@ -30,9 +30,11 @@ from gsfixator_core.frame_state import implied_deformity
 from gsfixator_core.mounting import Mounting
 from gsfixator_core.options import FrameState, RevisionStart, off_graduation_struts
 from gsfixator_core.rotation import FloatArray
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
 from service.db.engine import write_transaction
 from service.kinematics.inputs import planned_frame
-from service.plans.checkup_repository import CheckupRepository
+from service.plans.checkups.repository import CheckupRepository
 from service.plans.planning import (
     bone_end_gap_mm,
     plan_measurements,
@@ -49,8 +51,6 @@ from service.schemas.checkup import (
     StrutFindingOut,
 )
 from service.settings import Settings
-from service.trust import audit
-from service.trust.canonical import sha256_hex
 
 __all__ = [
     "checkup_document",

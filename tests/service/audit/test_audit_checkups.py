@@ -12,13 +12,14 @@ import pytest
 import sqlalchemy as sa
 from fastapi.testclient import TestClient
 
+from service.audit import service as audit
+from service.audit import verification
+from service.auth.canonical import sha256_hex
 from service.db import migrate
 from service.db.engine import Database
 from service.examples import safe_request
 from service.settings import Settings
-from service.trust import audit, verification
-from service.trust.canonical import sha256_hex
-from tests.service.trust.test_tamper import drop_triggers
+from tests.service.audit.test_tamper import drop_triggers
 
 
 @pytest.fixture

@@ -12,9 +12,9 @@ from typing import Any, Final, cast
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
+from service.audit.service import COLUMNS, CREATE_ACTIONS, GENESIS, entry_hash
+from service.auth.canonical import sha256_hex
 from service.db.models import AuditHeadRow, AuditRow, CheckupRow, PlanRow
-from service.trust.audit import COLUMNS, CREATE_ACTIONS, GENESIS, entry_hash
-from service.trust.canonical import sha256_hex
 
 __all__ = ["Verification", "verify"]
 

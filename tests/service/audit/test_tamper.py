@@ -46,11 +46,12 @@ from fastapi.testclient import TestClient
 from sqlalchemy.engine import Connection, Engine, make_url
 
 from service.app import create_app
+from service.audit import service as audit
+from service.auth.canonical import sha256_hex
 from service.db import migrate
 from service.db.engine import Database
+from service.keys import service as keys
 from service.settings import Settings
-from service.trust import audit, keys
-from service.trust.canonical import sha256_hex
 from tests.service import procs
 from tests.service.fakes import example_request
 

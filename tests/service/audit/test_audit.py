@@ -22,11 +22,12 @@ import sqlalchemy as sa
 from fastapi.testclient import TestClient
 from sqlalchemy.exc import DBAPIError
 
+from service.audit import service as audit
+from service.audit import verification
+from service.auth.canonical import canonical_request, sha256_hex
 from service.db import migrate
 from service.db.engine import Database
 from service.settings import Settings
-from service.trust import audit, verification
-from service.trust.canonical import canonical_request, sha256_hex
 from tests.service.conftest import KeyMaker, bearer, key_maker
 from tests.service.fakes import example_request
 
