@@ -14,8 +14,9 @@ until the holder commits) inside a ``BEGIN IMMEDIATE`` transaction (SQLite: the 
 lock does the same). A database trigger also refuses an entry that does not extend the head.
 
 Entries take plain values (an :class:`Origin`: key id, request id, canonical request hash),
-never the HTTP request. Record with :func:`record` (its own transaction) or :func:`append`
-(inside the caller's write transaction, e.g. in the one that stores a plan)::
+never the HTTP request; their SQL is :mod:`service.audit.repository`. Record with
+:func:`record` (its own transaction) or :func:`append` (inside the caller's write transaction,
+e.g. in the one that stores a plan)::
 
     audit.record(session, origin, action="schedule.read", plan_id=plan_id)
 """
@@ -24,16 +25,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from datetime import UTC, datetime
-from typing import Any, Final, cast
+from typing import Any, Final
 
-import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
 from service import __version__
+from service.audit.repository import AuditRepository
 from service.auth.canonical import canonical_json, sha256_hex
 from service.auth.principal import Origin
 from service.db.engine import SQLITE_BEGIN_OPTION, write_transaction
-from service.db.models import AuditHeadRow, AuditRow
 
 __all__ = [
     "CREATE_ACTIONS",
@@ -44,6 +44,7 @@ __all__ = [
     "Origin",
     "append",
     "entry_hash",
+    "last_seq",
     "page",
     "record",
 ]
@@ -87,22 +88,6 @@ def entry_hash(fields: Mapping[str, Any]) -> str:
     return sha256_hex(canonical_json(values))
 
 
-# The statements of an append, built once: SQLAlchemy then finds each compiled form in its
-# cache by identity instead of building and keying a new statement per entry.
-_HEAD_TABLE: Final = cast(sa.Table, AuditHeadRow.__table__)
-_HEAD: Final = (  # on the table's columns: a Core select skips the ORM's compile state
-    sa.select(_HEAD_TABLE.c.last_seq, _HEAD_TABLE.c.last_hash)
-    .where(_HEAD_TABLE.c.id == 1)
-    .with_for_update()
-)
-_INSERT_ENTRY: Final = sa.insert(cast(sa.Table, AuditRow.__table__))
-_MOVE_HEAD: Final = (
-    sa.update(_HEAD_TABLE)
-    .where(_HEAD_TABLE.c.id == 1)
-    .values(last_seq=sa.bindparam("new_seq"), last_hash=sa.bindparam("new_hash"))
-)
-
-
 def _require_write_transaction(session: Session) -> None:
     connection = session.connection()
     if connection.dialect.name != "sqlite":
@@ -132,7 +117,8 @@ def append(
     the commit.
     """
     _require_write_transaction(session)
-    head = session.execute(_HEAD).one()
+    repository = AuditRepository(session)
+    head = repository.head()
     fields: dict[str, Any] = {
         "seq": head.last_seq + 1,
         "created_at": datetime.now(UTC),
@@ -150,8 +136,8 @@ def append(
         "client_request_id": origin.client_request_id,
     }
     digest = entry_hash(fields)
-    session.execute(_INSERT_ENTRY, {**fields, "hash": digest})
-    session.execute(_MOVE_HEAD, {"new_seq": fields["seq"], "new_hash": digest})
+    repository.insert({**fields, "hash": digest})
+    repository.move_head(fields["seq"], digest)
     return int(fields["seq"])
 
 
@@ -186,10 +172,12 @@ def record(
 def page(session: Session, *, after: int, limit: int) -> tuple[list[dict[str, Any]], int | None]:
     """Entries with ``seq > after``, oldest first, at most ``limit``; and the ``after`` of the
     next page (``None`` on the last)."""
-    columns = [getattr(AuditRow, name) for name in COLUMNS]
-    with session.begin():
-        rows = session.execute(
-            sa.select(*columns).where(AuditRow.seq > after).order_by(AuditRow.seq).limit(limit + 1)
-        ).all()
-    entries = [dict(row._mapping) for row in rows[:limit]]
+    rows = AuditRepository(session).page(COLUMNS, after=after, limit=limit + 1)
+    entries = rows[:limit]
     return entries, (entries[-1]["seq"] if len(rows) > limit else None)
+
+
+def last_seq(session: Session) -> int:
+    """The ``seq`` of the newest entry, 0 while the log is empty (the pages' newest page ends
+    there)."""
+    return AuditRepository(session).last_seq()

@@ -14,6 +14,7 @@ from sqlalchemy.orm import Session
 
 from service.audit.service import COLUMNS, CREATE_ACTIONS, GENESIS, entry_hash
 from service.auth.canonical import sha256_hex
+from service.db.engine import read_transaction
 from service.db.models import AuditHeadRow, AuditRow, CheckupRow, PlanRow
 
 __all__ = ["Verification", "verify"]
@@ -50,7 +51,7 @@ def verify(session: Session, *, batch_size: int = 1000) -> Verification:
     expected_seq, prev_hash = 1, GENESIS
     created: dict[str, _Creation] = {}
     checkups: Counter[tuple[str, str]] = Counter()
-    with session.begin():
+    with read_transaction(session):
         result = session.execute(
             sa.select(*columns).order_by(AuditRow.seq).execution_options(yield_per=batch_size)
         )

@@ -38,6 +38,7 @@ __all__ = [
     "WRITE",
     "Database",
     "create_engine",
+    "read_transaction",
     "write_transaction",
 ]
 
@@ -58,6 +59,16 @@ def write_transaction(session: Session) -> Iterator[Session]:
     block ends, rolled back if it raises. Every write of the service goes through here."""
     with session.begin():
         session.connection(execution_options=WRITE)
+        yield session
+
+
+@contextmanager
+def read_transaction(session: Session) -> Iterator[Session]:
+    """A transaction of ``session`` that only reads: begun deferred (plain ``BEGIN`` on SQLite,
+    which takes no lock until it reads, and under WAL never waits for a writer), ended when
+    the block ends. Every read of the repositories goes through here, so each sees one
+    snapshot and none leaves the session holding one between calls."""
+    with session.begin():
         yield session
 
 

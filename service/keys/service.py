@@ -1,4 +1,5 @@
-"""API keys: their text, their hash, and their storage (create, find, list, revoke).
+"""API keys: their text, their hash, and the rules of their life (create, find, list, rotate,
+revoke); their SQL is :mod:`service.keys.repository`.
 
 A key reads ``gsfx_<id>_<secret>``: ``id`` is 12 hex digits, not secret (logs and the audit
 log name a key by it), ``secret`` is ``secrets.token_urlsafe(32)`` (256 random bits). Only the
@@ -20,16 +21,15 @@ import hmac
 import re
 import secrets
 from datetime import UTC, datetime
-from typing import Any, Final, NamedTuple, cast
+from typing import Final, NamedTuple
 
-import sqlalchemy as sa
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from service.audit import service as audit
 from service.auth.principal import KeyRecord
 from service.db.engine import write_transaction
-from service.db.models import ApiKeyRow
+from service.keys.repository import KeyRepository
 from service.roles import ROLES, Role
 
 __all__ = [
@@ -84,38 +84,14 @@ def check_name(name: str) -> str:
     return stripped
 
 
-_KEYS: Final = cast(sa.Table, ApiKeyRow.__table__)
-
-
-def _columns() -> tuple[Any, ...]:
-    # the table's columns, not the ORM class's: a Core select skips the ORM's per-execution
-    # compile state (80 us of the 230 us a key lookup took)
-    c = _KEYS.c
-    return (c.id, c.name, c.role, c.created_at, c.revoked_at, c.owner_id)
-
-
-#: The lookup of every authenticated request, built once (SQLAlchemy's compiled cache then
-#: finds it by identity).
-_KEY_BY_ID: Final = sa.select(*_columns(), _KEYS.c.hash).where(_KEYS.c.id == sa.bindparam("key_id"))
-_OWNER_BY_ID: Final = sa.select(_KEYS.c.owner_id).where(_KEYS.c.id == sa.bindparam("key_id"))
-
-
-def _record(row: Any) -> KeyRecord:
-    owner = row.owner_id if row.owner_id is not None else row.id
-    return KeyRecord(row.id, row.name, cast(Role, row.role), row.created_at, row.revoked_at, owner)
-
-
 def authenticate(session: Session, text: str) -> tuple[KeyRecord | None, bool]:
     """``(record, secret_matches)`` of a presented key: the record it names (``None`` if
     none), and whether its text hashes to the stored hash (constant-time comparison)."""
     key_id = key_id_of(text)
-    row = None
-    if key_id is not None:
-        with session.begin():
-            row = session.execute(_KEY_BY_ID, {"key_id": key_id}).first()
-    stored = row.hash if row is not None else _DUMMY_HASH
+    found = KeyRepository(session).find(key_id) if key_id is not None else None
+    stored = found.hash if found is not None else _DUMMY_HASH
     matches = hmac.compare_digest(stored, key_hash(text))
-    return (None if row is None else _record(row)), (row is not None and matches)
+    return (None if found is None else found.record), (found is not None and matches)
 
 
 def create(
@@ -142,17 +118,7 @@ def create(
         record = KeyRecord(key_id, name, role, datetime.now(UTC), None, owner)
         try:
             with write_transaction(session):
-                session.execute(
-                    sa.insert(ApiKeyRow).values(
-                        id=key_id,
-                        name=name,
-                        role=role,
-                        hash=key_hash(text),
-                        created_at=record.created_at,
-                        revoked_at=None,
-                        owner_id=owner_id,
-                    )
-                )
+                KeyRepository(session).insert(record, key_hash=key_hash(text), owner_id=owner_id)
                 audit.append(session, origin, action=action, status=status, subject_key_id=key_id)
         except IntegrityError:  # the id exists already (48 random bits): draw another
             continue
@@ -180,11 +146,10 @@ def rotate(
     revoked key raises :class:`RevokedKeyError` (rotate first, then revoke), unless
     ``even_if_revoked`` (``gsfixator keys rotate --even-if-revoked``, on the server itself:
     an owner's access to its plans restored after an emergency revocation)."""
-    with session.begin():
-        row = session.execute(_KEY_BY_ID, {"key_id": key_id}).first()
-    if row is None:
+    found = KeyRepository(session).find(key_id)
+    if found is None:
         return None
-    old = _record(row)
+    old = found.record
     if old.revoked_at is not None and not even_if_revoked:
         raise RevokedKeyError(f"key {key_id} is revoked")
     return create(
@@ -200,20 +165,12 @@ def rotate(
 
 def owner_of(session: Session, key_id: str) -> str | None:
     """The owner of key ``key_id`` (itself unless made by rotation); ``None`` if unknown."""
-    with session.begin():
-        row = session.execute(_OWNER_BY_ID, {"key_id": key_id}).first()
-    if row is None:
-        return None
-    return str(row.owner_id) if row.owner_id is not None else key_id
+    return KeyRepository(session).owner_of(key_id)
 
 
 def list_keys(session: Session) -> list[KeyRecord]:
     """Every key, oldest first."""
-    with session.begin():
-        rows = session.execute(
-            sa.select(*_columns()).order_by(ApiKeyRow.created_at, ApiKeyRow.id)
-        ).all()
-    return [_record(row) for row in rows]
+    return KeyRepository(session).all()
 
 
 def revoke(
@@ -224,15 +181,13 @@ def revoke(
     Revoking a revoked key changes nothing and records nothing. ``status`` is the HTTP
     status recorded (``None`` from the command line)."""
     with write_transaction(session):
-        row = session.execute(sa.select(*_columns()).where(ApiKeyRow.id == key_id)).first()
-        if row is None:
+        repository = KeyRepository(session)
+        record = repository.get_in_transaction(key_id)
+        if record is None:
             return None
-        record = _record(row)
         if record.revoked_at is not None:
             return record
         revoked_at = datetime.now(UTC)
-        session.execute(
-            sa.update(ApiKeyRow).where(ApiKeyRow.id == key_id).values(revoked_at=revoked_at)
-        )
+        repository.revoke(key_id, revoked_at=revoked_at)
         audit.append(session, origin, action="key.revoke", status=status, subject_key_id=key_id)
     return record._replace(revoked_at=revoked_at)

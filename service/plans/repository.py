@@ -15,6 +15,7 @@ from typing import Final, NamedTuple, cast
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
+from service.db.engine import read_transaction
 from service.db.models import ApiKeyRow, PlanRow
 
 __all__ = [
@@ -105,12 +106,12 @@ class PlanRepository:
 
     def get_json(self, plan_id: str) -> str | None:
         """The stored JSON text of a plan, or ``None`` if there is none with that id."""
-        with self._session.begin():
+        with read_transaction(self._session):
             return self._session.scalar(sa.select(PlanRow.plan_json).where(PlanRow.id == plan_id))
 
     def get_record(self, plan_id: str) -> PlanRecord | None:
         """The listing columns, creator and JSON text of a plan, or ``None`` if there is none."""
-        with self._session.begin():
+        with read_transaction(self._session):
             row = self._session.execute(
                 summary_query()
                 .add_columns(PlanRow.created_by, PlanRow.plan_json)
@@ -131,7 +132,7 @@ class PlanRepository:
             .order_by(PlanRow.revision.desc(), PlanRow.created_at.desc(), PlanRow.id.desc())
             .limit(1)
         )
-        with self._session.begin():
+        with read_transaction(self._session):
             row = self._session.execute(query).first()
         return None if row is None else PlanSummaryRow._make(row)
 
@@ -180,7 +181,7 @@ class PlanRepository:
                 )
             )
         query = query.order_by(PlanRow.created_at.desc(), PlanRow.id.desc()).limit(limit + 1)
-        with self._session.begin():
+        with read_transaction(self._session):
             rows = [PlanSummaryRow._make(row) for row in self._session.execute(query)]
         if len(rows) <= limit:
             return rows, None

@@ -5,7 +5,7 @@ only its SHA-256, with the key and the expiry (``GSFIXATOR_SESSION_HOURS`` from 
 request looks the session up with its key (:func:`find`): a session is valid while it has not
 ended, not expired, and its key is not revoked, so revoking a key ends its sessions at their
 next request. Signing out (:func:`end`) ends it for good; a database trigger (migration 0004)
-refuses to revive or prolong one.
+refuses to revive or prolong one. Their SQL is :mod:`service.sessions.repository`.
 """
 
 from __future__ import annotations
@@ -16,13 +16,11 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, timedelta
 from typing import Final, cast
 
-import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
 from service.auth.principal import KeyRecord, Principal
-from service.db.engine import write_transaction
-from service.db.models import ApiKeyRow, WebSessionRow
 from service.roles import Role
+from service.sessions.repository import SessionRepository
 
 __all__ = ["COOKIE", "MAX_TOKEN_LENGTH", "SignedIn", "begin", "end", "find", "token_sha256"]
 
@@ -30,26 +28,6 @@ __all__ = ["COOKIE", "MAX_TOKEN_LENGTH", "SignedIn", "begin", "end", "find", "to
 COOKIE: Final = "gsfx_session"
 #: Longest cookie value looked up (a token is 43 characters).
 MAX_TOKEN_LENGTH: Final = 128
-
-_SESSIONS: Final = cast(sa.Table, WebSessionRow.__table__)
-_KEYS: Final = cast(sa.Table, ApiKeyRow.__table__)
-#: The lookup of every page request, built once.
-_FIND: Final = (
-    sa.select(
-        _SESSIONS.c.expires_at,
-        _KEYS.c.id,
-        _KEYS.c.name,
-        _KEYS.c.role,
-        _KEYS.c.owner_id,
-    )
-    .join(_KEYS, _KEYS.c.id == _SESSIONS.c.api_key_id)
-    .where(
-        _SESSIONS.c.token_sha256 == sa.bindparam("token_sha256"),
-        _SESSIONS.c.ended_at.is_(None),
-        _SESSIONS.c.expires_at > sa.bindparam("now"),
-        _KEYS.c.revoked_at.is_(None),
-    )
-)
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,17 +49,9 @@ def begin(session: Session, key: KeyRecord, *, hours: int) -> tuple[str, datetim
     token = secrets.token_urlsafe(32)
     now = datetime.now(UTC)
     expires_at = now + timedelta(hours=hours)
-    with write_transaction(session):
-        session.execute(sa.delete(_SESSIONS).where(_SESSIONS.c.expires_at <= now))
-        session.execute(
-            sa.insert(_SESSIONS).values(
-                token_sha256=token_sha256(token),
-                api_key_id=key.id,
-                created_at=now,
-                expires_at=expires_at,
-                ended_at=None,
-            )
-        )
+    SessionRepository(session).add(
+        token_sha256(token), api_key_id=key.id, now=now, expires_at=expires_at
+    )
     return token, expires_at
 
 
@@ -90,10 +60,7 @@ def find(session: Session, token: str) -> SignedIn | None:
     key revoked)."""
     if not token or len(token) > MAX_TOKEN_LENGTH:
         return None
-    with session.begin():
-        row = session.execute(
-            _FIND, {"token_sha256": token_sha256(token), "now": datetime.now(UTC)}
-        ).first()
+    row = SessionRepository(session).find_valid(token_sha256(token), now=datetime.now(UTC))
     if row is None:
         return None
     owner = row.owner_id if row.owner_id is not None else row.id
@@ -105,13 +72,4 @@ def end(session: Session, token: str) -> bool:
     """End the session of ``token`` (sign-out); whether there was one to end."""
     if not token or len(token) > MAX_TOKEN_LENGTH:
         return False
-    with write_transaction(session):
-        done = session.execute(
-            sa.update(_SESSIONS)
-            .where(
-                _SESSIONS.c.token_sha256 == token_sha256(token),
-                _SESSIONS.c.ended_at.is_(None),
-            )
-            .values(ended_at=datetime.now(UTC))
-        )
-    return bool(done.rowcount)  # type: ignore[attr-defined]
+    return SessionRepository(session).end(token_sha256(token), now=datetime.now(UTC))

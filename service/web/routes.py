@@ -17,7 +17,6 @@ import uuid
 from typing import Annotated, Any, Final
 from urllib.parse import quote
 
-import sqlalchemy as sa
 from fastapi import APIRouter, Depends, Request, Response
 from fastapi.responses import RedirectResponse
 from sqlalchemy.orm import Session
@@ -27,7 +26,6 @@ from service.audit import service as audit
 from service.auth.canonical import sha256_hex
 from service.auth.dependencies import request_origin
 from service.auth.limits import WindowCounter
-from service.db.models import AuditHeadRow
 from service.deps import SessionDep, SettingsDep
 from service.keys import service as keys
 from service.plans import access, store
@@ -637,11 +635,7 @@ def audit_page(
     request: Request, caller: AuditReader, session: SessionDep, after: str | None = None
 ) -> Response:
     """The audit log, a page at a time (the newest page first)."""
-    with session.begin():
-        head = session.execute(
-            sa.select(AuditHeadRow.last_seq).where(AuditHeadRow.id == 1)
-        ).scalar_one_or_none()
-    last = int(head or 0)
+    last = audit.last_seq(session)
     start = max(0, last - AUDIT_PAGE_SIZE)
     if after is not None and after.isascii() and after.isdigit() and len(after) <= 18:
         start = min(int(after), last)

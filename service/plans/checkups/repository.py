@@ -7,6 +7,7 @@ from typing import Final, cast
 import sqlalchemy as sa
 from sqlalchemy.orm import Session
 
+from service.db.engine import read_transaction
 from service.db.models import CheckupRow
 from service.schemas.checkup import CheckupOut
 
@@ -40,7 +41,7 @@ class CheckupRepository:
 
     def of_plan(self, plan_id: str) -> list[CheckupOut]:
         """The plan's check-ups in the order recorded."""
-        with self._session.begin():
+        with read_transaction(self._session):
             texts = self._session.scalars(
                 sa.select(CheckupRow.checkup_json)
                 .where(CheckupRow.plan_id == plan_id)
@@ -50,7 +51,7 @@ class CheckupRepository:
 
     def get(self, checkup_id: str) -> CheckupOut | None:
         """A check-up by id, or ``None``."""
-        with self._session.begin():
+        with read_transaction(self._session):
             text = self._session.scalar(
                 sa.select(CheckupRow.checkup_json).where(CheckupRow.id == checkup_id)
             )
@@ -58,7 +59,7 @@ class CheckupRepository:
 
     def request_json(self, checkup_id: str) -> str | None:
         """The check-up as it was posted (JSON text), or ``None``."""
-        with self._session.begin():
+        with read_transaction(self._session):
             return self._session.scalar(
                 sa.select(CheckupRow.request_json).where(CheckupRow.id == checkup_id)
             )
@@ -66,7 +67,7 @@ class CheckupRepository:
     def get_json(self, checkup_id: str) -> str | None:
         """A check-up's stored report (JSON text, as answered when it was recorded), or
         ``None``."""
-        with self._session.begin():
+        with read_transaction(self._session):
             return self._session.scalar(
                 sa.select(CheckupRow.checkup_json).where(CheckupRow.id == checkup_id)
             )
