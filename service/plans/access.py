@@ -6,7 +6,7 @@ it replaced by rotation); a clinician key, and every caller with ``GSFIXATOR_AUT
 every plan. A plan another owner created is, to an integration key, exactly a plan that does
 not exist: :func:`plan_for` answers ``None`` for both (the caller answers its own 404), and
 records the hidden one in the audit log; :func:`plans_of_patient` leaves it out of listings.
-A check-up is seen through its plan: :func:`checkup_of` is asked only of a plan already seen.
+A check-up is seen through its plan (:func:`service.plans.checkups.service.checkup_of`).
 
 Which roles may open a route at all is the route's own declaration (:mod:`service.roles`);
 this module answers *which* plans, once a role is admitted.
@@ -22,15 +22,13 @@ from sqlalchemy.orm import Session
 from service.audit import service as audit
 from service.auth.principal import Principal
 from service.keys import service as keys
-from service.plans.checkups.repository import CheckupRepository
 from service.plans.repository import PlanKey, PlanRecord, PlanRepository, SummaryPage
-from service.schemas.checkup import CheckupOut
 
-__all__ = ["checkup_of", "checkups_of", "plan_for", "plans_of_patient"]
+__all__ = ["ID_SHAPE", "plan_for", "plan_texts_of_patient", "plans_of_patient"]
 
 #: What a plan or check-up id can be (the API's ``PlanId`` pattern and length): anything else
 #: names nothing, so it is not looked up.
-_ID: Final = re.compile(r"^[!-~]{1,64}$")
+ID_SHAPE: Final = re.compile(r"^[!-~]{1,64}$")
 
 
 def plan_for(
@@ -40,7 +38,7 @@ def plan_for(
 
     A plan that exists but is hidden from ``principal`` (another owner's, to an integration
     key) is recorded in the audit log under ``action`` with status 404, the answer it gets."""
-    if not _ID.match(plan_id):
+    if not ID_SHAPE.match(plan_id):
         return None
     record = PlanRepository(session).get_record(plan_id)
     if record is None:
@@ -67,15 +65,11 @@ def plans_of_patient(
     return PlanRepository(session).list(patient_ref, limit=limit, after=after, owner=owner)
 
 
-def checkups_of(session: Session, plan_id: str) -> list[CheckupOut]:
-    """The check-ups of a plan already seen through :func:`plan_for`, in the order recorded."""
-    return CheckupRepository(session).of_plan(plan_id)
-
-
-def checkup_of(session: Session, plan_id: str, checkup_id: str) -> CheckupOut | None:
-    """The check-up ``checkup_id`` of the plan ``plan_id`` (already seen through
-    :func:`plan_for`), ``None`` if that plan has no such check-up."""
-    if not _ID.match(checkup_id):
-        return None
-    found = CheckupRepository(session).get(checkup_id)
-    return found if found is not None and found.plan_id == plan_id else None
+def plan_texts_of_patient(
+    principal: Principal, session: Session, patient_ref: str, *, limit: int
+) -> list[str]:
+    """The stored documents (JSON text) of the newest ``limit`` plans of ``patient_ref`` that
+    ``principal`` may see (:func:`plans_of_patient`), newest first."""
+    rows, _ = plans_of_patient(principal, session, patient_ref, limit=limit)
+    repository = PlanRepository(session)
+    return [text for row in rows if (text := repository.get_json(row.id)) is not None]

@@ -25,6 +25,7 @@ from service.fhir.edge import wants_fhir
 from service.paging import Limit, page_size
 from service.plans import access, store
 from service.plans.capacity import planning_slot
+from service.plans.checkups import service as checkups
 from service.plans.checkups.service import checkup_document, checkup_revision_start, store_checkup
 from service.plans.cursor import cursor_of, key_of
 from service.plans.deps import PlannerDep
@@ -163,7 +164,7 @@ def create_revision(
     parent = Plan.model_validate_json(record.plan_json)
     start = None
     if checkup_id is not None:
-        found = access.checkup_of(session, plan_id, checkup_id)
+        found = checkups.checkup_of(session, plan_id, checkup_id)
         if found is None:
             raise HTTPProblem(
                 404,
@@ -225,7 +226,7 @@ def list_checkups(
     """Every check-up of the plan (readable by whoever may read the plan)."""
     origin = request_origin(request, principal)
     visible_record(principal, origin, session, plan_id, action="checkup.list")
-    items = access.checkups_of(session, plan_id)
+    items = checkups.checkups_of(session, plan_id)
     audit.record(session, origin, action="checkup.list", plan_id=plan_id)
     return CheckupPage(items=items)
 
@@ -272,7 +273,7 @@ def get_plan(
             patient_identifier_system=settings.fhir_patient_system,
             created_by_key_id=record.created_by,
             document_sha256=digest,
-            checkups=access.checkups_of(session, plan_id),
+            checkups=checkups.checkups_of(session, plan_id),
         )
         body = bundle.model_dump_json(exclude_none=True)
     audit.record(session, origin, action="plan.read", plan_id=plan_id, document_sha256=digest)

@@ -12,7 +12,7 @@ from typing import Final
 from fastapi import Response
 from sqlalchemy.orm import Session
 
-from service.plans import access
+from service.plans.checkups import service as checkups
 from service.plans.repository import PlanRepository
 from service.prescriptions.cache import RenderedCache, rendered_key
 from service.render import csv as csv_render
@@ -116,7 +116,7 @@ def plan_checkups(session: Session, plan_id: str, media_type: str) -> list[Check
     list them; JSON and CSV are the schedule alone), oldest first."""
     if media_type not in (HTML, PDF):
         return []
-    return access.checkups_of(session, plan_id)
+    return checkups.checkups_of(session, plan_id)
 
 
 def superseded_by(session: Session, plan_id: str) -> int | None:

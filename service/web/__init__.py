@@ -10,7 +10,16 @@ from __future__ import annotations
 from fastapi import FastAPI
 from fastapi.staticfiles import StaticFiles
 
-from service.web import checkup_pages, compare_pages, radiograph_pages, routes
+from service.web import (
+    audit_pages,
+    checkup_pages,
+    compare_pages,
+    home_pages,
+    key_pages,
+    plan_pages,
+    prescription_pages,
+    radiograph_pages,
+)
 from service.web.access import PageRefusal
 from service.web.errors import refused_page
 from service.web.pages import PREFIX
@@ -20,7 +29,9 @@ __all__ = ["install"]
 
 def install(app: FastAPI) -> None:
     """Add the pages to ``app``: routes, ``/app/static``, and refusals answered as pages."""
-    app.include_router(routes.router)
+    # in this order: a fixed path (/plans/new) before the pattern it also matches
+    for pages in (home_pages, plan_pages, prescription_pages, audit_pages, key_pages):
+        app.include_router(pages.router)
     app.include_router(checkup_pages.router)
     app.include_router(compare_pages.router)
     app.include_router(radiograph_pages.router)

@@ -42,7 +42,7 @@ from service.audit import service as audit
 from service.auth.canonical import sha256_hex
 from service.auth.dependencies import request_origin
 from service.deps import SessionDep, SettingsDep
-from service.plans.checkups.repository import CheckupRepository
+from service.plans.checkups import service as checkups
 from service.plans.checkups.service import checkup_document, checkup_step, store_checkup
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.planning import strut_catalogue
@@ -54,8 +54,8 @@ from service.settings import Settings
 from service.web import csrf, forms
 from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render
+from service.web.plan_reads import plan_checkup, record_read, visible_plan
 from service.web.roles import CHECKUP_IN_PAGES, PLAN_PAGES
-from service.web.routes import plan_checkup, record_read, visible_plan
 from service.web.summaries import CLINICAL_COMPONENTS, signed_words
 from service.web.views import STRUT_COLOURS
 
@@ -386,12 +386,13 @@ class _Earlier:
 
 def _earlier(session: Session, checkup_id: str, plan_id: str, request_json: str) -> _Earlier | None:
     """The check-up stored under ``checkup_id`` before, and whether from this very request."""
-    repository = CheckupRepository(session)
-    text = repository.get_json(checkup_id)
+    text = checkups.stored_text(session, checkup_id)
     if text is None:
         return None
     stored = CheckupOut.model_validate_json(text)
-    same = stored.plan_id == plan_id and repository.request_json(checkup_id) == request_json
+    same = (
+        stored.plan_id == plan_id and checkups.stored_request(session, checkup_id) == request_json
+    )
     return _Earlier(same, text)
 
 
@@ -554,7 +555,7 @@ def checkup_page(
     """A check-up: each strut against the plan, the likely slips, where the frame stands."""
     plan, _ = visible_plan(request, caller, session, plan_id, action="checkup.read")
     checkup = plan_checkup(session, plan_id, checkup_id)
-    text = CheckupRepository(session).get_json(checkup.id) or ""
+    text = checkups.stored_text(session, checkup.id) or ""
     record_read(request, caller, session, plan_id, text, action="checkup.read")
     context = {
         "plan": plan,

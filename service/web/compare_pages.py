@@ -14,7 +14,7 @@ from fastapi.responses import RedirectResponse
 
 from service.web.access import PageRefusal
 from service.web.pages import PREFIX
-from service.web.routes import PlanReader
+from service.web.plan_reads import PlanReader
 
 __all__ = ["router"]
 

@@ -8,6 +8,7 @@ every page, so none may be kept by a shared cache or named to another site.
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 from collections.abc import Mapping
 from datetime import datetime
@@ -16,7 +17,7 @@ from types import SimpleNamespace
 from typing import Any, Final
 
 from fastapi import Request
-from fastapi.responses import HTMLResponse
+from fastapi.responses import HTMLResponse, RedirectResponse
 from jinja2 import Environment, PackageLoader, StrictUndefined, select_autoescape
 from markupsafe import Markup
 
@@ -41,8 +42,10 @@ __all__ = [
     "SECURITY_HEADERS",
     "clear_session_cookie",
     "json_script",
+    "redirect",
     "render",
     "set_session_cookie",
+    "today",
 ]
 
 #: Where the pages live.
@@ -156,3 +159,13 @@ def clear_session_cookie(response: HTMLResponse | Any, settings: Settings) -> No
         samesite="strict",
         secure=settings.secure_cookies,
     )
+
+
+def today() -> dt.date:
+    """The server's date, the "today" of every page (the day a schedule shows as current)."""
+    return dt.date.today()
+
+
+def redirect(location: str) -> RedirectResponse:
+    """A 303 to ``location``: after a form's post, the browser fetches the page it names."""
+    return RedirectResponse(location, status_code=303)

@@ -45,8 +45,8 @@ from service.radiographs.service import (
 from service.web import forms
 from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render
+from service.web.plan_form import prefilled_plan_form
 from service.web.roles import PLAN_IN_PAGES
-from service.web.routes import prefilled_plan_form
 
 __all__ = ["UPLOAD_PATH", "router"]
 

@@ -34,6 +34,7 @@ from service.audit import service as audit
 from service.auth.canonical import sha256_hex
 from service.db.engine import write_transaction
 from service.kinematics.inputs import planned_frame
+from service.plans.access import ID_SHAPE
 from service.plans.checkups.repository import CheckupRepository
 from service.plans.planning import (
     bone_end_gap_mm,
@@ -54,10 +55,14 @@ from service.settings import Settings
 
 __all__ = [
     "checkup_document",
+    "checkup_of",
+    "checkups_of",
     "checkup_revision_start",
     "checkup_step",
     "revision_request",
     "store_checkup",
+    "stored_request",
+    "stored_text",
 ]
 
 #: The fields of a request's deformity that say where the limb is, not how it is deformed.
@@ -326,3 +331,29 @@ def store_checkup(
             document_sha256=sha256_hex(text),
         )
     return text
+
+
+def checkups_of(session: Session, plan_id: str) -> list[CheckupOut]:
+    """The check-ups of a plan already seen through
+    :func:`service.plans.access.plan_for`, in the order recorded."""
+    return CheckupRepository(session).of_plan(plan_id)
+
+
+def checkup_of(session: Session, plan_id: str, checkup_id: str) -> CheckupOut | None:
+    """The check-up ``checkup_id`` of the plan ``plan_id`` (already seen through
+    :func:`service.plans.access.plan_for`), ``None`` if that plan has no such check-up."""
+    if not ID_SHAPE.match(checkup_id):
+        return None
+    found = CheckupRepository(session).get(checkup_id)
+    return found if found is not None and found.plan_id == plan_id else None
+
+
+def stored_text(session: Session, checkup_id: str) -> str | None:
+    """The stored report of check-up ``checkup_id`` (JSON text, as answered when it was
+    recorded), ``None`` if there is none."""
+    return CheckupRepository(session).get_json(checkup_id)
+
+
+def stored_request(session: Session, checkup_id: str) -> str | None:
+    """The check-up ``checkup_id`` as it was posted (JSON text), ``None`` if there is none."""
+    return CheckupRepository(session).request_json(checkup_id)
