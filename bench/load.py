@@ -653,7 +653,7 @@ def report(results: list[Result]) -> None:
 BUCKETS: tuple[tuple[str, str], ...] = (
     ("assembly-mode counts (gsfixator_core.modes)", "gsfixator_core/modes/"),
     ("rest of the core (gsfixator_core)", "gsfixator_core/"),
-    ("plan content: service/plans/planning.py (outside the core)", "service/plans/planning.py"),
+    ("plan content: service/plans/service.py (outside the core)", "service/plans/service.py"),
     ("audit append (service/audit/service.py)", "service/audit/service.py"),
     ("API key check (service/keys/service.py)", "service/keys/service.py"),
     ("idempotency (service/plans/idempotency.py)", "service/plans/idempotency.py"),
@@ -769,7 +769,7 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
                     keys.authenticate(session, key)
                 with watch("request validation (PlanRequest)"):
                     request = PlanRequest.model_validate_json(raw)
-                with watch("plan computation (service.plans.planning and the core)"):
+                with watch("plan computation (service.plans.service and the core)"):
                     content = planning.checked_plan_content(
                         planning.plan_content, request, settings
                     )
@@ -800,7 +800,7 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
     total = 0.0
     order = sorted(watch.times, key=lambda name: name == counts_part)  # the part after the whole
     order.insert(
-        order.index("plan computation (service.plans.planning and the core)") + 1, order.pop()
+        order.index("plan computation (service.plans.service and the core)") + 1, order.pop()
     )
     for name in order:
         median = statistics.median(watch.times[name][3:]) * 1e3

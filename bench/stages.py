@@ -171,7 +171,8 @@ def bench_plans(args: argparse.Namespace, directory: Path) -> None:
     from service.auth.canonical import sha256_hex
     from service.db.engine import WRITE, Database
     from service.keys import service as keys
-    from service.plans import planning, store
+    from service.plans import core_inputs, store
+    from service.plans import service as planning
     from service.plans.repository import PlanRepository
     from service.render.html import render_html
     from service.render.pdf import render_pdf
@@ -202,8 +203,8 @@ def bench_plans(args: argparse.Namespace, directory: Path) -> None:
                         started = time.process_time()
                         with clock(CORE_REST):
                             frame = planning.core_frame(request.frame)
-                            measurements, used = planning.plan_measurements(request)
-                            options = planning.core_options(request, settings, None)
+                            measurements, used = core_inputs.plan_measurements(request)
+                            options = core_inputs.core_options(request, settings, None)
                             planning.check_limits(request, settings, None)
                             result = planning.plan_correction(frame, measurements, options)
                         clock.inclusive(CORE_TOTAL, time.process_time() - started)

@@ -43,6 +43,7 @@ from service.middleware import (
 )
 from service.plans import routes as plan_routes
 from service.plans.capacity import PlanningSlots
+from service.plans.checkups import routes as checkup_routes
 from service.prescriptions import routes as prescription_routes
 from service.prescriptions.cache import RenderedCache
 from service.radiographs import routes as radiograph_routes
@@ -150,6 +151,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(RequestIdMiddleware)
     app.include_router(health.router)
     app.include_router(plan_routes.router)
+    app.include_router(checkup_routes.router)
     app.include_router(kinematics_routes.router)
     app.include_router(audit_routes.router)
     app.include_router(key_routes.router)

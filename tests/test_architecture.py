@@ -308,7 +308,7 @@ def test_the_walker_sees_the_real_imports() -> None:
     graph = import_graph(module_sources(ROOT, PACKAGES))
     assert "service.audit.service" in graph["service.plans.store"]
     assert "service.cli.admin" in graph["service.cli.commands"]  # imported inside a function
-    assert "gsfixator_core.schedule" in graph["service.plans.planning"]
+    assert "gsfixator_core.schedule" in graph["service.plans.service"]
 
 
 # --- the architecture -------------------------------------------------------------------------
@@ -346,6 +346,50 @@ def test_no_route_module_imports_another() -> None:
         for t in sorted(graph[m])
         if is_routes(t)
     ]
+    assert found == []
+
+
+def _leaf(module: str) -> str:
+    return module.rsplit(".", 1)[-1]
+
+
+def test_repositories_import_no_routes_services_nor_pages() -> None:
+    """A resource's SQL (``repository.py``) is the bottom of its package: it imports neither
+    the HTTP (``routes``, ``*_routes``, ``*_pages``) nor the rules (``service``) above it."""
+    graph = import_graph(module_sources(ROOT, PACKAGES))
+    repositories = [m for m in graph if _leaf(m) == "repository"]
+    assert len(repositories) >= 5
+    found = [
+        f"{m} imports {t}"
+        for m in sorted(repositories)
+        for t in sorted(graph[m])
+        if _leaf(t) in ("routes", "service") or _leaf(t).endswith(("_routes", "_pages"))
+    ]
+    assert found == []
+
+
+def test_pages_reach_storage_only_through_the_services() -> None:
+    """The web pages (``service.web``) import no repository and no table model: they ask the
+    resources' services, which apply the same rules as the API's routes."""
+    graph = import_graph(module_sources(ROOT, PACKAGES))
+    pages = [m for m in graph if m.startswith("service.web.")]
+    assert any(_leaf(m).endswith("_pages") for m in pages)
+    found = [
+        f"{m} imports {t}"
+        for m in sorted(pages)
+        for t in sorted(graph[m])
+        if _leaf(t) == "repository" or t == "service.db.models"
+    ]
+    assert found == []
+
+
+def test_no_page_module_imports_another() -> None:
+    """Page modules (``*_pages.py``), like route modules, are leaves the application
+    assembles: what two share lives in a module of its own (``web.plan_reads``)."""
+    graph = import_graph(module_sources(ROOT, PACKAGES))
+    pages = [m for m in graph if _leaf(m).endswith("_pages")]
+    assert len(pages) >= 6
+    found = [f"{m} imports {t}" for m in sorted(pages) for t in sorted(graph[m]) if t in pages]
     assert found == []
 
 

@@ -90,20 +90,26 @@ def tree_modules(text: str) -> set[str]:
     """Files named in the package tree of architecture.md (its first code block), as paths;
     what is said in brackets is prose, not names.
 
-    A line ``  plans/  planning.py (...)`` opens the folder ``service/plans``; ``.py`` names on
-    that line and its continuation lines are in it, and the shell line of ``service/`` itself
+    A line ``  plans/  planning.py (...)`` opens the folder ``service/plans``; a folder opened
+    further in (``    checkups/``) is inside the one opened above it; ``.py`` names on that
+    line and its continuation lines are in it, and the shell line of ``service/`` itself
     (``  app.py settings.py``) lists top-level modules."""
     tree = _CODE_BLOCK.findall(text)[0]
     while re.search(r"\([^()]*\)", tree):  # what a module holds, in brackets, is prose
         tree = re.sub(r"\([^()]*\)", lambda m: "\n" * m[0].count("\n"), tree)
     found: set[str] = set()
     top = folder = ""
+    opened_at: list[tuple[int, str]] = []  # the folders open here: (indentation, path)
     for line in tree.splitlines():
         opened = re.match(r"^(\s*)([\w.]+)/(?=\s|$)", line)
-        if opened and not opened[1]:
-            top = folder = opened[2]
-        elif opened:
-            folder = f"{top}/{opened[2]}"
+        if opened:
+            indent = len(opened[1])
+            while opened_at and opened_at[-1][0] >= indent:
+                opened_at.pop()
+            folder = "/".join([*(path for _, path in opened_at[-1:]), opened[2]])
+            opened_at.append((indent, folder))
+            if not indent:
+                top = folder
         elif re.match(r"^\s{2}\w+\.py\b", line):
             folder = top
         for name in re.findall(r"\b(\w+\.py)\b", line):
@@ -173,6 +179,8 @@ def test_the_tree_reader_puts_files_in_their_folders() -> None:
         "                         the shell (a.py is prose here)\n"
         "  plans/                 planning.py (request -> core), limits.py, store.py\n"
         "                         (stamp), repository.py,\n"
+        "    checkups/            routes.py (the check-ups), service.py\n"
+        "  web/                   pages.py\n"
         "migrations/              Alembic\n"
         "```\n"
     )
@@ -183,6 +191,9 @@ def test_the_tree_reader_puts_files_in_their_folders() -> None:
         "service/plans/limits.py",
         "service/plans/store.py",
         "service/plans/repository.py",
+        "service/plans/checkups/routes.py",
+        "service/plans/checkups/service.py",
+        "service/web/pages.py",
     }
 
 

@@ -181,7 +181,7 @@ def plan_from_bytes(raw: bytes, settings: Settings) -> tuple[int, dict[str, Any]
         errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]
         return 422, validation_problem(errors, max_steps=settings.max_steps)
     # Imported here, so that `migrate` and `keys` run without loading the planning (scipy).
-    from service.plans import planning
+    from service.plans import service as planning
     from service.plans.store import set_parts
 
     try:

@@ -7,8 +7,8 @@ from typing import Annotated
 from fastapi import Depends
 
 from service.deps import SessionDep
-from service.plans.planning import Planner, plan_content
 from service.plans.repository import PlanRepository
+from service.plans.service import Planner, plan_content
 
 __all__ = ["PlannerDep", "RepositoryDep", "get_planner", "get_repository"]
 
@@ -21,7 +21,7 @@ async def get_repository(session: SessionDep) -> PlanRepository:
 
 
 async def get_planner() -> Planner:
-    """What computes a plan's content: :func:`service.plans.planning.plan_content` (tests
+    """What computes a plan's content: :func:`service.plans.service.plan_content` (tests
     override this dependency with a stand-in)."""
     return plan_content
 

@@ -1,4 +1,5 @@
-"""Plans: compute and store (``POST``), fetch (``GET``), list a patient's plans, revise.
+"""Plans: compute and store (``POST``), fetch (``GET``), list a patient's plans, revise (a
+plan's check-ups are served by :mod:`service.plans.checkups.routes`).
 
 Who may: ``integration`` creates plans and revisions, and reads, revises and lists by patient
 the plans its owner's keys created (its own, and those of the keys it replaced by rotation);
@@ -26,15 +27,15 @@ from service.paging import Limit, page_size
 from service.plans import access, store
 from service.plans.capacity import planning_slot
 from service.plans.checkups import service as checkups
-from service.plans.checkups.service import checkup_document, checkup_revision_start, store_checkup
+from service.plans.checkups.service import checkup_revision_start
 from service.plans.cursor import cursor_of, key_of
 from service.plans.deps import PlannerDep
 from service.plans.idempotency import HEADER, KEY_PATTERN
 from service.plans.limits import spend_plan_budget
-from service.plans.planning import checked_plan_content
+from service.plans.service import checked_plan_content
 from service.plans.visibility import PlanId, visible_record
 from service.problems import HTTPProblem, problem_responses
-from service.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHECKUPS
+from service.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS
 from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
 from service.schemas.base import (
     ID_PATTERN,
@@ -42,7 +43,6 @@ from service.schemas.base import (
     MAX_PATIENT_REF_LENGTH,
     PATIENT_REF_PATTERN,
 )
-from service.schemas.checkup import CheckupOut, CheckupPage, CheckupRequest
 
 __all__ = ["router"]
 
@@ -66,9 +66,6 @@ Creator = Annotated[Principal, Depends(require_roles(*CREATE_PLANS, action="plan
 Reviser = Annotated[Principal, Depends(require_roles(*CREATE_PLANS, action="plan.revise"))]
 Reader = Annotated[Principal, Depends(require_roles(*READ_PLANS, action="plan.read"))]
 Lister = Annotated[Principal, Depends(require_roles(*LIST_PLANS, action="plan.list"))]
-CheckupWriter = Annotated[
-    Principal, Depends(require_roles(*RECORD_CHECKUPS, action="checkup.create"))
-]
 
 _CREATED = "The plan as stored; Location names it."
 
@@ -184,51 +181,6 @@ def create_revision(
         compute=lambda: checked_plan_content(planner, body, settings, parent, start=start),
     )
     return _created(request, stored)
-
-
-@router.post(
-    "/{plan_id}/checkups",
-    status_code=201,
-    operation_id="create_checkup",
-    summary="Record a check-up: the strut readings found, against the plan",
-    response_model=CheckupOut,
-    responses=problem_responses(400, 404, 413, 415, 422, 500, 503),
-)
-def create_checkup(
-    principal: CheckupWriter,
-    request: Request,
-    plan_id: PlanId,
-    body: CheckupRequest,
-    raw_body: RawBodyDep,
-    settings: SettingsDep,
-    session: SessionDep,
-) -> Response:
-    """Compare the readings found with the plan's for that day, name the likely slip per
-    strut, and store the check-up (insert-only, audited)."""
-    origin = request_origin(request, principal)
-    record = visible_record(principal, origin, session, plan_id, action="checkup.create")
-    plan = Plan.model_validate_json(record.plan_json)
-    checkup = checkup_document(plan, body, settings)
-    text = store_checkup(session, origin, checkup, request_json=raw_body.decode("utf-8"))
-    return Response(text, status_code=201, media_type="application/json")
-
-
-@router.get(
-    "/{plan_id}/checkups",
-    operation_id="list_checkups",
-    summary="A plan's check-ups, in the order recorded",
-    response_model=CheckupPage,
-    responses=problem_responses(404, 422, 500, 503),
-)
-def list_checkups(
-    principal: Reader, request: Request, plan_id: PlanId, session: SessionDep
-) -> CheckupPage:
-    """Every check-up of the plan (readable by whoever may read the plan)."""
-    origin = request_origin(request, principal)
-    visible_record(principal, origin, session, plan_id, action="checkup.list")
-    items = checkups.checkups_of(session, plan_id)
-    audit.record(session, origin, action="checkup.list", plan_id=plan_id)
-    return CheckupPage(items=items)
 
 
 @router.get(

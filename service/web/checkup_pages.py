@@ -44,8 +44,8 @@ from service.auth.dependencies import request_origin
 from service.deps import SessionDep, SettingsDep
 from service.plans.checkups import service as checkups
 from service.plans.checkups.service import checkup_document, checkup_step, store_checkup
+from service.plans.core_inputs import strut_catalogue
 from service.plans.idempotency import KEY_PATTERN
-from service.plans.planning import strut_catalogue
 from service.problems import validation_problem
 from service.render.view import css_colour, fmt_fixed, strut_colours
 from service.schemas import Plan

@@ -17,9 +17,10 @@ from service.audit import service as audit
 from service.auth.dependencies import request_origin
 from service.plans import store
 from service.plans.checkups.service import checkup_revision_start
+from service.plans.core_inputs import strut_catalogue
 from service.plans.idempotency import KEY_PATTERN
 from service.plans.limits import spend_plan_budget
-from service.plans.planning import Planner, checked_plan_content, strut_catalogue
+from service.plans.service import Planner, checked_plan_content
 from service.problems import HTTPProblem
 from service.render import plot
 from service.render.view import prescription

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from service.plans.planning import checked_plan_content, plan_content
+from service.plans.service import checked_plan_content, plan_content
 from service.plans.store import stamped
 from service.schemas import Plan, PlanRequest
 from service.settings import Settings

@@ -111,7 +111,7 @@ def settings(database_url: str, tmp_path: Path) -> Settings:
 
 @pytest.fixture
 def fake_planner() -> FakePlanner:
-    """The stand-in for ``service.plans.planning.plan_content``."""
+    """The stand-in for ``service.plans.service.plan_content``."""
     return FakePlanner()
 
 

@@ -1,4 +1,4 @@
-"""A stand-in for ``service.plans.planning.plan_content`` so the routes, storage and problems
+"""A stand-in for ``service.plans.service.plan_content`` so the routes, storage and problems
 are tested without the maths core. Its numbers are arbitrary but awkward (thirds, 0.1 + 0.2)
 so that an inexact JSON round trip of floats would show."""
 
@@ -13,7 +13,7 @@ from service.settings import Settings
 
 
 class FakePlanner:
-    """A :data:`service.plans.planning.Planner`: records its calls; raises ``error`` instead
+    """A :data:`service.plans.service.Planner`: records its calls; raises ``error`` instead
     of planning when one is given. Subclasses change the content in :meth:`plan_document`."""
 
     def __init__(self, error: Exception | None = None) -> None:

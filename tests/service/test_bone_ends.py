@@ -15,7 +15,8 @@ from pydantic import ValidationError
 
 from gsfixator_core import Frame, mounting_solution
 from gsfixator_core.errors import BoneContactError
-from service.plans.planning import plan_content, plan_measurements
+from service.plans.core_inputs import plan_measurements
+from service.plans.service import plan_content
 from service.schemas import PlanRequest
 from service.settings import Settings
 

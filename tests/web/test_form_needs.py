@@ -10,7 +10,7 @@ from collections.abc import Callable
 
 from fastapi.testclient import TestClient
 
-from service.plans.planning import strut_catalogue
+from service.plans.core_inputs import strut_catalogue
 from service.settings import Settings
 from service.web import forms
 from tests.service.conftest import KeyMaker

@@ -16,7 +16,7 @@ import pytest
 
 from gsfixator_core import rot_matrix
 from service.examples import paper_example_request
-from service.plans.planning import plan_content
+from service.plans.service import plan_content
 from service.plans.store import stamped
 from service.schemas import Plan, PlanRequest
 from service.settings import Settings

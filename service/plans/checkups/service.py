@@ -36,7 +36,7 @@ from service.db.engine import write_transaction
 from service.kinematics.inputs import planned_frame
 from service.plans.access import ID_SHAPE
 from service.plans.checkups.repository import CheckupRepository
-from service.plans.planning import (
+from service.plans.core_inputs import (
     bone_end_gap_mm,
     plan_measurements,
     ring_a1_angle_deg,

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from service.examples import safe_request
-from service.plans.planning import plan_content
+from service.plans.service import plan_content
 from service.plans.store import stamped
 from service.schemas import PlanContent, plan_request
 from service.settings import Settings

@@ -10,7 +10,7 @@ from typing import Any
 import pytest
 
 from service.examples import safe_request
-from service.plans.planning import plan_content
+from service.plans.service import plan_content
 
 #: The realistic right tibia of the examples (170 mm rings, 10 deg varus, 15 mm short), no
 #: uncertainty (it is not what these tests are about).

@@ -19,7 +19,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 from service.examples import safe_request
-from service.plans.planning import plan_content
+from service.plans.service import plan_content
 from service.schemas import PlanContent, plan_request
 from service.settings import Settings
 

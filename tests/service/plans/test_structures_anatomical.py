@@ -18,7 +18,7 @@ from pydantic import ValidationError
 
 from service.examples import safe_request
 from service.fhir import plan_bundle
-from service.plans.planning import plan_content
+from service.plans.service import plan_content
 from service.plans.store import stamped
 from service.schemas import PlanContent, plan_request
 from service.settings import Settings
