@@ -45,9 +45,7 @@ from gsfixator_core.struts import StrutCatalogue
 from service.kinematics.inputs import core_measurements
 from service.schemas import Plan, PlanRequest
 from service.schemas.deformity import HingePoint
-from service.schemas.plan import (
-    StructureAtRisk,
-)
+from service.schemas.plan import StructureAtRisk
 from service.settings import WEEKDAYS, Settings, Weekday
 
 __all__ = [

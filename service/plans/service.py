@@ -15,14 +15,9 @@ from typing import Protocol
 import numpy as np
 
 from gsfixator_core import Frame
-from gsfixator_core.anatomy import (
-    PaperDeformity,
-    clinical_deformity,
-)
+from gsfixator_core.anatomy import PaperDeformity, clinical_deformity
 from gsfixator_core.errors import FixatorError, RevisionMismatchError
-from gsfixator_core.options import (
-    RevisionStart,
-)
+from gsfixator_core.options import RevisionStart
 from gsfixator_core.schedule import PlanResult, plan_correction
 from gsfixator_core.struts import StrutChange
 from service.kinematics.documents import float_list

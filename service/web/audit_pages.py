@@ -9,21 +9,14 @@ from fastapi import APIRouter, Depends, Request, Response
 from service.audit import service as audit
 from service.deps import SessionDep
 from service.web.access import Caller, page
-from service.web.pages import (
-    PREFIX,
-    render,
-)
-from service.web.roles import (
-    AUDIT_PAGE,
-)
+from service.web.pages import PREFIX, render
+from service.web.roles import AUDIT_PAGE
 
 __all__ = ["router"]
 
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 
 AuditReader = Annotated[Caller, Depends(page(*AUDIT_PAGE, action="audit.read"))]
-
-
 #: Audit entries per page.
 AUDIT_PAGE_SIZE: Final = 50
 

@@ -16,10 +16,7 @@ from service.deps import SessionDep, SettingsDep
 from service.keys import service as keys
 from service.plans import access
 from service.schemas import Plan
-from service.schemas.base import (
-    MAX_PATIENT_REF_LENGTH,
-    PATIENT_REF_PATTERN,
-)
+from service.schemas.base import MAX_PATIENT_REF_LENGTH, PATIENT_REF_PATTERN
 from service.sessions import service as sessions
 from service.settings import Settings
 from service.trust.refusals import client_address, record_refusal
@@ -33,28 +30,17 @@ from service.web.pages import (
     set_session_cookie,
     today,
 )
-from service.web.roles import (
-    SEARCH_PAGE,
-    SIGNED_IN,
-)
+from service.web.roles import SEARCH_PAGE, SIGNED_IN
 
 __all__ = ["router"]
 
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 
 Home = Annotated[Caller, Depends(visitor(action="web.home"))]
-
-
 SignIn = Annotated[Caller, Depends(visitor(action="web.sign_in"))]
-
-
 SignOut = Annotated[Caller, Depends(page(*SIGNED_IN, action="web.sign_out"))]
-
-
 #: Most plans of one patient the timeline shows (newest first).
 TIMELINE_LIMIT: Final = 100
-
-
 #: The API's patient_ref (:data:`service.schemas.plan.PatientRef`).
 _PATIENT: Final = re.compile(PATIENT_REF_PATTERN)
 

@@ -14,31 +14,17 @@ from service.deps import SessionDep
 from service.keys import service as keys
 from service.roles import ROLES
 from service.web.access import Caller, FormDep, page
-from service.web.pages import (
-    PREFIX,
-    redirect,
-    render,
-)
-from service.web.roles import (
-    KEYS_PAGE,
-)
+from service.web.pages import PREFIX, redirect, render
+from service.web.roles import KEYS_PAGE
 
 __all__ = ["router"]
 
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 
 KeyLister = Annotated[Caller, Depends(page(*KEYS_PAGE, action="key.list"))]
-
-
 KeyCreator = Annotated[Caller, Depends(page(*KEYS_PAGE, action="key.create"))]
-
-
 KeyRevoker = Annotated[Caller, Depends(page(*KEYS_PAGE, action="key.revoke"))]
-
-
 KeyRotator = Annotated[Caller, Depends(page(*KEYS_PAGE, action="key.rotate"))]
-
-
 _KEY_ID: Final = re.compile(r"^[0-9a-f]{12}$")
 
 

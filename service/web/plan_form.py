@@ -29,12 +29,7 @@ from service.schemas.checkup import CheckupOut
 from service.settings import Settings
 from service.web import forms, frame_forms, summaries, views
 from service.web.access import Caller
-from service.web.pages import (
-    PREFIX,
-    redirect,
-    render,
-    today,
-)
+from service.web.pages import PREFIX, redirect, render, today
 
 __all__ = ["form_page", "plan_context", "post_plan_form", "prefilled_plan_form", "size_names"]
 
@@ -42,6 +37,8 @@ _IDEMPOTENCY: Final = re.compile(KEY_PATTERN)
 
 
 def plan_context(plan: Plan, newer: int | None = None) -> dict[str, Any]:
+    """What the plan template shows of ``plan`` (summary, views, plots, schedule); ``newer``
+    is the revision superseding it, if any."""
     data = views.scene(plan)
     return {
         "plan": plan,
@@ -85,6 +82,9 @@ def form_page(
     status: int = 200,
     checkup: CheckupOut | None = None,
 ) -> Response:
+    """The plan form of ``spec`` with ``values`` (field texts by pointer): a new plan's, or a
+    revision's of ``parent`` (from ``checkup`` when given); ``errors`` beside their fields,
+    ``preview`` the plan computed from them, ``idempotency_key`` the form's own."""
     if parent is not None:
         values = {**values, "/patient_ref": parent.patient_ref}
     context: dict[str, Any] = {
@@ -116,6 +116,10 @@ def post_plan_form(
     *,
     checkup: CheckupOut | None = None,
 ) -> Response:
+    """A posted plan form, checked as the API checks its request: previewed (computed, nothing
+    stored), or created through the API's store (``plan.create``, or ``plan.revise`` of
+    ``parent``, from ``checkup`` when given), then the plan's page; refused, the form again
+    with the refusals beside their fields (a refused creation recorded as the API's 422)."""
     spec = frame_forms.plan_form(revision=parent is not None, strut_sizes=size_names(settings))
     # from a check-up, the revision starts at its readings on its day (as the API's)
     start = None if checkup is None else checkup_revision_start(checkup, settings)

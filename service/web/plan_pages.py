@@ -13,36 +13,22 @@ from service.auth.dependencies import request_origin
 from service.deps import SessionDep, SettingsDep
 from service.plans.checkups.service import checkups_of, revision_request
 from service.plans.deps import PlannerDep
-from service.prescriptions import (
-    superseded_by,
-)
+from service.prescriptions import superseded_by
 from service.schemas.checkup import CheckupOut
 from service.web import forms, frame_forms, summaries, views
 from service.web.access import Caller, FormDep, PageRefusal, page
-from service.web.pages import (
-    PREFIX,
-    render,
-    today,
-)
+from service.web.pages import PREFIX, render, today
 from service.web.plan_form import form_page, plan_context, post_plan_form, size_names
 from service.web.plan_reads import PlanReader, plan_checkup, record_read, visible_plan
-from service.web.roles import (
-    PLAN_IN_PAGES,
-)
+from service.web.roles import PLAN_IN_PAGES
 
 __all__ = ["router"]
 
 router = APIRouter(prefix=PREFIX, include_in_schema=False)
 
 PlanFormReader = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="web.plan_form"))]
-
-
 ReviseFormReader = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="plan.read"))]
-
-
 Creator = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="plan.create"))]
-
-
 Reviser = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="plan.revise"))]
 
 

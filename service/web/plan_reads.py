@@ -16,9 +16,7 @@ from service.plans.checkups import service as checkups
 from service.schemas import Plan
 from service.schemas.checkup import CheckupOut
 from service.web.access import Caller, PageRefusal, page
-from service.web.roles import (
-    PLAN_PAGES,
-)
+from service.web.roles import PLAN_PAGES
 
 __all__ = ["PlanReader", "plan_checkup", "record_read", "visible_plan"]
 

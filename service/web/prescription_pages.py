@@ -11,23 +11,13 @@ from sqlalchemy.orm import Session
 from service.audit import service as audit
 from service.auth.dependencies import request_origin
 from service.deps import SessionDep
-from service.prescriptions import (
-    HTML,
-    PDF,
-    plan_checkups,
-    plan_printing,
-    prescription_response,
-)
+from service.prescriptions import HTML, PDF, plan_checkups, plan_printing, prescription_response
 from service.render.parts import Part
 from service.schemas import Plan
 from service.web.access import Caller, page
-from service.web.pages import (
-    PREFIX,
-)
+from service.web.pages import PREFIX
 from service.web.plan_reads import visible_plan
-from service.web.roles import (
-    PRESCRIPTION_PAGES,
-)
+from service.web.roles import PRESCRIPTION_PAGES
 
 __all__ = ["router"]
 

@@ -1,0 +1,1 @@
+"""Who asks: API keys, roles, the principal, the credentials gate and its refusals."""
