@@ -1,1 +1,2 @@
-"""The audit log: its chain, its entries of every action, tampering found by ``gsfixator audit verify``."""
+"""The audit log: its chain, the entries of every action, and the tampering that
+``gsfixator audit verify`` finds."""
