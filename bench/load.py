@@ -737,7 +737,8 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
     from service.auth.canonical import sha256_hex
     from service.db.engine import WRITE, Database
     from service.keys import service as keys
-    from service.plans import planning, store
+    from service.plans import service as planning
+    from service.plans import store
     from service.plans.repository import PlanRepository
     from service.schemas import PlanRequest
     from service.settings import Settings

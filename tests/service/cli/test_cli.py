@@ -15,7 +15,7 @@ from fastapi.testclient import TestClient
 from service.cli import commands
 from service.db import migrate
 from service.db.engine import create_engine
-from service.plans import planning
+from service.plans import service as planning
 from tests.service.fakes import FakePlanner, example_request
 
 JSON = {"content-type": "application/json"}
