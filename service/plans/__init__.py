@@ -1,4 +1,5 @@
-"""Plans: their routes (plans, revisions, the schedule), planning, storage and idempotency.
+"""Plans: their routes (plans, revisions), planning rules, storage and idempotency, and
+their check-ups (:mod:`service.plans.checkups`).
 
 A plan travels one way: the request is planned (:mod:`service.plans.service`, a
 :class:`~service.schemas.PlanContent` built from the core's result), stamped and stored

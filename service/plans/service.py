@@ -1,8 +1,10 @@
-"""The one path from a validated request to the core and back, as a typed plan.
+"""The planning rules: the one path from a validated request to the core and back, as a
+typed plan.
 
-``PlanRequest -> core inputs -> gsfixator_core.plan_correction -> PlanContent``: this
-module translates the request to the core's dataclasses and builds the plan's pydantic models
-once, directly from the core's arrays; it computes nothing clinical itself. The store stamps
+``PlanRequest -> core inputs -> gsfixator_core.plan_correction -> PlanContent``: the request
+is translated to the core's dataclasses (:mod:`service.plans.core_inputs`), and this module
+builds the plan's pydantic models once, directly from the core's arrays, and names the
+refusals; it computes nothing clinical itself. The store stamps
 the content into a :class:`~service.schemas.Plan` (id, time, lineage, software version), which
 is what every reader takes from then on.
 """
