@@ -29,13 +29,14 @@ if str(ROOT) not in sys.path:
 from playwright.sync_api import sync_playwright  # noqa: E402
 
 from service.app import create_app  # noqa: E402
+from service.audit import service as audit  # noqa: E402
 from service.db import migrate  # noqa: E402
 from service.db.engine import Database  # noqa: E402
 from service.examples import paper_example_request  # noqa: E402
+from service.keys import service as keys  # noqa: E402
 from service.plans.repository import PlanRepository  # noqa: E402
 from service.schemas import Plan  # noqa: E402
 from service.settings import Settings  # noqa: E402
-from service.trust import audit, keys  # noqa: E402
 from tests.web.live import (  # noqa: E402
     LiveServer,
     fill_checkup_form,
