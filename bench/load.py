@@ -653,9 +653,9 @@ def report(results: list[Result]) -> None:
 BUCKETS: tuple[tuple[str, str], ...] = (
     ("assembly-mode counts (gsfixator_core.kinematics.modes)", "gsfixator_core/kinematics/modes/"),
     ("rest of the core (gsfixator_core)", "gsfixator_core/"),
-    ("plan content: service/plans/planning.py (outside the core)", "service/plans/planning.py"),
-    ("audit append (service/trust/audit.py)", "service/trust/audit.py"),
-    ("API key check (service/trust/keys.py)", "service/trust/keys.py"),
+    ("plan content: service/plans/service.py (outside the core)", "service/plans/service.py"),
+    ("audit append (service/audit/service.py)", "service/audit/service.py"),
+    ("API key check (service/keys/service.py)", "service/keys/service.py"),
     ("idempotency (service/plans/idempotency.py)", "service/plans/idempotency.py"),
     ("storing: PlanRepository.insert", "service/plans/repository.py"),
     ("plan stamping (store.stamped)", "stamped (service/plans/store.py"),
@@ -733,13 +733,15 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
     (medians of ``repeats`` calls after 3 warm-ups; each part as the service calls it)."""
     import statistics
 
+    from service.audit import service as audit
+    from service.auth.canonical import sha256_hex
     from service.db.engine import WRITE, Database
-    from service.plans import planning, store
+    from service.keys import service as keys
+    from service.plans import service as planning
+    from service.plans import store
     from service.plans.repository import PlanRepository
     from service.schemas import PlanRequest
     from service.settings import Settings
-    from service.trust import audit, keys
-    from service.trust.canonical import sha256_hex
 
     settings = Settings(database_url=database_url, auth="on")
     database = Database.connect(database_url, pool_size=2)
@@ -768,7 +770,7 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
                     keys.authenticate(session, key)
                 with watch("request validation (PlanRequest)"):
                     request = PlanRequest.model_validate_json(raw)
-                with watch("plan computation (service.plans.planning and the core)"):
+                with watch("plan computation (service.plans.service and the core)"):
                     content = planning.checked_plan_content(
                         planning.plan_content, request, settings
                     )
@@ -799,7 +801,7 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
     total = 0.0
     order = sorted(watch.times, key=lambda name: name == counts_part)  # the part after the whole
     order.insert(
-        order.index("plan computation (service.plans.planning and the core)") + 1, order.pop()
+        order.index("plan computation (service.plans.service and the core)") + 1, order.pop()
     )
     for name in order:
         median = statistics.median(watch.times[name][3:]) * 1e3

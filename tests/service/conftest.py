@@ -26,11 +26,12 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.exc import OperationalError
 
 from service.app import create_app
+from service.audit import service as audit
 from service.db import migrate
 from service.db.engine import Database
+from service.keys import service as keys
 from service.plans.deps import get_planner
 from service.settings import Settings
-from service.trust import audit, keys
 from tests.service.fakes import FakePlanner
 
 PG_ENV = "GSFIXATOR_TEST_DATABASE_URL"
@@ -110,7 +111,7 @@ def settings(database_url: str, tmp_path: Path) -> Settings:
 
 @pytest.fixture
 def fake_planner() -> FakePlanner:
-    """The stand-in for ``service.plans.planning.plan_content``."""
+    """The stand-in for ``service.plans.service.plan_content``."""
     return FakePlanner()
 
 
