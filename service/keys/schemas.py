@@ -8,7 +8,7 @@ from typing import Annotated
 from pydantic import Field, StringConstraints
 
 from service.roles import Role
-from service.schemas.base import InputModel, OutputModel
+from service.schemas.base import PRINTABLE_LINE_PATTERN, InputModel, OutputModel
 
 __all__ = [
     "KeyInfo",
@@ -23,7 +23,7 @@ class KeyRequest(InputModel):
 
     role: Role = Field(..., description="What the key may do.")
     name: Annotated[
-        str, StringConstraints(min_length=1, max_length=128, pattern=r"^[^\x00-\x1f\x7f]+$")
+        str, StringConstraints(min_length=1, max_length=128, pattern=PRINTABLE_LINE_PATTERN)
     ] = Field(..., description="Who or what will hold it (shown by `gsfixator keys list`).")
 
 

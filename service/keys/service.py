@@ -31,6 +31,7 @@ from service.auth.principal import KeyRecord
 from service.db.engine import write_transaction
 from service.keys.repository import KeyRepository
 from service.roles import ROLES, Role
+from service.schemas.base import PRINTABLE_LINE_PATTERN
 
 __all__ = [
     "MAX_NAME_LENGTH",
@@ -55,7 +56,6 @@ _KEY_TEXT: Final = re.compile(r"^gsfx_([0-9a-f]{12})_([A-Za-z0-9_-]{43})$")
 _DUMMY_HASH: Final = hashlib.sha256(b"no such key").hexdigest()
 #: Longest key name.
 MAX_NAME_LENGTH: Final = 128
-_NAME: Final = re.compile(r"^[^\x00-\x1f\x7f]{1,128}$")
 
 
 class NewKey(NamedTuple):
@@ -79,7 +79,7 @@ def key_id_of(text: str) -> str | None:
 def check_name(name: str) -> str:
     """``name`` if it is 1-128 printable characters, else ``ValueError``."""
     stripped = name.strip()
-    if not _NAME.match(stripped):
+    if len(stripped) > MAX_NAME_LENGTH or not re.fullmatch(PRINTABLE_LINE_PATTERN, stripped):
         raise ValueError("a key name is 1-128 printable characters")
     return stripped
 

@@ -14,21 +14,15 @@ this module answers *which* plans, once a role is admitted.
 
 from __future__ import annotations
 
-import re
-from typing import Final
-
 from sqlalchemy.orm import Session
 
 from service.audit import service as audit
 from service.auth.principal import Principal
 from service.keys import service as keys
 from service.plans.repository import PlanKey, PlanRecord, PlanRepository, SummaryPage
+from service.schemas.base import is_id
 
-__all__ = ["ID_SHAPE", "plan_for", "plan_texts_of_patient", "plans_of_patient"]
-
-#: What a plan or check-up id can be (the API's ``PlanId`` pattern and length): anything else
-#: names nothing, so it is not looked up.
-ID_SHAPE: Final = re.compile(r"^[!-~]{1,64}$")
+__all__ = ["plan_for", "plan_texts_of_patient", "plans_of_patient"]
 
 
 def plan_for(
@@ -38,7 +32,7 @@ def plan_for(
 
     A plan that exists but is hidden from ``principal`` (another owner's, to an integration
     key) is recorded in the audit log under ``action`` with status 404, the answer it gets."""
-    if not ID_SHAPE.match(plan_id):
+    if not is_id(plan_id):
         return None
     record = PlanRepository(session).get_record(plan_id)
     if record is None:

@@ -7,6 +7,7 @@ and infinity too, so a response can never carry one (pydantic would write it as 
 
 from __future__ import annotations
 
+import re
 import types
 import typing
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -78,6 +79,16 @@ MAX_PATIENT_REF_LENGTH: Final = 128
 ID_PATTERN: Final = r"^[!-~]+$"
 #: The longest plan or check-up id a route takes (a UUID4 has 36 characters).
 MAX_ID_LENGTH: Final = 64
+#: A line of text a person reads (a key's name, a clinic's address): no control character.
+PRINTABLE_LINE_PATTERN: Final = r"^[^\x00-\x1f\x7f]+$"
+
+
+def is_id(text: str) -> bool:
+    """Whether ``text`` can be an id at all (:data:`ID_PATTERN`, at most :data:`MAX_ID_LENGTH`
+    characters): anything else names nothing, so it is not looked up."""
+    return len(text) <= MAX_ID_LENGTH and re.fullmatch(ID_PATTERN, text) is not None
+
+
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
 PositiveLength = Annotated[float, Field(gt=0, le=MAX_LENGTH_MM, allow_inf_nan=False)]
 Coordinate = Annotated[float, Field(ge=-MAX_LENGTH_MM, le=MAX_LENGTH_MM, allow_inf_nan=False)]

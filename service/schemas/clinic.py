@@ -6,14 +6,14 @@ from typing import Annotated
 
 from pydantic import Field, StringConstraints
 
-from service.schemas.base import InputModel
+from service.schemas.base import PRINTABLE_LINE_PATTERN, InputModel
 from service.settings import Weekday
 
 __all__ = ["Clinic"]
 
 _Line = Annotated[
     str,
-    StringConstraints(min_length=1, max_length=120, pattern=r"^[^\x00-\x1f\x7f]+$"),
+    StringConstraints(min_length=1, max_length=120, pattern=PRINTABLE_LINE_PATTERN),
 ]
 
 

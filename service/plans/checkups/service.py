@@ -34,7 +34,6 @@ from service.audit import service as audit
 from service.auth.canonical import sha256_hex
 from service.db.engine import write_transaction
 from service.kinematics.inputs import planned_frame
-from service.plans.access import ID_SHAPE
 from service.plans.checkups.repository import CheckupRepository
 from service.plans.core_inputs import (
     bone_end_gap_mm,
@@ -45,6 +44,7 @@ from service.plans.core_inputs import (
 )
 from service.plans.words import CLINICAL_COMPONENTS, deformity_parts
 from service.schemas import Plan
+from service.schemas.base import is_id
 from service.schemas.checkup import (
     CheckupOut,
     CheckupRequest,
@@ -342,7 +342,7 @@ def checkups_of(session: Session, plan_id: str) -> list[CheckupOut]:
 def checkup_of(session: Session, plan_id: str, checkup_id: str) -> CheckupOut | None:
     """The check-up ``checkup_id`` of the plan ``plan_id`` (already seen through
     :func:`service.plans.access.plan_for`), ``None`` if that plan has no such check-up."""
-    if not ID_SHAPE.match(checkup_id):
+    if not is_id(checkup_id):
         return None
     found = CheckupRepository(session).get(checkup_id)
     return found if found is not None and found.plan_id == plan_id else None
