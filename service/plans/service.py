@@ -18,7 +18,7 @@ import numpy as np
 
 from gsfixator_core import Frame
 from gsfixator_core.errors import FixatorError, RevisionMismatchError
-from gsfixator_core.inputs.anatomy import PaperDeformity, clinical_deformity
+from gsfixator_core.inputs.anatomy import CLINICAL_NAMES, PaperDeformity, clinical_deformity
 from gsfixator_core.pipeline import PlanResult, plan_correction
 from gsfixator_core.planning.options import RevisionStart
 from gsfixator_core.planning.struts import StrutChange
@@ -34,7 +34,7 @@ from service.plans.core_inputs import (
     shortening_left_mm,
 )
 from service.plans.limits import check_limits
-from service.plans.words import CLINICAL_COMPONENTS, deformity_words
+from service.plans.words import deformity_words
 from service.schemas import Plan, PlanContent, PlanRequest, PlanWarning, Step
 from service.schemas.measurements import DEFORMITY_FIELDS, OFFSET_FIELDS
 from service.schemas.plan import (
@@ -261,7 +261,7 @@ def _consistency(s: PlanResult, request: PlanRequest) -> MountingConsistencyOut 
         a1 = ring_a1_angle_deg(request)
         assert a1 is not None
         implied = clinical_deformity(mc.implied_deformity, d.side, a1, mc.proximal_bone_rotation)
-        clinical = {name: float(getattr(implied, name)) for name in CLINICAL_COMPONENTS}
+        clinical = {name: float(getattr(implied, name)) for name in CLINICAL_NAMES}
         gap = request.measurements.bone_end_gap_mm or 0.0
         clinical["short_mm"] = shortening_left_mm(clinical["short_mm"], gap, request)
     return MountingConsistencyOut(
@@ -369,7 +369,7 @@ def _refer_to_start(exc: RevisionMismatchError, request: PlanRequest, start: Rev
         return
     proximal = proximal_rotation(request)
     clinical = clinical_deformity(PaperDeformity(**agreeing), d.side, a1, proximal)
-    signed = {name: float(getattr(clinical, name)) for name in CLINICAL_COMPONENTS}
+    signed = {name: float(getattr(clinical, name)) for name in CLINICAL_NAMES}
     gap = float(exc.values.get("ring_position_difference_mm", 0.0))
     exc.reason = (
         f"with {start.described_as} the distal ring sits {gap:.1f} mm from where this "

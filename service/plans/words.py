@@ -7,7 +7,7 @@ from typing import Any, Final
 
 from gsfixator_core.inputs import anatomy
 
-__all__ = ["CLINICAL_COMPONENTS", "deformity_parts", "deformity_words"]
+__all__ = ["deformity_parts", "deformity_words"]
 
 
 def _named(component: anatomy.ClinicalComponent, word: str) -> str:
@@ -30,9 +30,6 @@ _WORDS: Final = {
     c.name: (_named(c, c.positive), _named(c, c.negative), c.unit)
     for c in anatomy.CLINICAL_COMPONENTS
 }
-
-#: Their names, in the order of the request's deformity.
-CLINICAL_COMPONENTS: Final = anatomy.CLINICAL_NAMES
 
 
 def deformity_words(signed: Mapping[str, float]) -> str:

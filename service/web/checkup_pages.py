@@ -56,7 +56,7 @@ from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render
 from service.web.plan_reads import plan_checkup, record_read, visible_plan
 from service.web.roles import CHECKUP_IN_PAGES, PLAN_PAGES
-from service.web.summaries import CLINICAL_COMPONENTS, signed_words
+from service.web.summaries import CLINICAL_COMPONENT_WORDS, signed_words
 from service.web.views import STRUT_COLOURS
 
 __all__ = [
@@ -541,7 +541,7 @@ def residual_rows(checkup: CheckupOut) -> dict[str, list[tuple[str, str]]]:
     if residual.clinical is not None:
         rows["In clinical terms"] = [
             (label, signed_words(key, residual.clinical[key]))
-            for key, (label, *_) in CLINICAL_COMPONENTS.items()
+            for key, (label, *_) in CLINICAL_COMPONENT_WORDS.items()
             if key in residual.clinical
         ]
     rows["In the paper's symbols"] = [_paper_quantity(k, v) for k, v in residual.paper.items()]

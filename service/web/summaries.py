@@ -31,7 +31,7 @@ from service.schemas import Plan
 from service.web.views import STRUT_COLOURS
 
 __all__ = [
-    "CLINICAL_COMPONENTS",
+    "CLINICAL_COMPONENT_WORDS",
     "Agreement",
     "Comparison",
     "MountingSummary",
@@ -459,7 +459,7 @@ class MountingSummary:
 
 #: The clinical components as the core signs them: label, the word of a positive value, of a
 #: negative one, the unit.
-CLINICAL_COMPONENTS: Final = {
+CLINICAL_COMPONENT_WORDS: Final = {
     c.name: (
         c.label.capitalize(),
         c.positive,
@@ -472,7 +472,7 @@ CLINICAL_COMPONENTS: Final = {
 
 def signed_words(key: str, value: float) -> str:
     """A signed component in words (``-2.04`` of ``varus_deg``: "2.0° valgus"; zero: "0")."""
-    _, positive, negative, unit = CLINICAL_COMPONENTS[key]
+    _, positive, negative, unit = CLINICAL_COMPONENT_WORDS[key]
     text = fmt_fixed(abs(value), 1)
     if float(text) == 0:
         return f"0.0{unit}"
@@ -509,7 +509,7 @@ def _clinical_agreements(plan: Plan) -> tuple[Agreement, ...]:
             measured=signed_words(key, measured[key]),
             implied=signed_words(key, m.implied_deformity[key]),
         )
-        for key, (label, *_) in CLINICAL_COMPONENTS.items()
+        for key, (label, *_) in CLINICAL_COMPONENT_WORDS.items()
         if key in m.implied_deformity
     )
 

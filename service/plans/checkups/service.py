@@ -22,6 +22,7 @@ from gsfixator_core.checks.checkups import StrutFinding, checkup_report, strut_f
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.geometry.rotation import FloatArray
 from gsfixator_core.inputs.anatomy import (
+    CLINICAL_NAMES,
     ClinicalDeformity,
     PaperDeformity,
     clinical_deformity,
@@ -42,7 +43,7 @@ from service.plans.core_inputs import (
     shortening_left_mm,
     strut_catalogue,
 )
-from service.plans.words import CLINICAL_COMPONENTS, deformity_parts
+from service.plans.words import deformity_parts
 from service.schemas import Plan
 from service.schemas.base import is_id
 from service.schemas.checkup import (
@@ -241,7 +242,7 @@ def _left(
     if known is not None and a1 is not None:
         proximal = mounting.proximal_bone_rotation
         c = clinical_deformity(paper, known.side, a1, proximal)
-        clinical = {name: float(getattr(c, name)) for name in CLINICAL_COMPONENTS}
+        clinical = {name: float(getattr(c, name)) for name in CLINICAL_NAMES}
         start_gap = bone_end_gap_mm(plan, 0, proximal)
         clinical["short_mm"] = shortening_left_mm(clinical["short_mm"], start_gap, plan.request)
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
@@ -265,7 +266,7 @@ def _residual(plan: Plan, checkup: CheckupRequest) -> ResidualDeformity | None:
     if known is not None:
         a1 = ring_a1_angle_deg(plan.request)  # the rotary frame offset applied
         c = clinical_deformity(paper, known.side, known.a1_angle if a1 is None else a1)
-        clinical = {name: float(getattr(c, name)) for name in CLINICAL_COMPONENTS}
+        clinical = {name: float(getattr(c, name)) for name in CLINICAL_NAMES}
     return ResidualDeformity(paper=dataclasses.asdict(paper), clinical=clinical)
 
 
