@@ -8,7 +8,7 @@ These are the only implementations of those equations; the public functions
 :func:`gsfixator_core.kinematics.forward.jacobian`,
 :func:`gsfixator_core.kinematics.forward.solve_poses`) shape their arguments and call them. The same
 holds for the pace of a schedule on its delivered poses
-(:func:`gsfixator_core.planning.pacing.pace_of`: the day ends, day speeds, runs of days and whole
+(:func:`gsfixator_core.planning.pace.pace_of`: the day ends, day speeds, runs of days and whole
 mean of every point), which each candidate of the fewest-days search needs. The condition numbers
 stay numpy's batched ``eigvalsh``: a 6 x 6 eigenvalue problem costs more arithmetic than call
 overhead, and a compiled Jacobi sweep measured no faster.
@@ -389,7 +389,7 @@ def pace_figures(
     runs of ``width`` days: each point's travel on each day (count, P), its mean over each
     run of ``width`` consecutive days (count - width + 1, P), its whole travel run by run
     divided by ``count`` (P,), mm/day, and the index of each point's worst day and worst run
-    (P,) (see :func:`gsfixator_core.planning.pacing.pace_of`)."""
+    (P,) (see :func:`gsfixator_core.planning.pace.pace_of`)."""
     points = paths.shape[1]
     ends = day_end_steps(day, first_day, count)
     speed = np.empty((count, points))

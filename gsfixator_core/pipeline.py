@@ -46,14 +46,8 @@ from gsfixator_core.planning.delivery import (
 )
 from gsfixator_core.planning.frame_state import MountingConsistency
 from gsfixator_core.planning.options import CorrectionOptions, PaceRule, validate_options
-from gsfixator_core.planning.pacing import (
-    Calendar,
-    Candidate,
-    candidate,
-    fewest_days,
-    pace_breach,
-    rate_refusal,
-)
+from gsfixator_core.planning.pace import Candidate, pace_breach, rate_refusal
+from gsfixator_core.planning.pacing import Calendar, candidate, fewest_days
 from gsfixator_core.planning.path_limits import PathReport, path_report, path_verdicts
 from gsfixator_core.planning.readings import Start, start_pose
 from gsfixator_core.planning.struts import StrutAssignment

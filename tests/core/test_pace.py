@@ -30,7 +30,7 @@ from gsfixator_core import (
 )
 from gsfixator_core.inputs.anatomy import ClinicalDeformity, PaperDeformity, paper_deformity
 from gsfixator_core.planning.options import PaceRule
-from gsfixator_core.planning.pacing import pace_of
+from gsfixator_core.planning.pace import pace_of
 from tests.core import paper
 from tests.core.random_plans import random_frame, random_measurements
 
