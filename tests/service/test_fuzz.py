@@ -109,9 +109,6 @@ UNEXPRESSED_REFUSALS = {
     "structure_position": "a structure at risk with both position_mm and position, or neither",
     "opposite_words": "a structure's position with both words of a pair (medial and lateral)",
     "needs_deformity": "a structure placed in anatomical words without the clinical deformity",
-    # A gap of the published schema, refused at the field meanwhile: a measurement of another
-    # mounting case (beta_AP_prox_deg in case 1) passes one of the request's variants.
-    "unused_by_case": "a measurement another mounting case uses, not yet excluded by every variant",
 }
 #: The operations whose schema-valid bodies the service must accept, each but for the refusals
 #: named (with their reasons) that no schema can say.
@@ -293,10 +290,18 @@ def _positive(case: Case[Any]) -> bool:
 
 
 def _swap_one(body: dict[str, Any], generated: dict[str, Any], name: str) -> None:
-    """Put one of the generated ``generated[name]`` fields into ``body[name]``."""
+    """Put the value of one of the generated ``generated[name]`` fields into ``body[name]``,
+    in a field ``body[name]`` already gives: the generated body may be of another variant
+    (another mounting case, the clinical form), whose fields the body's own variant refuses,
+    and a body made schema-invalid that way is no positive case."""
     fields = generated.get(name)
-    if isinstance(fields, dict) and fields:
-        chosen = sorted(fields)[zlib.crc32(repr(fields).encode()) % len(fields)]
+    if not isinstance(fields, dict):
+        return
+    shared = sorted(
+        field for field, value in fields.items() if field in body[name] and value is not None
+    )
+    if shared:
+        chosen = shared[zlib.crc32(repr(fields).encode()) % len(shared)]
         body[name][chosen] = fields[chosen]
 
 
