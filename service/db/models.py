@@ -7,8 +7,9 @@ a rotated key names its owner),
 (insert-only, hash-chained), ``audit_chain_head`` (the one row naming the newest entry; its
 row lock serialises appends on PostgreSQL) and ``web_sessions`` (sign-ins to the clinician's
 pages, by the hash of their token; a row is only ended, once; migration 0004) and
-``radiographs`` (insert-only: an uploaded image as stored, migration 0006). Triggers of
-migrations 0002, 0004 and 0006 enforce all of this in the database itself.
+``radiographs`` (insert-only: an uploaded image as stored, migration 0006) and
+``radiograph_landmarks`` (insert-only: the landmarks placed on two of them, migration 0008).
+Triggers of migrations 0002, 0004, 0006 and 0008 enforce all of this in the database itself.
 
 The plan document is stored as JSON *text* (not JSONB, not a JSON column): the text is what the
 API returned at creation and returns again, byte for byte, so keys keep their order and every
@@ -34,6 +35,7 @@ __all__ = [
     "CheckupRow",
     "IdempotencyRow",
     "PlanRow",
+    "RadiographLandmarksRow",
     "RadiographRow",
     "UTCDateTime",
     "WebSessionRow",
@@ -298,5 +300,36 @@ class RadiographRow(Base):
     """Hex SHA-256 of ``data``."""
     radiograph_json: Mapped[str] = mapped_column(sa.Text, nullable=False)
     """Its description as answered (JSON text)."""
+    created_by: Mapped[str | None] = mapped_column(sa.String(16))
+    """Id of the API key that stored it (``None`` with GSFIXATOR_AUTH=off)."""
+
+
+class RadiographLandmarksRow(Base):
+    """One stored landmark set (insert-only, migration 0008): the landmarks placed on an AP
+    and a lateral radiograph and what they gave, as answered, and who stored it."""
+
+    __tablename__ = "radiograph_landmarks"
+    __table_args__ = (
+        sa.Index(
+            "ix_radiograph_landmarks_patient_ref_created_at", "patient_ref", "created_at", "id"
+        ),
+    )
+
+    id: Mapped[str] = mapped_column(sa.String(36), primary_key=True)
+    """UUID4 in canonical text form."""
+    created_at: Mapped[datetime] = mapped_column(UTCDateTime(), nullable=False)
+    """When it was stored, UTC."""
+    patient_ref: Mapped[str] = mapped_column(sa.String(128), nullable=False)
+    """The patient reference of its two radiographs."""
+    ap_radiograph_id: Mapped[str] = mapped_column(
+        sa.String(36), sa.ForeignKey("radiographs.id", ondelete="RESTRICT"), nullable=False
+    )
+    """The AP radiograph the AP landmarks were placed on."""
+    lateral_radiograph_id: Mapped[str] = mapped_column(
+        sa.String(36), sa.ForeignKey("radiographs.id", ondelete="RESTRICT"), nullable=False
+    )
+    """The lateral radiograph the lateral landmarks were placed on."""
+    landmarks_json: Mapped[str] = mapped_column(sa.Text, nullable=False)
+    """The set as answered (JSON text)."""
     created_by: Mapped[str | None] = mapped_column(sa.String(16))
     """Id of the API key that stored it (``None`` with GSFIXATOR_AUTH=off)."""

@@ -29,6 +29,7 @@ from service.plans.limits import spend_plan_budget
 from service.plans.planning import checked_plan_content
 from service.plans.visibility import PlanId, visible_record
 from service.problems import HTTPProblem, problem_responses
+from service.radiographs.service import check_plan_landmarks
 from service.roles import CREATE_PLANS, LIST_PLANS, READ_PLANS, RECORD_CHECKUPS
 from service.schemas import Plan, PlanPage, PlanRequestBody, PlanSummary
 from service.schemas.base import (
@@ -94,9 +95,11 @@ def create_plan(
 ) -> Response:
     """Validate the request, compute the plan, store it (insert only) and return it."""
     spend_plan_budget(request.app.state.plan_requests, principal.key_id)
+    origin = request_origin(request, principal)
+    check_plan_landmarks(principal, origin, session, body, action="plan.create")
     stored = store.store(
         session,
-        request_origin(request, principal),
+        origin,
         action="plan.create",
         request_path=request.url.path,
         raw_body=raw_body,
@@ -172,6 +175,7 @@ def create_revision(
                 title="No such check-up",
             )
         start = checkup_revision_start(found, settings)
+    check_plan_landmarks(principal, origin, session, body, action="plan.revise")
     stored = store.store(
         session,
         origin,

@@ -1,11 +1,13 @@
-"""Radiographs: upload (``POST``), describe (``GET``), the image for display, and the landmarks
-placed on a pair of them measured (``POST /v1/radiographs/measure``, nothing stored).
+"""Radiographs: upload (``POST``), describe (``GET``), the image for display, the landmarks
+placed on a pair of them measured (``POST /v1/radiographs/measure``, nothing stored) or stored
+as a landmark set a plan names (``POST /v1/radiographs/landmarks``, ``GET`` of it).
 
 Who may: as for plans (docs/security.md). ``integration`` stores radiographs and reads those
 of its owner's keys (another owner's is 404 to it); ``clinician`` reads every one. Measuring
 landmarks is stateless, like the kinematics. Every upload and read is appended to the audit log
 before it is answered (``radiograph.create`` with the stored file's SHA-256,
-``radiograph.read``, ``radiograph.image``).
+``radiograph.read``, ``radiograph.image``, ``radiograph_landmarks.create`` and
+``radiograph_landmarks.read`` with the stored set's).
 """
 
 from __future__ import annotations
@@ -17,11 +19,19 @@ from fastapi import APIRouter, Depends, Path, Query, Request, Response
 from service.deps import RawBodyDep, SessionDep
 from service.problems import problem_responses
 from service.radiographs.images import display_png
-from service.radiographs.schemas import LandmarksIn, LandmarksOut, RadiographOut, ViewName
+from service.radiographs.schemas import (
+    LandmarkSetOut,
+    LandmarksIn,
+    LandmarksOut,
+    RadiographOut,
+    ViewName,
+)
 from service.radiographs.service import (
     landmarks_measured,
+    store_landmark_set,
     store_radiograph,
     stored_spacings,
+    visible_landmark_set,
     visible_radiograph,
 )
 from service.roles import CREATE_PLANS, READ_PLANS, USE_KINEMATICS
@@ -41,6 +51,12 @@ RadiographIdPath = Annotated[
 Uploader = Annotated[Principal, Depends(require_roles(*CREATE_PLANS, action="radiograph.create"))]
 Reader = Annotated[Principal, Depends(require_roles(*READ_PLANS, action="radiograph.read"))]
 ImageReader = Annotated[Principal, Depends(require_roles(*READ_PLANS, action="radiograph.image"))]
+SetCreator = Annotated[
+    Principal, Depends(require_roles(*CREATE_PLANS, action="radiograph_landmarks.create"))
+]
+SetReader = Annotated[
+    Principal, Depends(require_roles(*READ_PLANS, action="radiograph_landmarks.read"))
+]
 Measurer = Annotated[
     Principal, Depends(require_roles(*USE_KINEMATICS, action="radiograph.measure"))
 ]
@@ -111,6 +127,58 @@ def measure_landmarks(
     origin = request_origin(request, principal)
     spacing_of = stored_spacings(principal, origin, session, body)
     return landmarks_measured(body, spacing_of)
+
+
+@router.post(
+    "/landmarks",
+    operation_id="create_radiograph_landmarks",
+    status_code=201,
+    summary="Store the landmarks placed on a stored AP and lateral radiograph, measured",
+    response_model=LandmarkSetOut,
+    responses=problem_responses(400, 401, 403, 404, 413, 415, 422, 500, 503),
+)
+def create_radiograph_landmarks(
+    principal: SetCreator, request: Request, body: LandmarksIn, session: SessionDep
+) -> Response:
+    """Measure the landmarks as ``POST /v1/radiographs/measure`` does and store them with
+    what they gave (insert-only, audited); Location names the set, and its ``plan_request``
+    holds the parts of a plan request they give, ``radiograph_landmarks_id`` included."""
+    origin = request_origin(request, principal)
+    text = store_landmark_set(principal, origin, session, body)
+    set_id = LandmarkSetOut.model_validate_json(text).id
+    return Response(
+        text,
+        status_code=201,
+        media_type="application/json",
+        headers={"Location": f"/v1/radiographs/landmarks/{set_id}"},
+    )
+
+
+@router.get(
+    "/landmarks/{set_id}",
+    operation_id="get_radiograph_landmarks",
+    summary="A stored landmark set: its radiographs, calibrations, points and values",
+    response_model=LandmarkSetOut,
+    responses=problem_responses(401, 403, 404, 422, 500, 503),
+)
+def get_radiograph_landmarks(
+    principal: SetReader,
+    request: Request,
+    set_id: Annotated[
+        str,
+        Path(max_length=64, pattern=r"^[!-~]+$", description="The landmark set's id (UUID4)."),
+    ],
+    session: SessionDep,
+) -> Response:
+    """The landmark set as stored (a plan's ``request.radiograph_landmarks_id`` names it)."""
+    origin = request_origin(request, principal)
+    text = visible_landmark_set(
+        principal, origin, session, set_id, action="radiograph_landmarks.read"
+    )
+    audit.record(
+        session, origin, action="radiograph_landmarks.read", document_sha256=sha256_hex(text)
+    )
+    return Response(text, media_type="application/json")
 
 
 @router.get(

@@ -19,6 +19,7 @@ __all__ = [
     "BallCalibration",
     "Calibration",
     "FrameOffsetsOut",
+    "LandmarkSetOut",
     "LandmarksIn",
     "LandmarksOut",
     "PixelSpacingCalibration",
@@ -245,5 +246,34 @@ class LandmarksOut(OutputModel):
         description=(
             "Largest difference of the two views on a fragment end's distance along the ring "
             "axis, mm (a calibration check; refused above 10 mm)."
+        ),
+    )
+
+
+class LandmarkSetOut(OutputModel):
+    """A stored landmark set: the landmarks placed on a stored AP and lateral radiograph, as
+    posted, and what they gave when stored; a plan request names it by ``id``
+    (``radiograph_landmarks_id``), so that a revision reopens the landmarks."""
+
+    id: str = Field(..., description="The landmark set's id (UUID4).")
+    created_at: datetime = Field(..., description="When it was stored, UTC.")
+    patient_ref: str = Field(..., description="The patient reference of its two radiographs.")
+    landmarks: LandmarksIn = Field(
+        ...,
+        description=(
+            "The landmarks as posted: each view's radiograph_id, its calibration and every "
+            "point, pixels."
+        ),
+    )
+    measured: LandmarksOut = Field(
+        ..., description="What the landmarks gave (as POST /v1/radiographs/measure answers)."
+    )
+    plan_request: dict[str, object] = Field(
+        ...,
+        description=(
+            "The parts of a plan request these landmarks give: patient_ref, mounting_case (1), "
+            "deformity, measurements (b_mm, q_x_mm, q_y_mm, bone_end_gap_mm, and with the "
+            "distal ring's landmarks c_L_mm, r_x_mm, r_y_mm, delta_0_deg) and "
+            "radiograph_landmarks_id; add the frame and the correction."
         ),
     )

@@ -7,6 +7,12 @@ reads those of its owner's keys, a clinician every one; another's is a 404.
 
 Landmarks are turned into the deformity by the core
 (:func:`gsfixator_core.landmarks.landmark_deformity`); this module only translates.
+
+A landmark set (the landmarks placed on a stored AP and lateral radiograph of one patient, and
+what they gave) is stored insert-only with its ``radiograph_landmarks.create`` audit entry;
+a plan request names it by ``radiograph_landmarks_id``, checked by
+:func:`plan_landmarks_problem`: the set must exist, be the patient's, and be visible to the
+caller by the plans' rule (an integration key sees its owner's).
 """
 
 from __future__ import annotations
@@ -23,9 +29,14 @@ from gsfixator_core.landmarks import LandmarkDeformity, ViewLandmarks, landmark_
 from service.db.engine import WRITE
 from service.problems import HTTPProblem
 from service.radiographs.images import ImageRefused, StoredImage, stored_image
-from service.radiographs.repository import RadiographRepository, StoredRadiograph
+from service.radiographs.repository import (
+    LandmarkSetRepository,
+    RadiographRepository,
+    StoredRadiograph,
+)
 from service.radiographs.schemas import (
     FrameOffsetsOut,
+    LandmarkSetOut,
     LandmarksIn,
     LandmarksOut,
     RadiographOut,
@@ -33,18 +44,29 @@ from service.radiographs.schemas import (
     ViewName,
 )
 from service.schemas.deformity import Deformity
+from service.schemas.plan import PlanRequest
 from service.trust import audit, keys
 from service.trust.canonical import sha256_hex
 from service.trust.principal import Principal
 
 __all__ = [
+    "check_plan_landmarks",
+    "landmark_set_not_found",
     "landmarks_measured",
     "not_found",
+    "plan_landmarks_problem",
+    "plan_request_parts",
     "refused_image",
+    "store_landmark_set",
     "store_radiograph",
     "stored_spacings",
+    "visible_landmark_set",
     "visible_radiograph",
 ]
+
+#: The paper's measurements of the mounting a landmark set gives a plan request, in the
+#: request's ``measurements`` (rounded to 0.01 mm or deg: below any placing error).
+_MOUNTING_MEASUREMENTS = ("b_mm", "q_x_mm", "q_y_mm", "c_L_mm", "r_x_mm", "r_y_mm", "delta_0_deg")
 
 
 def not_found(radiograph_id: str) -> HTTPProblem:
@@ -307,3 +329,178 @@ def landmarks_measured(
         mm_per_px={view: list(scale) for view, scale in scales.items()},  # type: ignore[misc]
         view_disagreement_mm=measured.view_disagreement_mm,
     )
+
+
+def landmark_set_not_found(set_id: str) -> HTTPProblem:
+    """The 404 problem of a landmark set that does not exist (or that the caller may not see)."""
+    return HTTPProblem(
+        404,
+        "radiograph_landmarks_not_found",
+        f"There is no radiograph landmark set with id {set_id!r}.",
+        title="No such landmark set",
+    )
+
+
+def plan_request_parts(measured: LandmarksOut, patient_ref: str, set_id: str) -> dict[str, object]:
+    """The parts of a plan request a landmark set gives: the patient, mounting case 1, the
+    deformity in clinical terms, the mounting's measurements and the set's id."""
+    paper = measured.paper_measurements
+    measurements: dict[str, float] = {
+        name: round(paper[name], 2) for name in _MOUNTING_MEASUREMENTS if name in paper
+    }
+    # unrounded: with the axial translation as measured the bone ends meet exactly at the end
+    measurements["bone_end_gap_mm"] = measured.bone_end_gap_mm
+    return {
+        "patient_ref": patient_ref,
+        "mounting_case": 1,
+        "deformity": measured.deformity.model_dump(mode="json", exclude_none=True),
+        "measurements": measurements,
+        "radiograph_landmarks_id": set_id,
+    }
+
+
+def _refused_set(pointer: str, code: str, detail: str) -> HTTPProblem:
+    return HTTPProblem(
+        422,
+        code,
+        detail,
+        title="Landmarks not stored",
+        errors=[{"pointer": pointer, "detail": detail, "code": code}],
+    )
+
+
+def store_landmark_set(
+    principal: Principal, origin: audit.Origin, session: Session, landmarks: LandmarksIn
+) -> str:
+    """Measure ``landmarks`` and store them with what they gave, in one write transaction with
+    the ``radiograph_landmarks.create`` audit entry; the stored set's text.
+
+    Each view must name its stored radiograph (one the caller may read, of that view), both
+    of one patient: the set is that patient's.
+
+    Raises
+    ------
+    HTTPProblem
+        422 for a view without its radiograph, a radiograph of the other view or of another
+        patient, or landmarks the measurement refuses; 404 for a radiograph the caller may not
+        read.
+    """
+    described: dict[ViewName, RadiographOut] = {}
+    for view in ("ap", "lateral"):
+        placed: ViewLandmarksIn = getattr(landmarks, view)
+        if placed.radiograph_id is None:
+            raise _refused_set(
+                f"/{view}/radiograph_id",
+                "radiograph_needed",
+                "a stored landmark set names the radiograph each view was placed on",
+            )
+        stored = visible_radiograph(
+            principal, origin, session, placed.radiograph_id, action="radiograph_landmarks.create"
+        )
+        described[view] = RadiographOut.model_validate_json(stored.radiograph_json)
+        if described[view].view != view:
+            raise _refused_set(
+                f"/{view}/radiograph_id",
+                "wrong_view",
+                f"the radiograph {placed.radiograph_id!r} is a {described[view].view} view",
+            )
+    patient_ref = described["ap"].patient_ref
+    if described["lateral"].patient_ref != patient_ref:
+        raise _refused_set(
+            "/lateral/radiograph_id",
+            "patient_mismatch",
+            "the AP and the lateral radiograph were stored for different patients",
+        )
+    spacing_of = {r.id: r.pixel_spacing_mm for r in described.values()}
+    measured = landmarks_measured(landmarks, spacing_of)
+    set_id = str(uuid.uuid4())
+    landmark_set = LandmarkSetOut(
+        id=set_id,
+        created_at=datetime.now(UTC),
+        patient_ref=patient_ref,
+        landmarks=landmarks,
+        measured=measured,
+        plan_request=plan_request_parts(measured, patient_ref, set_id),
+    )
+    with session.begin():
+        session.connection(execution_options=WRITE)
+        text = LandmarkSetRepository(session).insert(landmark_set, created_by=origin.api_key_id)
+        audit.append(
+            session,
+            origin,
+            action="radiograph_landmarks.create",
+            status=201,
+            document_sha256=sha256_hex(text),
+        )
+    return text
+
+
+def _visible_set_text(principal: Principal, session: Session, set_id: str) -> str | None:
+    """The set's text if it exists and ``principal`` may see it (the plans' rule:
+    :meth:`~service.trust.principal.Principal.may_read` by the key's owner), else ``None``."""
+    found = LandmarkSetRepository(session).get(set_id)
+    if found is None:
+        return None
+    text, created_by = found
+    if not principal.may_read(created_by, lambda key_id: keys.owner_of(session, key_id)):
+        return None
+    return text
+
+
+def visible_landmark_set(
+    principal: Principal, origin: audit.Origin, session: Session, set_id: str, *, action: str
+) -> str:
+    """The stored text of the landmark set, if it exists and ``principal`` may read it; else
+    404 (the same 404 either way; a hidden one is recorded in the audit log)."""
+    text = _visible_set_text(principal, session, set_id)
+    if text is None:
+        if LandmarkSetRepository(session).get(set_id) is not None:
+            audit.record(session, origin, action=action, status=404)
+        raise landmark_set_not_found(set_id)
+    return text
+
+
+def plan_landmarks_problem(
+    principal: Principal,
+    origin: audit.Origin,
+    session: Session,
+    request: PlanRequest,
+    *,
+    action: str,
+) -> HTTPProblem | None:
+    """Why a plan request's ``radiograph_landmarks_id`` is refused, or ``None``: a set that
+    does not exist or that the caller may not see (the same answer; a hidden one is recorded
+    under ``action``), or one of another patient."""
+    set_id = request.radiograph_landmarks_id
+    if set_id is None:
+        return None
+    text = _visible_set_text(principal, session, set_id)
+    if text is None:
+        if LandmarkSetRepository(session).get(set_id) is not None:
+            audit.record(session, origin, action=action, status=422)
+        return _refused_set(
+            "/radiograph_landmarks_id",
+            "radiograph_landmarks_not_found",
+            f"there is no radiograph landmark set with id {set_id!r}",
+        )
+    if LandmarkSetOut.model_validate_json(text).patient_ref != request.patient_ref:
+        return _refused_set(
+            "/radiograph_landmarks_id",
+            "patient_mismatch",
+            "the landmark set is of another patient's radiographs",
+        )
+    return None
+
+
+def check_plan_landmarks(
+    principal: Principal,
+    origin: audit.Origin,
+    session: Session,
+    request: PlanRequest,
+    *,
+    action: str,
+) -> None:
+    """Raise :func:`plan_landmarks_problem`'s problem, if any (the API's plan routes)."""
+    problem = plan_landmarks_problem(principal, origin, session, request, action=action)
+    if problem is not None:
+        raise problem

@@ -384,6 +384,18 @@ class PlanRequest(InputModel):
             "the defaults (docs/uncertainty.md)."
         ),
     )
+    # the radiograph landmarks the measurements came from (service.radiographs, checked there)
+    radiograph_landmarks_id: str | None = Field(
+        None,
+        min_length=1,
+        max_length=64,
+        pattern=r"^[!-~]+$",
+        description=(
+            "The landmark set the deformity and measurements were taken from "
+            "(POST /v1/radiographs/landmarks): the patient's, visible to the caller; recorded "
+            "with the plan, so that a revision reopens the landmarks (docs/radiographs.md)."
+        ),
+    )
 
     @field_validator("measurements")
     @classmethod
