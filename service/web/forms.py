@@ -830,6 +830,10 @@ def request_data(
     days = data.get("clinic", {}).get("weekdays")
     if isinstance(days, str):
         data["clinic"]["weekdays"] = [d.lower() for d in re.split(r"[\s,;]+", days) if d]
+    # a hidden field: the radiograph landmark set the form was filled from
+    landmarks_id = posted.get("/radiograph_landmarks_id", "").strip()
+    if landmarks_id:
+        data["radiograph_landmarks_id"] = landmarks_id
     return data, out.errors, out.rows
 
 

@@ -11,8 +11,15 @@ small endpoints, which run the API's own code, so each formula stays written onc
 - ``GET /app/radiographs/{id}/image.png`` serves it for display (``radiograph.image``);
 - ``POST /app/radiographs/measure`` measures the landmarks (field ``landmarks``, the JSON body
   of ``POST /v1/radiographs/measure``) and answers that route's JSON, or its problem;
-- ``POST /app/radiographs/plan`` ("Plan from these") opens the planning form filled with the
-  deformity and the reference ring's measurements the landmarks gave (field ``request``).
+- ``POST /app/radiographs/plan`` ("Plan from these") stores the landmarks as a landmark set
+  (:func:`service.radiographs.service.store_landmark_set`, as ``POST
+  /v1/radiographs/landmarks``; field ``landmarks``) and opens the planning form filled with
+  what they gave, the set's id in a hidden field; with ``revise`` (a plan's id) the form of a
+  revision of that plan.
+
+``/app/radiographs/new?landmarks={id}`` reopens a stored set: its two images with every point
+where it was placed (the planning form of a plan that names a set links to it, with
+``revise`` when the form is a revision's).
 
 The roles are those of planning in the pages (``PLAN_IN_PAGES``); a radiograph hidden from an
 integration key is a 404 as in the API.
@@ -32,21 +39,23 @@ from pydantic import ValidationError
 from service.deps import SessionDep
 from service.problems import HTTPProblem, validation_problem
 from service.radiographs.images import display_png
-from service.radiographs.schemas import LandmarksIn, RadiographOut
+from service.radiographs.schemas import LandmarkSetOut, LandmarksIn, RadiographOut
 from service.radiographs.service import (
     landmarks_measured,
+    store_landmark_set,
     store_radiograph,
     stored_spacings,
+    visible_landmark_set,
     visible_radiograph,
 )
 from service.trust import audit
 from service.trust.auth import request_origin
 from service.trust.canonical import sha256_hex
-from service.web import forms
+from service.web import forms, frame_forms
 from service.web.access import Caller, FormDep, page
 from service.web.pages import PREFIX, render
 from service.web.roles import PLAN_IN_PAGES
-from service.web.routes import prefilled_plan_form
+from service.web.routes import prefilled_plan_form, visible_plan
 
 __all__ = ["UPLOAD_PATH", "router"]
 
@@ -61,14 +70,66 @@ ImageReader = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="radiograph.
 Measurer = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="radiograph.measure"))]
 Planner = Annotated[Caller, Depends(page(*PLAN_IN_PAGES, action="web.plan_form"))]
 
-#: The parts of a request "Plan from these" may fill in.
-_FILLED: Final = ("patient_ref", "deformity", "measurements", "mounting_case")
+#: What a revision's form does not keep of its parent's request when the landmarks fill it:
+#: the deformity and the mounting in either form, and what only the parent's course had.
+_REPLACED: Final = ("deformity", "frame_offsets", "frame_state", "radiograph_landmarks_id")
+_REPLACED_MEASUREMENTS: Final = (
+    "beta_AP_deg",
+    "beta_L_deg",
+    "delta_Ax_deg",
+    "e_x_mm",
+    "e_y_mm",
+    "e_z_mm",
+)
+
+
+def _page_radiograph(described: RadiographOut) -> dict[str, Any]:
+    """A radiograph's description as the page's script takes it (its image from the pages)."""
+    body = described.model_dump(mode="json")
+    body["image_url"] = f"{PREFIX}/radiographs/{described.id}/image.png"
+    return body
 
 
 @router.get("/radiographs/new", name="web_radiographs")
-def radiographs_page(request: Request, caller: Viewer) -> Response:
-    """Both views side by side, their landmarks and the values computed from them."""
-    return render(request, "radiographs.html.j2", caller, {})
+def radiographs_page(
+    request: Request,
+    caller: Viewer,
+    session: SessionDep,
+    landmarks: str | None = None,
+    revise: str | None = None,
+) -> Response:
+    """Both views side by side, their landmarks and the values computed from them; with
+    ``landmarks``, a stored set reopened (its images, every point where it was placed); with
+    ``revise``, "Plan from these" opens the form of a revision of that plan."""
+    reopened: dict[str, Any] | None = None
+    if landmarks is not None:
+        origin = request_origin(request, caller.principal)
+        text = visible_landmark_set(
+            caller.principal, origin, session, landmarks, action="radiograph_landmarks.read"
+        )
+        audit.record(
+            session, origin, action="radiograph_landmarks.read", document_sha256=sha256_hex(text)
+        )
+        stored_set = LandmarkSetOut.model_validate_json(text)
+        radiographs = {}
+        for view in ("ap", "lateral"):
+            radiograph_id = getattr(stored_set.landmarks, view).radiograph_id or ""
+            stored = visible_radiograph(
+                caller.principal, origin, session, radiograph_id, action="radiograph.read"
+            )
+            radiographs[view] = _page_radiograph(
+                RadiographOut.model_validate_json(stored.radiograph_json)
+            )
+        reopened = {
+            "id": stored_set.id,
+            "patient_ref": stored_set.patient_ref,
+            "landmarks": stored_set.landmarks.model_dump(mode="json", exclude_none=True),
+            "radiographs": radiographs,
+        }
+    if revise is not None:
+        visible_plan(request, caller, session, revise, action="plan.read")
+    context = {"reopened": reopened, "revise": revise}
+    return render(request, "radiographs.html.j2", caller, context)
 
 
 def _json_field(form: dict[str, str] | Any, name: str) -> Any:
@@ -78,6 +139,13 @@ def _json_field(form: dict[str, str] | Any, name: str) -> Any:
         raise HTTPProblem(
             400, "invalid_json", f"The field {name} is not JSON: {exc}.", title="Invalid JSON"
         ) from exc
+
+
+def _refused(exc: ValidationError) -> Response:
+    """The API's validation problem of landmarks the request's schema refuses."""
+    errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]
+    body = validation_problem(errors)
+    return JSONResponse(body, status_code=body["status"], media_type="application/problem+json")
 
 
 @router.post(UPLOAD_PATH.removeprefix(PREFIX), name="web_radiograph_upload")
@@ -108,10 +176,7 @@ def upload(request: Request, caller: Uploader, form: FormDep, session: SessionDe
         patient_ref=patient_ref,
         upload=data,
     )
-    described = RadiographOut.model_validate_json(text)
-    body = described.model_dump(mode="json")
-    body["image_url"] = f"{PREFIX}/radiographs/{described.id}/image.png"
-    return JSONResponse(body, status_code=201)
+    return JSONResponse(_page_radiograph(RadiographOut.model_validate_json(text)), status_code=201)
 
 
 @router.get("/radiographs/{radiograph_id}/image.png", name="web_radiograph_image")
@@ -131,13 +196,10 @@ def image(
 @router.post("/radiographs/measure", name="web_radiographs_measure")
 def measure(request: Request, caller: Measurer, form: FormDep, session: SessionDep) -> Response:
     """The values of ``POST /v1/radiographs/measure`` for the landmarks posted."""
-    value = _json_field(form, "landmarks")
     try:
-        landmarks = LandmarksIn.model_validate(value)
+        landmarks = LandmarksIn.model_validate(_json_field(form, "landmarks"))
     except ValidationError as exc:
-        errors = [{**e, "loc": ("body", *e["loc"])} for e in exc.errors()]
-        body = validation_problem(errors)
-        return JSONResponse(body, status_code=body["status"], media_type="application/problem+json")
+        return _refused(exc)
     origin = request_origin(request, caller.principal)
     spacing_of = stored_spacings(caller.principal, origin, session, landmarks)
     measured = landmarks_measured(landmarks, spacing_of)
@@ -145,11 +207,35 @@ def measure(request: Request, caller: Measurer, form: FormDep, session: SessionD
 
 
 @router.post("/radiographs/plan", name="web_radiographs_plan")
-def plan_from_these(request: Request, caller: Planner, form: FormDep) -> Response:
-    """The planning form, filled with what the landmarks gave (the surgeon checks it, adds
-    the frame and the distal ring's mounting, and previews or creates the plan)."""
-    value = _json_field(form, "request")
-    if not isinstance(value, dict):
-        raise HTTPProblem(422, "validation", "request must be a JSON object.", title="Invalid")
-    partial = {name: value[name] for name in _FILLED if name in value}
-    return prefilled_plan_form(request, caller, forms.form_values(partial))
+def plan_from_these(
+    request: Request, caller: Planner, form: FormDep, session: SessionDep
+) -> Response:
+    """Store the landmarks (field ``landmarks``) as a landmark set and open the planning form
+    filled with what they gave and the set's id (the surgeon checks it, adds the frame, and
+    previews or creates the plan); with ``revise``, the form of a revision of that plan, its
+    other parts as the plan had them."""
+    try:
+        landmarks = LandmarksIn.model_validate(_json_field(form, "landmarks"))
+    except ValidationError as exc:
+        return _refused(exc)
+    origin = request_origin(request, caller.principal)
+    stored_set = LandmarkSetOut.model_validate_json(
+        store_landmark_set(caller.principal, origin, session, landmarks)
+    )
+    filled: dict[str, Any] = dict(stored_set.plan_request)
+    revise = form.get("revise", "").strip()
+    if not revise:
+        return prefilled_plan_form(request, caller, forms.form_values(filled))
+    parent, _ = visible_plan(request, caller, session, revise, action="plan.read")
+    kept = parent.request.model_dump(mode="json", exclude_unset=True)
+    kept.get("correction", {}).pop("start_date", None)
+    for name in _REPLACED:
+        kept.pop(name, None)
+    measurements = {
+        name: value
+        for name, value in kept.get("measurements", {}).items()
+        if name not in _REPLACED_MEASUREMENTS
+    }
+    measurements.update(filled.pop("measurements"))
+    values = frame_forms.form_values({**kept, **filled, "measurements": measurements})
+    return prefilled_plan_form(request, caller, values, parent=parent)

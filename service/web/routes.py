@@ -40,6 +40,7 @@ from service.prescriptions import (
     superseded_by,
 )
 from service.problems import HTTPProblem
+from service.radiographs.service import plan_landmarks_problem
 from service.render import plot
 from service.render.parts import Part
 from service.render.view import prescription
@@ -321,9 +322,16 @@ def _size_names(settings: Settings) -> tuple[str, ...]:
     return tuple(size.name for size in strut_catalogue(settings).sizes)
 
 
-def prefilled_plan_form(request: Request, caller: Caller, values: dict[str, str]) -> Response:
+def prefilled_plan_form(
+    request: Request, caller: Caller, values: dict[str, str], parent: Plan | None = None
+) -> Response:
     """The form of a new plan with ``values`` (field texts by pointer) filled in, posting to
-    ``/app/plans/new`` as the empty form does."""
+    ``/app/plans/new`` as the empty form does; with ``parent``, the form of its revision with
+    ``values`` (the whole request's), posting where the revision's form does."""
+    if parent is not None:
+        sizes = _size_names(request.app.state.settings)
+        spec = frame_forms.plan_form(revision=True, strut_sizes=sizes)
+        return _form_page(request, caller, spec, values, parent)
     return _form_page(
         request, caller, forms.plan_form(), {**forms.new_plan_values(), **values}, None
     )
@@ -489,6 +497,13 @@ def _post_plan_form(
     creating = form.get("action") == "create"
     action = "plan.create" if parent is None else "plan.revise"
     origin = request_origin(request, caller.principal)
+    if not errors and plan_request is not None:
+        # the landmark set it names: the patient's, visible to the caller (as the API's)
+        refused = plan_landmarks_problem(
+            caller.principal, origin, session, plan_request, action=action
+        )
+        if refused is not None:
+            errors = [forms.FieldError("", str(refused.body["detail"]))]
     preview: Plan | None = None
     if not errors and plan_request is not None:
         checked: PlanRequest = plan_request

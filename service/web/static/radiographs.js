@@ -309,23 +309,11 @@
         var s = answer.body.mm_per_px[name];
         views[name].scale.textContent = "Scale at the bone: " + s[0].toFixed(4) + " mm per pixel";
       });
-      var paper = answer.body.paper_measurements, measurements = {};
-      ["b_mm", "q_x_mm", "q_y_mm", "c_L_mm", "r_x_mm", "r_y_mm", "delta_0_deg"].forEach(function (k) {
-        if (k in paper) measurements[k] = round(paper[k], 2);
-      });
-      // unrounded: with the axial translation as measured the ends meet exactly at the end
-      measurements.bone_end_gap_mm = answer.body.bone_end_gap_mm;
-      document.getElementById("rg-request").value = JSON.stringify({
-        patient_ref: document.getElementById("rg-patient").value.trim(),
-        mounting_case: 1,
-        deformity: answer.body.deformity,
-        measurements: measurements
-      });
+      // "Plan from these" stores these landmarks; the service fills the form from them
+      document.getElementById("rg-landmarks").value = JSON.stringify(landmarks);
       button.disabled = false;
     });
   }
-
-  function round(v, digits) { var f = Math.pow(10, digits); return Math.round(v * f) / f; }
 
   function table(out) {
     var d = out.deformity, o = out.frame_offsets;
@@ -356,6 +344,37 @@
     });
     return t;
   }
+
+  // A stored landmark set reopened: its images, every point where it was placed.
+  function reopen(stored) {
+    var l = stored.landmarks;
+    document.getElementById("rg-patient").value = stored.patient_ref;
+    document.getElementById("rg-side").value = l.side;
+    document.getElementById("rg-bone").value = l.bone;
+    var rotation = l.axial_rotation || {deg: 0, type: "internal"};
+    document.getElementById("rg-rotation").value = String(rotation.deg);
+    document.getElementById("rg-rotation-type").value = rotation.type;
+    ["ap", "lateral"].forEach(function (name) {
+      var view = views[name], placed = l[name], el = view.el, c = placed.calibration;
+      el.querySelector("[data-role=right]").value = placed.image_right;
+      show(view, stored.radiographs[name]);
+      el.querySelector("[data-role=calibration]").value = c.method;
+      if (c.method === "pixel_spacing") {
+        el.querySelector("[data-role=magnification]").value = String(c.magnification);
+      } else {
+        el.querySelector("[data-role=diameter]").value = String(c.diameter_mm);
+        view.points.calibration = c.points_px;
+      }
+      LANDMARKS.forEach(function (m) {
+        var value = placed[m[0] + "_px"];
+        if (value && m[0] !== "calibration") view.points[m[0]] = m[1] === 2 ? value : [value];
+      });
+      draw(view);
+    });
+    schedule();
+  }
+  var stored = document.getElementById("rg-reopen");
+  if (stored) reopen(JSON.parse(stored.textContent));
 
   window.gsfixatorRadiographs = {views: views, latest: function () { return latest; }};
 })();
