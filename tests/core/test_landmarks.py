@@ -116,6 +116,25 @@ def clinical_limb(a1_angle_deg: float, distal_of_ring_mm: float = 45.0) -> Limb:
     return Limb(k, np.array([0.0, 0.0, 1.0]), k + opening, d, a1_angle_deg)
 
 
+def drawn_clinical(limb: Limb) -> dict[str, float]:
+    """The deformity a drawn limb shows in clinical terms, read back from its geometry by
+    docs/conventions.md's definitions (for a proximal fragment along the ring axis, as
+    :func:`clinical_limb` draws it): the distal axis is ``distal - tan(varus) lateral -
+    tan(procurvatum) anterior``, the opening ``G1' - K`` is ``-medial lateral + anterior
+    anterior - short distal``; degrees and mm, signed as :class:`ClinicalDeformity` is."""
+    p = limb.proximal_axis / np.linalg.norm(limb.proximal_axis)
+    assert np.allclose(p, [0.0, 0.0, 1.0]), "the proximal fragment must lie along the ring axis"
+    d = limb.distal_axis / limb.distal_axis[2]
+    opening = limb.distal_end - limb.proximal_end
+    return {
+        "varus_deg": float(np.degrees(np.arctan(-d[1]))),
+        "procurvatum_deg": float(np.degrees(np.arctan(-d[0]))),
+        "medial_translation_mm": float(-opening[1]),
+        "anterior_translation_mm": float(opening[0]),
+        "short_mm": float(-opening[2]),
+    }
+
+
 def ring_scale(camera: Camera) -> tuple[float, float]:
     return scale_from_known_length(camera.ring_diameter_px(), RING_DIAMETER_MM)
 
@@ -341,3 +360,23 @@ def test_the_distal_ring_needs_both_of_its_points_on_both_views() -> None:
     with pytest.raises(InvalidInputError) as caught:
         landmark_deformity(limb.landmarks(AP, ring_scale(AP)), lateral, "right")
     assert caught.value.field == "lateral.distal_ring_centre_px"
+
+
+def test_the_drawing_reads_back_as_its_parameters_and_as_the_landmarks_give_it() -> None:
+    # clinical_limb's parameters: 12 varus, 7 recurvatum, 4 medial, 3 posterior, 15 short.
+    limb = clinical_limb(20.0)
+    drawn = drawn_clinical(limb)
+    assert drawn == pytest.approx(
+        {
+            "varus_deg": 12.0,
+            "procurvatum_deg": -7.0,
+            "medial_translation_mm": 4.0,
+            "anterior_translation_mm": -3.0,
+            "short_mm": 15.0,
+        }
+    )
+    got = landmark_deformity(
+        limb.landmarks(AP, ring_scale(AP)), limb.landmarks(LATERAL, ring_scale(LATERAL)), "right"
+    ).deformity
+    for name, value in drawn.items():
+        assert getattr(got, name) == pytest.approx(value, abs=0.5), name

@@ -1,6 +1,6 @@
 """The radiograph pages without a browser: who may open them, the CSRF token every post needs,
-an upload and a measurement answered as the API answers them, and "Plan from these" filling
-the planning form."""
+an upload and a measurement answered as the API answers them, "Plan from these" storing the
+landmarks and filling the planning form with them, and a revision reopening them."""
 
 from __future__ import annotations
 
@@ -10,10 +10,12 @@ import json
 import re
 from collections.abc import Callable
 
+import pytest
 from fastapi.testclient import TestClient
 
-from tests.service.conftest import KeyMaker
-from tests.service.radiographs.test_radiographs_api import measure_body, png_bytes
+from service.examples import safe_request
+from tests.service.conftest import KeyMaker, bearer
+from tests.service.radiographs.test_radiographs_api import measure_body, png_bytes, upload
 from tests.web.conftest import csrf_of, signed_in
 
 
@@ -70,36 +72,92 @@ def test_a_refused_landmark_answers_the_apis_problem(
     assert answer.json()["errors"][0]["pointer"] == "/ap/a1_px"
 
 
-def test_plan_from_these_fills_the_planning_form(
+def _value_of(page: str, name: str) -> str | None:
+    match = re.search(rf'name="{re.escape(name)}" value="([^"]*)"', html.unescape(page))
+    return None if match is None else match.group(1)
+
+
+def test_plan_from_these_stores_the_set_and_fills_the_planning_form(
     page_client: Callable[..., TestClient], make_key: KeyMaker, patient_ref: str
 ) -> None:
     client = signed_in(page_client(), make_key("clinician"))
     token = csrf_of(client.get("/app/radiographs/new").text)
-    request = {
-        "patient_ref": patient_ref,
-        "deformity": {
-            "side": "left",
-            "bone": "tibia",
-            "a1_angle_deg": 12.5,
-            "coronal_angulation": {"deg": 7.25, "type": "valgus"},
-        },
-        "measurements": {"b_mm": 118.5, "q_x_mm": -3.2, "q_y_mm": 4.1},
-        "frame": {"proximal_ring_sides_mm": [1, 2, 3]},  # not something the landmarks give
-    }
+    body = measure_body()
+    for view in ("ap", "lateral"):
+        image = base64.b64encode(png_bytes()).decode()
+        fields = {"view": view, "patient_ref": patient_ref, "image_base64": image}
+        stored = client.post("/app/radiographs/upload", data={**fields, "csrf_token": token})
+        body[view]["radiograph_id"] = stored.json()["id"]  # type: ignore[index]
+    landmarks = json.dumps(body)
+    measured = client.post(
+        "/app/radiographs/measure", data={"landmarks": landmarks, "csrf_token": token}
+    ).json()
     answer = client.post(
-        "/app/radiographs/plan", data={"request": json.dumps(request), "csrf_token": token}
+        "/app/radiographs/plan", data={"landmarks": landmarks, "csrf_token": token}
     )
     assert answer.status_code == 200, answer.text
-    page = html.unescape(answer.text)
+    page = answer.text
+    assert 'action="/app/plans/new"' in page
+    assert _value_of(page, "/patient_ref") == patient_ref
+    d = measured["deformity"]
+    shown = _value_of(page, "/deformity/coronal_angulation/deg")
+    assert float(shown or "nan") == d["coronal_angulation"]["deg"]
+    b_mm = float(_value_of(page, "/measurements/b_mm") or "nan")
+    assert b_mm == pytest.approx(measured["paper_measurements"]["b_mm"], abs=0.005)
+    set_id = _value_of(page, "/radiograph_landmarks_id")
+    assert set_id is not None
+    # the set is stored: the API gives it back, these very landmarks and values
+    stored_set = client.get(f"/app/radiographs/new?landmarks={set_id}")
+    assert stored_set.status_code == 200
+    match = re.search(
+        r'<script type="application/json" id="rg-reopen">(.*?)</script>', stored_set.text
+    )
+    assert match is not None
+    reopened = json.loads(match.group(1))
+    assert reopened["landmarks"] == body and reopened["patient_ref"] == patient_ref
+    assert reopened["radiographs"]["ap"]["id"] == body["ap"]["radiograph_id"]  # type: ignore[index]
 
-    def value_of(name: str) -> str | None:
-        match = re.search(rf'name="{re.escape(name)}" value="([^"]*)"', page)
-        return None if match is None else match.group(1)
 
-    assert value_of("/patient_ref") == patient_ref
-    assert value_of("/deformity/a1_angle_deg") == "12.5"
-    assert value_of("/deformity/coronal_angulation/deg") == "7.25"
-    assert value_of("/measurements/b_mm") == "118.5"
-    assert value_of("/measurements/q_x_mm") == "-3.2"
-    assert value_of("/frame/proximal_ring_sides_mm/0") in (None, "")
-    assert 'action="/app/plans/new"' in answer.text
+def test_a_revision_reopens_the_landmarks_of_its_plan(
+    page_client: Callable[..., TestClient], make_key: KeyMaker, patient_ref: str
+) -> None:
+    api = page_client()
+    integration = bearer(make_key("integration"))
+    body = measure_body()
+    for view in ("ap", "lateral"):
+        stored = upload(api, png_bytes(), patient_ref, view=view, **integration)
+        body[view]["radiograph_id"] = stored.json()["id"]  # type: ignore[attr-defined,index]
+    landmark_set = api.post("/v1/radiographs/landmarks", json=body, headers=integration).json()
+    request = safe_request(patient_ref=patient_ref)
+    parts = landmark_set["plan_request"]
+    request.update({k: v for k, v in parts.items() if k != "measurements"})
+    # the landmarks without the distal ring's: its mounting as the example has it
+    request["measurements"] = {**request["measurements"], **parts["measurements"]}
+    planned = api.post("/v1/plans", json=request, headers=integration)
+    assert planned.status_code == 201, planned.text
+    plan = planned.json()
+
+    client = signed_in(page_client(), make_key("clinician"))
+    form = client.get(f"/app/plans/{plan['id']}/revise").text
+    assert _value_of(form, "/radiograph_landmarks_id") == landmark_set["id"]
+    link = f"/app/radiographs/new?landmarks={landmark_set['id']}&amp;revise={plan['id']}"
+    assert link in form
+    page = client.get(html.unescape(link))
+    assert page.status_code == 200
+    assert f'name="revise" value="{plan["id"]}"' in page.text
+    token = csrf_of(page.text)
+    # a point moved on the reopened landmarks, and planned again: the revision's form
+    moved = json.loads(json.dumps(body))
+    moved["ap"]["distal_end_px"][0] += 3.0
+    answer = client.post(
+        "/app/radiographs/plan",
+        data={"landmarks": json.dumps(moved), "revise": plan["id"], "csrf_token": token},
+    )
+    assert answer.status_code == 200, answer.text
+    assert f'action="/app/plans/{plan["id"]}/revise"' in answer.text
+    new_id = _value_of(answer.text, "/radiograph_landmarks_id")
+    assert new_id is not None and new_id != landmark_set["id"]
+    # the parent's frame kept; the set it names still holds the landmarks first placed
+    assert _value_of(answer.text, "/frame/proximal_ring_sides_mm/0") == "170"
+    first = api.get(f"/v1/radiographs/landmarks/{landmark_set['id']}", headers=integration)
+    assert first.json()["landmarks"] == body

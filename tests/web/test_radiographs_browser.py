@@ -7,7 +7,8 @@ The images are synthetic radiographs of tests/core/test_landmarks.py's drawn lim
 fragments as cylinders, the ring edge-on), projected with each view's own magnification: the
 deformity and the reference ring's offsets the stored plan holds are the drawing's, within 0.5
 deg and 0.5 mm (offsets 1 mm), the plan's mounting pose puts the distal ring where the drawing
-has it, and no measurement was typed (only the rings' size is chosen).
+has it, and no measurement was typed (only the rings' size is chosen). The plan names the
+landmark set "Plan from these" stored, and its revision's form reopens it on the images.
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from tests.core.test_landmarks import (
     Camera,
     Limb,
     clinical_limb,
+    drawn_clinical,
     gxyz,
     with_distal_ring,
 )
@@ -56,6 +58,9 @@ LATERAL = Camera(
     centre_px=(400.0, 150.0),
 )
 SIZE_PX = (800, 1000)
+#: The axial rotation typed from the clinical examination (external), deg: the one choice of
+#: the deformity the radiographs cannot show.
+ROTATION_DEG = 5.0
 BONE_DIAMETER_MM = 30.0
 
 
@@ -149,7 +154,7 @@ def test_two_images_to_a_prescription_without_typing_a_measurement(
     page.get_by_label("Patient reference").fill(patient)
     page.get_by_label("Side").select_option("right")
     page.get_by_label("Bone").select_option("tibia")
-    page.get_by_label("Axial rotation from the clinical examination").fill("5")
+    page.get_by_label("Axial rotation from the clinical examination").fill(str(ROTATION_DEG))
     page.get_by_label("Axial rotation direction").select_option("external")
     for name, camera in (("ap", AP), ("lateral", LATERAL)):
         section = page.locator(f'section[data-view="{name}"]')
@@ -186,16 +191,18 @@ def test_two_images_to_a_prescription_without_typing_a_measurement(
         " return t && !r.hasAttribute('aria-busy')"
         " && !document.getElementById('rg-plan-button').disabled; }"
     )
-    # The drawing: 12 varus, 7 recurvatum, 4 medial, 3 posterior, 15 short.
-    for name, size, word in (
-        ("coronal", 12.0, "varus"),
-        ("sagittal", 7.0, "recurvatum"),
-        ("coronal-translation", 4.0, "medial"),
-        ("sagittal-translation", 3.0, "posterior"),
-        ("length", 15.0, "short"),
+    # The values shown are the drawing's, read back from its geometry.
+    drawn = drawn_clinical(limb)
+    for name, signed, words in (
+        ("coronal", drawn["varus_deg"], ("varus", "valgus")),
+        ("sagittal", drawn["procurvatum_deg"], ("procurvatum", "recurvatum")),
+        ("coronal-translation", drawn["medial_translation_mm"], ("medial", "lateral")),
+        ("sagittal-translation", drawn["anterior_translation_mm"], ("anterior", "posterior")),
+        ("length", drawn["short_mm"], ("short", "long")),
     ):
         got, said = value(page, name)
-        assert said == word and got == pytest.approx(size, abs=0.5), name
+        assert said == words[0 if signed >= 0 else 1], name
+        assert got == pytest.approx(abs(signed), abs=0.5), name
 
     page.get_by_role("button", name="Plan from these").click()
     page.wait_for_selector('input[name="/frame/proximal_ring_sides_mm/0"]')
@@ -215,27 +222,42 @@ def test_two_images_to_a_prescription_without_typing_a_measurement(
     d = plan.request.deformity
     assert d is not None and plan.request.patient_ref == patient
     signed = d.signed()
-    assert signed["varus_deg"] == pytest.approx(12.0, abs=0.5)
-    assert signed["procurvatum_deg"] == pytest.approx(-7.0, abs=0.5)
-    assert signed["internal_rotation_deg"] == -5.0
-    assert signed["medial_translation_mm"] == pytest.approx(4.0, abs=0.5)
-    assert signed["anterior_translation_mm"] == pytest.approx(-3.0, abs=0.5)
-    assert signed["short_mm"] == pytest.approx(15.0, abs=0.5)
-    assert d.a1_angle == pytest.approx(20.0, abs=0.5)
+    for name, drawn_value in drawn.items():
+        assert signed[name] == pytest.approx(drawn_value, abs=0.5), name
+    assert signed["internal_rotation_deg"] == -ROTATION_DEG  # typed: 5 external
+    assert d.a1_angle == pytest.approx(limb.a1_angle_deg, abs=0.5)
     # The reference ring's offsets: GK = K of the drawing, in Gxyz.
-    k = gxyz(limb.proximal_end, "right", 20.0)
+    k = gxyz(limb.proximal_end, "right", limb.a1_angle_deg)
     m = plan.request.measurements
     assert (m.q_x_mm, m.q_y_mm, m.b_mm) == pytest.approx(tuple(k), abs=1.0)
 
     # The mounting pose puts the distal ring where the drawing has it, B1 included.
     step0 = plan.steps[0]
     assert limb.distal_ring_centre is not None and limb.b1 is not None
-    centre = gxyz(limb.distal_ring_centre, "right", 20.0)
+    centre = gxyz(limb.distal_ring_centre, "right", limb.a1_angle_deg)
     assert step0.distal_ring_center_mm == pytest.approx(list(centre), abs=1.0)
-    towards_b1 = gxyz(limb.b1 - limb.distal_ring_centre, "right", 20.0)
+    towards_b1 = gxyz(limb.b1 - limb.distal_ring_centre, "right", limb.a1_angle_deg)
     e_u = rot_matrix(*np.radians(step0.rotation_deg))[:, 0]
     assert np.degrees(np.arccos(e_u @ towards_b1 / np.linalg.norm(towards_b1))) < 1.0
 
     # And the prescription prints.
     page.goto(f"{live.url}/app/plans/{plan.id}/prescription.html")
     assert "Strut" in page.content() or "strut" in page.content()
+
+    # The plan names the landmarks it was measured on; its revision reopens them, every point
+    # where it was dragged.
+    assert plan.request.radiograph_landmarks_id is not None
+    page.goto(f"{live.url}/app/plans/{plan.id}/revise")
+    page.get_by_role("link", name="reopen the landmarks on the radiographs").click()
+    page.wait_for_url(re.compile(r"/app/radiographs/new\?landmarks="))
+    page.wait_for_function(
+        "() => { const t = document.querySelector('#rg-results td[data-value=length]');"
+        " return t && !document.getElementById('rg-results').hasAttribute('aria-busy'); }"
+    )
+    for name, camera in (("ap", AP), ("lateral", LATERAL)):
+        for point, target in targets(limb, camera).items():
+            circle = page.locator(f'section[data-view="{name}"] circle[data-point="{point}"]')
+            at = [float(circle.get_attribute("cx")), float(circle.get_attribute("cy"))]
+            assert at == pytest.approx(target, abs=1.5), (name, point)
+    got, said = value(page, "coronal")
+    assert said == "varus" and got == pytest.approx(drawn["varus_deg"], abs=0.5)
