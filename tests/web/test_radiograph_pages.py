@@ -18,6 +18,9 @@ from tests.service.conftest import KeyMaker, bearer
 from tests.service.radiographs.test_radiographs_api import measure_body, png_bytes, upload
 from tests.web.conftest import csrf_of, signed_in
 
+#: Not the API tests' image size: an upload's audit entry is found by its hash.
+IMAGE_SIZE_PX = (600, 400)
+
 
 def test_the_page_is_for_those_who_plan_in_the_pages(
     page_client: Callable[..., TestClient], make_key: KeyMaker
@@ -84,7 +87,7 @@ def test_plan_from_these_stores_the_set_and_fills_the_planning_form(
     token = csrf_of(client.get("/app/radiographs/new").text)
     body = measure_body()
     for view in ("ap", "lateral"):
-        image = base64.b64encode(png_bytes()).decode()
+        image = base64.b64encode(png_bytes(*IMAGE_SIZE_PX)).decode()
         fields = {"view": view, "patient_ref": patient_ref, "image_base64": image}
         stored = client.post("/app/radiographs/upload", data={**fields, "csrf_token": token})
         body[view]["radiograph_id"] = stored.json()["id"]  # type: ignore[index]
@@ -125,7 +128,7 @@ def test_a_revision_reopens_the_landmarks_of_its_plan(
     integration = bearer(make_key("integration"))
     body = measure_body()
     for view in ("ap", "lateral"):
-        stored = upload(api, png_bytes(), patient_ref, view=view, **integration)
+        stored = upload(api, png_bytes(*IMAGE_SIZE_PX), patient_ref, view=view, **integration)
         body[view]["radiograph_id"] = stored.json()["id"]  # type: ignore[attr-defined,index]
     landmark_set = api.post("/v1/radiographs/landmarks", json=body, headers=integration).json()
     request = safe_request(patient_ref=patient_ref)

@@ -24,6 +24,9 @@ from tests.core.test_landmarks import clinical_limb, with_distal_ring
 from tests.service.conftest import KeyMaker, bearer
 from tests.service.radiographs.test_radiographs_api import measure_body, png_bytes, upload
 
+#: Not the other radiograph tests' image size: an upload's audit entry is found by its hash.
+IMAGE_SIZE_PX = (600, 400)
+
 
 @pytest.fixture
 def database(database_url: str) -> Iterator[Database]:
@@ -40,7 +43,7 @@ def placed(
         measure_body(with_distal_ring(clinical_limb(20.0, 120.0), 90.0, 4.0, 20.0))
     )
     for view, patient in (("ap", patient_ref), ("lateral", lateral_patient or patient_ref)):
-        stored = upload(client, png_bytes(), patient, view=view, **headers)
+        stored = upload(client, png_bytes(*IMAGE_SIZE_PX), patient, view=view, **headers)
         assert stored.status_code == 201, stored.text  # type: ignore[attr-defined]
         body[view]["radiograph_id"] = stored.json()["id"]  # type: ignore[attr-defined]
     return body
