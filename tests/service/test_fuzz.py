@@ -11,7 +11,11 @@ positive cases are aimed (deterministically, from the generated values):
 
 * half of the ``plan_id`` values become the id of a plan stored before the run, so the read,
   the schedule and revisions of a real plan are fuzzed, not only their 404; half of the
-  ``key_id`` values become a stored key;
+  ``key_id`` values become a stored key, half of the ``radiograph_id`` and ``set_id`` values a
+  stored radiograph and landmark set;
+* half of the bodies measuring or storing landmarks become the drawn limb's landmarks
+  (tests/core/test_landmarks.py) with one generated part, stored ones on the stored AP and
+  lateral radiographs;
 * a schedule request asks for a media type from :data:`ACCEPT` (every format, quality values,
   wildcards, ranges matching nothing, malformed ones);
 * half of the bodies of plans, revisions and kinematics become near-valid: the paper's
@@ -87,6 +91,8 @@ GEOMETRY_REFUSALS = {
 UNEXPRESSED_REFUSALS = {
     **GEOMETRY_REFUSALS,
     "patient_mismatch": "a revision is for the patient of the stored plan it revises",
+    "radiograph_landmarks_not_found": "a landmark set named that is not stored (or another "
+    "owner's)",
     "idempotency_key_reused": "an Idempotency-Key the service stored with another body",
     "invalid_input": "a strut size or a ring the deployment's catalogues lack (or its holes); a "
     "ring too small to compute; frame offsets that put the ring below the osteotomy; steps and "
@@ -174,11 +180,19 @@ class Fuzzed:
     """A key per role, a stored plan (of :data:`PATIENT`, Example 1) and a stored key."""
 
     def __init__(
-        self, role_keys: dict[str, str], plan: dict[str, Any], key_id: str, radiograph_id: str
+        self,
+        role_keys: dict[str, str],
+        plan: dict[str, Any],
+        key_id: str,
+        radiographs: dict[str, str],
+        landmark_set_id: str,
     ) -> None:
         self.role_keys = role_keys
-        #: A stored radiograph (a small PNG) of :data:`PATIENT`.
-        self.radiograph_id = radiograph_id
+        #: A stored AP and lateral radiograph (small PNGs) of :data:`PATIENT`, by view.
+        self.radiographs = radiographs
+        self.radiograph_id = radiographs["ap"]
+        #: A landmark set stored on them.
+        self.landmark_set_id = landmark_set_id
         self.plan_id = str(plan["id"])
         self.initial_lengths_mm = list(plan["initial_strut_lengths_mm"])
         #: What a check-up on the plan's first adjustment day finds when all went to plan.
@@ -256,17 +270,35 @@ def fuzzed(database_url: str) -> Iterator[Fuzzed]:
                 },
             )
             assert created.status_code == 201, created.text
-            radiograph = client.post(
-                "/v1/radiographs",
-                params={"view": "ap", "patient_ref": PATIENT},
-                data=RADIOGRAPH_PNG,
+            radiographs = {}
+            for view in ("ap", "lateral"):
+                radiograph = client.post(
+                    "/v1/radiographs",
+                    params={"view": view, "patient_ref": PATIENT},
+                    data=RADIOGRAPH_PNG,
+                    headers={
+                        "Content-Type": "image/png",
+                        "Authorization": f"Bearer {role_keys['integration']}",
+                    },
+                )
+                assert radiograph.status_code == 201, radiograph.text
+                radiographs[view] = radiograph.json()["id"]
+            landmark_set = client.post(
+                "/v1/radiographs/landmarks",
+                data=json.dumps(_placed_landmarks(measure_body(), radiographs)),
                 headers={
-                    "Content-Type": "image/png",
+                    "Content-Type": "application/json",
                     "Authorization": f"Bearer {role_keys['integration']}",
                 },
             )
-            assert radiograph.status_code == 201, radiograph.text
-        yield Fuzzed(role_keys, created.json(), spare.record.id, radiograph.json()["id"])
+            assert landmark_set.status_code == 201, landmark_set.text
+        yield Fuzzed(
+            role_keys,
+            created.json(),
+            spare.record.id,
+            radiographs,
+            landmark_set.json()["id"],
+        )
     finally:
         asgi.shutdown_lifespans()
         FORWARD.target = None
@@ -326,6 +358,14 @@ def _near_valid(path: str, generated: dict[str, Any], fuzzed: Fuzzed) -> dict[st
     return body
 
 
+def _placed_landmarks(body: dict[str, Any], radiographs: dict[str, str]) -> dict[str, Any]:
+    """``body``'s landmarks placed on the stored radiographs (each view naming its own)."""
+    for view, radiograph_id in radiographs.items():
+        if isinstance(body.get(view), dict):
+            body[view] = {**body[view], "radiograph_id": radiograph_id}
+    return body
+
+
 def _near_valid_landmarks(generated: dict[str, Any]) -> dict[str, Any]:
     """The drawn limb's landmarks (tests/core/test_landmarks.py) with one generated part
     swapped in (the side, the bone, the rotation or one view)."""
@@ -372,6 +412,7 @@ def aim(case: Case[Any], fuzzed: Fuzzed) -> dict[str, str]:
         ("plan_id", fuzzed.plan_id),
         ("key_id", fuzzed.key_id),
         ("radiograph_id", fuzzed.radiograph_id),
+        ("set_id", fuzzed.landmark_set_id),
     ):
         if name in path and _chosen(path[name]):
             path[name] = stored
@@ -380,6 +421,9 @@ def aim(case: Case[Any], fuzzed: Fuzzed) -> dict[str, str]:
     if case.operation.path == "/v1/radiographs/measure" and isinstance(case.body, dict):
         if _chosen(case.body):
             case.body = _near_valid_landmarks(case.body)
+    if case.operation.path == "/v1/radiographs/landmarks" and isinstance(case.body, dict):
+        if _chosen(case.body):  # stored on the fixture's radiographs
+            case.body = _placed_landmarks(_near_valid_landmarks(case.body), fuzzed.radiographs)
     if case.operation.path == "/v1/plans/{plan_id}/schedule":
         accept = ACCEPT[zlib.crc32(generated.encode()) % len(ACCEPT)]
         if accept is not None:

@@ -33,6 +33,8 @@ OPERATION_IDS = {
     ("post", "/v1/keys/{key_id}/rotate"): "rotate_key",
     ("post", "/v1/radiographs"): "create_radiograph",
     ("post", "/v1/radiographs/measure"): "measure_landmarks",
+    ("post", "/v1/radiographs/landmarks"): "create_radiograph_landmarks",
+    ("get", "/v1/radiographs/landmarks/{set_id}"): "get_radiograph_landmarks",
     ("get", "/v1/radiographs/{radiograph_id}"): "get_radiograph",
     ("get", "/v1/radiographs/{radiograph_id}/image.png"): "get_radiograph_image",
     ("get", "/livez"): "livez",
