@@ -358,6 +358,17 @@ def _near_valid(path: str, generated: dict[str, Any], fuzzed: Fuzzed) -> dict[st
     return body
 
 
+def _aim_landmark_set(body: dict[str, Any], fuzzed: Fuzzed) -> None:
+    """A plan request naming a landmark set: a third kept as generated (refused, no such set),
+    a third naming the stored set (its patient's), a third naming none, so that the planning
+    is still reached."""
+    choice = zlib.crc32(repr(body["radiograph_landmarks_id"]).encode()) % 3
+    if choice == 1:
+        body.update(radiograph_landmarks_id=fuzzed.landmark_set_id, patient_ref=PATIENT)
+    elif choice == 2:
+        del body["radiograph_landmarks_id"]
+
+
 def _placed_landmarks(body: dict[str, Any], radiographs: dict[str, str]) -> dict[str, Any]:
     """``body``'s landmarks placed on the stored radiographs (each view naming its own)."""
     for view, radiograph_id in radiographs.items():
@@ -418,6 +429,8 @@ def aim(case: Case[Any], fuzzed: Fuzzed) -> dict[str, str]:
             path[name] = stored
     if case.operation.path in NEAR_VALID and isinstance(case.body, dict) and _chosen(case.body):
         case.body = _near_valid(case.operation.path, case.body, fuzzed)
+    if isinstance(case.body, dict) and "radiograph_landmarks_id" in case.body:
+        _aim_landmark_set(case.body, fuzzed)
     if case.operation.path == "/v1/radiographs/measure" and isinstance(case.body, dict):
         if _chosen(case.body):
             case.body = _near_valid_landmarks(case.body)
