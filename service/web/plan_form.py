@@ -22,6 +22,7 @@ from service.plans.idempotency import KEY_PATTERN
 from service.plans.limits import spend_plan_budget
 from service.plans.service import Planner, checked_plan_content
 from service.problems import HTTPProblem
+from service.radiographs.service import plan_landmarks_problem
 from service.render import plot
 from service.render.view import prescription
 from service.schemas import Plan, PlanContent, PlanRequest
@@ -61,9 +62,16 @@ def size_names(settings: Settings) -> tuple[str, ...]:
     return tuple(size.name for size in strut_catalogue(settings).sizes)
 
 
-def prefilled_plan_form(request: Request, caller: Caller, values: dict[str, str]) -> Response:
+def prefilled_plan_form(
+    request: Request, caller: Caller, values: dict[str, str], parent: Plan | None = None
+) -> Response:
     """The form of a new plan with ``values`` (field texts by pointer) filled in, posting to
-    ``/app/plans/new`` as the empty form does."""
+    ``/app/plans/new`` as the empty form does; with ``parent``, the form of its revision with
+    ``values`` (the whole request's), posting where the revision's form does."""
+    if parent is not None:
+        sizes = size_names(request.app.state.settings)
+        spec = frame_forms.plan_form(revision=True, strut_sizes=sizes)
+        return form_page(request, caller, spec, values, parent)
     return form_page(
         request, caller, forms.plan_form(), {**forms.new_plan_values(), **values}, None
     )
@@ -140,6 +148,13 @@ def post_plan_form(
     creating = form.get("action") == "create"
     action = "plan.create" if parent is None else "plan.revise"
     origin = request_origin(request, caller.principal)
+    if not errors and plan_request is not None:
+        # the landmark set it names: the patient's, visible to the caller (as the API's)
+        refused = plan_landmarks_problem(
+            caller.principal, origin, session, plan_request, action=action
+        )
+        if refused is not None:
+            errors = [forms.FieldError("", str(refused.body["detail"]))]
     preview: Plan | None = None
     if not errors and plan_request is not None:
         checked: PlanRequest = plan_request

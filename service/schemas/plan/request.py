@@ -14,6 +14,8 @@ from pydantic import (
 )
 
 from service.schemas.base import (
+    ID_PATTERN,
+    MAX_ID_LENGTH,
     MAX_PATIENT_REF_LENGTH,
     PATIENT_REF_PATTERN,
     InputModel,
@@ -133,6 +135,18 @@ class PlanRequest(InputModel):
         description=(
             "The measurement errors the plan's uncertainty assumes, where they differ from "
             "the defaults (docs/uncertainty.md)."
+        ),
+    )
+    # the radiograph landmarks the measurements came from (service.radiographs, checked there)
+    radiograph_landmarks_id: str | None = Field(
+        None,
+        min_length=1,
+        max_length=MAX_ID_LENGTH,
+        pattern=ID_PATTERN,
+        description=(
+            "The landmark set the deformity and measurements were taken from "
+            "(POST /v1/radiographs/landmarks): the patient's, visible to the caller; recorded "
+            "with the plan, so that a revision reopens the landmarks (docs/radiographs.md)."
         ),
     )
 
