@@ -173,8 +173,12 @@ def narrowed_model(
     for field, kind in (types_ or {}).items():
         if field not in fields:
             info = model.model_fields[field]
-            default = ... if info.is_required() else info.default
-            fields[field] = (kind, Field(default, description=info.description))
+            if info.default_factory is not None:
+                given = Field(default_factory=info.default_factory, description=info.description)
+            else:
+                default = ... if info.is_required() else info.default
+                given = Field(default, description=info.description)
+            fields[field] = (kind, given)
     return create_model(name, __base__=model, __doc__=doc, __module__=model.__module__, **fields)
 
 

@@ -27,7 +27,7 @@ from collections.abc import Mapping
 from functools import cache
 from typing import Annotated, Any, Final, Literal, cast
 
-from pydantic import BeforeValidator, PlainValidator, TypeAdapter, ValidationError
+from pydantic import BeforeValidator, Field, PlainValidator, TypeAdapter, ValidationError
 
 from service.schemas.base import integral_as_int, integral_literal, narrowed_model, tagged_union
 from service.schemas.deformity import deformity_union
@@ -40,6 +40,7 @@ from service.schemas.measurements import (
     variant_name,
 )
 from service.schemas.plan import PlanRequest
+from service.schemas.plan.correction import MAX_STRUCTURES, Correction, StructureAtRisk
 
 __all__ = [
     "INVERSE_REQUEST_VARIANTS",
@@ -95,6 +96,34 @@ def _literal(value: int) -> Any:
 
 
 @cache
+@cache
+def measured_correction() -> type[Correction]:
+    """The correction of a request whose deformity is measured on the radiographs: its
+    structures at risk placed by ``position_mm`` only (anatomical words need the clinical
+    deformity's side and A1 direction to say where medial and anterior lie)."""
+    structure = narrowed_model(
+        StructureAtRisk,
+        "StructureAtRiskMeasured",
+        "A structure at risk placed in the distal fragment frame (position_mm).",
+        required=("position_mm",),
+        absent={
+            "position": "A position in anatomical words needs the deformity in clinical "
+            "terms: give position_mm."
+        },
+    )
+    return narrowed_model(
+        Correction,
+        "CorrectionMeasured",
+        "The correction of a request whose deformity is measured on the radiographs.",
+        types_={
+            "structures_at_risk": Annotated[
+                list[structure],  # type: ignore[valid-type]  # a model made at run time
+                Field(max_length=MAX_STRUCTURES),
+            ]
+        },
+    )
+
+
 def plan_request_variant(key: VariantKey) -> type[PlanRequest]:
     """The :class:`PlanRequest` of one variant: its ``mounting_case``, its ``deformity`` (required
     in the clinical form, absent or null in the measured one), its measurements
@@ -124,7 +153,11 @@ def plan_request_variant(key: VariantKey) -> type[PlanRequest]:
             "measurements": case_measurements(
                 case, clinical=clinical, b_field=b_field, offsets=offsets
             ),
-            **({"deformity": deformity_union()} if clinical else {}),
+            **(
+                {"deformity": deformity_union()}
+                if clinical
+                else {"correction": measured_correction()}
+            ),
         },
     )
 

@@ -110,11 +110,6 @@ UNEXPRESSED_REFUSALS = {
     "measurement_mismatch": "measurements contradicting each other beyond measuring error",
     "mounting_mismatch": "strut readings and radiographs describing different mountings",
     "revision_mismatch": "a revision that does not describe the frame its parent left",
-    # Not said by the schema yet (each structure at risk's two forms are not a union of their
-    # own, nor its pairs of opposite words); refused at the field meanwhile:
-    "structure_position": "a structure at risk with both position_mm and position, or neither",
-    "opposite_words": "a structure's position with both words of a pair (medial and lateral)",
-    "needs_deformity": "a structure placed in anatomical words without the clinical deformity",
 }
 #: The operations whose schema-valid bodies the service must accept, each but for the refusals
 #: named (with their reasons) that no schema can say.

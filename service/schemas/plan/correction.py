@@ -10,6 +10,7 @@ from typing import Annotated, Final, Literal, Self
 
 from pydantic import (
     BeforeValidator,
+    ConfigDict,
     Field,
     StringConstraints,
     model_validator,
@@ -47,6 +48,21 @@ class AnatomicalPosition(InputModel):
     bone axis and along it from the osteotomy (each pair one word or none: zero), mm. Read
     with the deformity's side and A1 direction (and the rotary frame offset)."""
 
+    # the schema says what _one_word_a_pair refuses: never both words of a pair as numbers
+    model_config = ConfigDict(
+        json_schema_extra={
+            "not": {
+                "anyOf": [
+                    {
+                        "required": [first, other],
+                        "properties": {first: {"type": "number"}, other: {"type": "number"}},
+                    }
+                    for first, other in ANATOMICAL_PAIRS
+                ]
+            }
+        }
+    )
+
     medial_mm: _Offset = Field(None, description="Medial of the bone axis, mm.")
     lateral_mm: _Offset = Field(None, description="Lateral of the bone axis, mm.")
     anterior_mm: _Offset = Field(None, description="Anterior of the bone axis, mm.")
@@ -82,6 +98,24 @@ class AnatomicalPosition(InputModel):
 
 class StructureAtRisk(InputModel):
     """A point whose speed the schedule limits (a nerve, a vessel, a skin bridge)."""
+
+    # the schema says what _one_position refuses: not both positions, not neither
+    model_config = ConfigDict(
+        json_schema_extra={
+            "not": {
+                "anyOf": [
+                    {
+                        "required": ["position_mm", "position"],
+                        "properties": {
+                            "position_mm": {"type": "array"},
+                            "position": {"type": "object"},
+                        },
+                    },
+                    {"properties": {"position_mm": {"type": "null"}, "position": {"type": "null"}}},
+                ]
+            }
+        }
+    )
 
     name: Annotated[str, StringConstraints(min_length=1, max_length=64)] = Field(
         ..., description="How the prescription names it, e.g. 'common peroneal nerve'."
