@@ -141,6 +141,9 @@ def test_a_revision_reopens_the_landmarks_of_its_plan(
     plan = planned.json()
 
     client = signed_in(page_client(), make_key("clinician"))
+    # the plan's page links to its landmarks
+    plan_page = client.get(f"/app/plans/{plan['id']}").text
+    assert f'href="/app/radiographs/new?landmarks={landmark_set["id"]}"' in plan_page
     form = client.get(f"/app/plans/{plan['id']}/revise").text
     assert _value_of(form, "/radiograph_landmarks_id") == landmark_set["id"]
     link = f"/app/radiographs/new?landmarks={landmark_set['id']}&amp;revise={plan['id']}"
