@@ -71,8 +71,12 @@ def integral_literal(value: object) -> object:
 #: BeforeValidator(integral_as_int)] | None``, or the schema would lose them.
 Integer = Annotated[int, BeforeValidator(integral_as_int)]
 
-#: A hospital's patient reference: printable, no control character, no blank at either end.
-PATIENT_REF_PATTERN: Final = r"^[^\s\x00-\x1f\x7f](?:[^\x00-\x1f\x7f]*[^\s\x00-\x1f\x7f])?$"
+#: A hospital's patient reference: printable, no control character (C0 or C1), no blank at
+#: either end. The C1 controls are written out because ``\s`` differs between Python (where it
+#: holds U+0085) and the JSON schema's ECMA-262 regular expressions (where it does not).
+PATIENT_REF_PATTERN: Final = (
+    r"^[^\s\x00-\x1f\x7f-\x9f](?:[^\x00-\x1f\x7f-\x9f]*[^\s\x00-\x1f\x7f-\x9f])?$"
+)
 #: The longest patient reference, characters.
 MAX_PATIENT_REF_LENGTH: Final = 128
 #: An id in a path or a query (a plan's, a check-up's, a key's): visible ASCII, no blank.

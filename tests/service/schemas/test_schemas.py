@@ -100,6 +100,8 @@ def test_json_pointers_escape_per_rfc_6901() -> None:
 
 
 def test_patient_ref_must_be_printable_without_surrounding_blanks() -> None:
-    for bad in ("", " MRN", "MRN ", "MR\nN", "x" * 129):
+    # U+0085 (a C1 control) is a blank to Python's re and not to the schema's ECMA-262: refused
+    # anywhere, as every control character is, so schema and service agree
+    for bad in ("", " MRN", "MRN ", "MR\nN", "x" * 129, "\x85MRN", "MR\x85N", "MRN\x9f"):
         assert pointers_of(example_request(patient_ref=bad)) == ["/patient_ref"], bad
     assert pointers_of(example_request(patient_ref="Müller, Anna 7")) == []
