@@ -316,19 +316,29 @@ def _positive(case: Case[Any]) -> bool:
     return case.meta is None or not case.meta.generation.mode.is_negative
 
 
+def _fits_the_body(body: dict[str, Any], name: str, field: str, value: Any) -> bool:
+    """Whether ``value`` may go into ``body[name][field]`` and keep the body of its own variant
+    (the paper's examples: a mounting case, the deformity measured): the generated body may be
+    of another variant, whose values the body's own refuses, and a body made schema-invalid
+    that way is no positive case."""
+    if name == "measurements":
+        if field in body[name]:
+            return value is not None  # a measurement the case requires
+        return value is None or field == "bone_diameter_mm"  # absent or null, or optional
+    if field == "structures_at_risk":  # placed in words only with the clinical deformity
+        return not any(isinstance(s, dict) and s.get("position") is not None for s in value or [])
+    return True
+
+
 def _swap_one(body: dict[str, Any], generated: dict[str, Any], name: str) -> None:
-    """Put the value of one of the generated ``generated[name]`` fields into ``body[name]``,
-    in a field ``body[name]`` already gives: the generated body may be of another variant
-    (another mounting case, the clinical form), whose fields the body's own variant refuses,
-    and a body made schema-invalid that way is no positive case."""
+    """Put one of the generated ``generated[name]`` fields into ``body[name]``, among those
+    that keep the body of its variant (:func:`_fits_the_body`)."""
     fields = generated.get(name)
     if not isinstance(fields, dict):
         return
-    shared = sorted(
-        field for field, value in fields.items() if field in body[name] and value is not None
-    )
-    if shared:
-        chosen = shared[zlib.crc32(repr(fields).encode()) % len(shared)]
+    fitting = sorted(f for f, value in fields.items() if _fits_the_body(body, name, f, value))
+    if fitting:
+        chosen = fitting[zlib.crc32(repr(fields).encode()) % len(fitting)]
         body[name][chosen] = fields[chosen]
 
 
