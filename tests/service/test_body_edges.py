@@ -361,6 +361,7 @@ def test_openapi_documents_the_415_of_every_operation_with_a_body(client: TestCl
         "/v1/keys",
         "/v1/radiographs",
         "/v1/radiographs/measure",
+        "/v1/radiographs/landmarks",
     }
     for _, _, operation in with_body:
         content = operation["responses"]["415"]["content"]

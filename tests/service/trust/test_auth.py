@@ -53,6 +53,8 @@ EXPECTED: dict[tuple[str, str], frozenset[str]] = {
     ("POST", "/v1/radiographs/measure"): frozenset({"integration", "clinician"}),
     ("GET", "/v1/radiographs/{radiograph_id}"): frozenset({"integration", "clinician"}),
     ("GET", "/v1/radiographs/{radiograph_id}/image.png"): frozenset({"integration", "clinician"}),
+    ("POST", "/v1/radiographs/landmarks"): frozenset({"integration"}),
+    ("GET", "/v1/radiographs/landmarks/{set_id}"): frozenset({"integration", "clinician"}),
     ("GET", "/v1/audit"): frozenset({"auditor"}),
     ("GET", "/v1/keys"): frozenset({"admin"}),
     ("POST", "/v1/keys"): frozenset({"admin"}),
@@ -91,7 +93,9 @@ PROTECTED = [operation for operation in OPERATIONS if operation not in PUBLIC]
 
 
 def url(path: str) -> str:
-    return path.format(plan_id=uuid.uuid4(), key_id="0" * 12, radiograph_id=uuid.uuid4())
+    return path.format(
+        plan_id=uuid.uuid4(), key_id="0" * 12, radiograph_id=uuid.uuid4(), set_id=uuid.uuid4()
+    )
 
 
 def call(client: TestClient, method: str, path: str, headers: dict[str, str] | None = None) -> Any:
