@@ -112,20 +112,27 @@ def targets(limb: Limb, camera: Camera) -> dict[str, list[float]]:
 
 
 def drag(page: Any, view: str, point: str, target: list[float]) -> None:
-    """Drag the point from where it is to the image pixel ``target``, with the mouse."""
+    """Drag the point from where it is to the image pixel ``target``, with the mouse, as a
+    surgeon does: looking where it landed, and dragging again if the view moved under the
+    mouse meanwhile (an image loading refits its view) or another point lay on top of it."""
     circle = page.locator(f'section[data-view="{view}"] circle[data-point="{point}"]')
-    box = circle.bounding_box()
-    start = (box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
-    screen = circle.evaluate(
-        """(c, t) => { const svg = c.ownerSVGElement; const p = svg.createSVGPoint();
-        p.x = t[0]; p.y = t[1]; const q = p.matrixTransform(svg.getScreenCTM());
-        return [q.x, q.y]; }""",
-        target,
-    )
-    page.mouse.move(*start)
-    page.mouse.down()
-    page.mouse.move(screen[0], screen[1], steps=4)
-    page.mouse.up()
+    for _ in range(4):
+        box = circle.bounding_box()
+        start = (box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        screen = circle.evaluate(
+            """(c, t) => { const svg = c.ownerSVGElement; const p = svg.createSVGPoint();
+            p.x = t[0]; p.y = t[1]; const q = p.matrixTransform(svg.getScreenCTM());
+            return [q.x, q.y]; }""",
+            target,
+        )
+        page.mouse.move(*start)
+        page.mouse.down()
+        page.mouse.move(screen[0], screen[1], steps=4)
+        page.mouse.up()
+        cx, cy = (float(circle.get_attribute(name) or "nan") for name in ("cx", "cy"))
+        if abs(cx - target[0]) <= 1.5 and abs(cy - target[1]) <= 1.5:
+            return
+    raise AssertionError(f"{view} {point} not at {target} after dragging: at {cx}, {cy}")
 
 
 def value(page: Any, name: str) -> tuple[float, str]:
