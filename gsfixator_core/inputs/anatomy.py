@@ -304,15 +304,21 @@ def paper_deformity(
     )
     prox = np.eye(3) if proximal_bone_rotation is None else np.asarray(proximal_bone_rotation)
     bone = prox @ rotation_from_axis(axis_local, float(phi))
+    return paper_deformity_of(bone, prox @ displacement_local)
+
+
+def paper_deformity_of(bone: FloatArray, opening_mm: FloatArray) -> PaperDeformity:
+    """The paper's six deformity measurements of a distal bone frame ``bone`` (3 x 3, its
+    columns u'v'w' in ``Gxyz``) and the opening ``KG1'`` (mm): ``beta_AP, beta_L`` of the
+    bone axis w' (eq A-1), ``delta_Ax`` of its frame (eqs 68, 74), the opening as given."""
     axis = bone[:, 2]
-    opening = prox @ displacement_local
     return PaperDeformity(
         beta_AP_deg=float(np.degrees(np.arctan(axis[0] / axis[2]))),
         beta_L_deg=float(np.degrees(np.arctan(axis[1] / axis[2]))),
         delta_Ax_deg=float(np.degrees(rot_angles_rad(bone)[2])),
-        e_x_mm=float(opening[0]),
-        e_y_mm=float(opening[1]),
-        e_z_mm=float(opening[2]),
+        e_x_mm=float(opening_mm[0]),
+        e_y_mm=float(opening_mm[1]),
+        e_z_mm=float(opening_mm[2]),
     )
 
 

@@ -58,7 +58,7 @@ from gsfixator_core.checks.plan_checks import PlanWarning
 from gsfixator_core.errors import MountingMismatchError, UnreachableLengthsError
 from gsfixator_core.geometry.frame import Frame
 from gsfixator_core.geometry.rotation import FloatArray, relative_rotation_vectors, rot_angles_rad
-from gsfixator_core.inputs.anatomy import PaperDeformity
+from gsfixator_core.inputs.anatomy import PaperDeformity, paper_deformity_of
 from gsfixator_core.kinematics.forward import solve_poses
 from gsfixator_core.kinematics.modes import assembly_modes
 from gsfixator_core.kinematics.motion import pose_distance_mm
@@ -238,16 +238,9 @@ def implied_deformity(
     """The paper's six deformity measurements of the distal fragment at a ring pose (module
     docstring): ``beta_AP, beta_L`` of the distal bone axis (eq A-1), ``delta_Ax`` of its
     frame (eqs 68, 74), the opening ``KG1'`` (eq 11), mm and deg."""
-    bone = mounting.distal_bone_rotation(rotation)
-    axis = bone[:, 2]
-    opening = mounting.fracture_opening_mm(position_mm, rotation)
-    return PaperDeformity(
-        beta_AP_deg=float(np.degrees(np.arctan(axis[0] / axis[2]))),
-        beta_L_deg=float(np.degrees(np.arctan(axis[1] / axis[2]))),
-        delta_Ax_deg=float(np.degrees(rot_angles_rad(bone)[2])),
-        e_x_mm=float(opening[0]),
-        e_y_mm=float(opening[1]),
-        e_z_mm=float(opening[2]),
+    return paper_deformity_of(
+        mounting.distal_bone_rotation(rotation),
+        mounting.fracture_opening_mm(position_mm, rotation),
     )
 
 
