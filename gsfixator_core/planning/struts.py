@@ -214,14 +214,23 @@ class StrutAssignment:
     changes: tuple[StrutChange, ...]
 
 
-def _run_length(size: StrutSize, lengths: FloatArray, start: int) -> int:
-    """How many consecutive lengths from ``start`` on the size holds."""
-    n = 0
-    for v in lengths[start:]:
-        if not size.holds(float(v)):
-            break
-        n += 1
-    return n
+def _held(catalogue: StrutCatalogue, lengths: FloatArray) -> np.ndarray:
+    """Whether each size holds each length (:meth:`StrutSize.holds`), shape (sizes, steps, 6)."""
+    low = np.array([s.min_length_mm for s in catalogue.sizes]) - 1e-9
+    high = np.array([s.max_length_mm for s in catalogue.sizes]) + 1e-9
+    held: np.ndarray = (low[:, None, None] <= lengths) & (lengths <= high[:, None, None])
+    return held
+
+
+def _runs(held: np.ndarray) -> np.ndarray:
+    """How many consecutive lengths from each step on each size holds, shape of ``held``:
+    the distance to the next step it does not hold (the steps' count past the last)."""
+    steps = held.shape[1]
+    step = np.arange(steps)[None, :, None]
+    stop = np.where(held, steps, step)
+    next_stop = np.minimum.accumulate(stop[:, ::-1], axis=1)[:, ::-1]
+    runs: np.ndarray = next_stop - step
+    return runs
 
 
 def assign_struts(
@@ -236,7 +245,8 @@ def assign_struts(
     Each strut starts on ``initial_sizes`` (a revision keeps its parent's struts) or on the
     size that holds its length for the most steps from step 0 (ties: the shorter strut, which
     is stiffer). When the next length leaves the current size, the strut is changed to the
-    size that holds both the current and the next length for the most steps ahead.
+    size that holds both the current and the next length for the most steps ahead (ties: the
+    shorter).
 
     Parameters
     ----------
@@ -251,7 +261,6 @@ def assign_struts(
     """
     lengths = np.asarray(lengths_mm, dtype=np.float64)
     steps = lengths.shape[0]
-    size_index = np.zeros((steps, 6), dtype=np.int64)
     changes: list[StrutChange] = []
 
     def when(i: int) -> str:
@@ -270,41 +279,44 @@ def assign_struts(
             values={"strut": float(strut), "step": float(i), "length_mm": float(need[-1])},
         )
 
-    for j in range(6):
+    held = _held(catalogue, lengths)
+    runs = _runs(held)
+    struts = np.arange(6)
+    if initial_sizes is not None:
+        first = np.array([catalogue.index_of(name) for name in initial_sizes], dtype=np.int64)
+        missing = ~held[first, 0, struts]
+    else:
+        # The most steps from step 0, the shorter size of equals (argmax takes the first).
+        first = np.argmax(runs[:, 0, :], axis=0)
+        missing = runs[first, 0, struts] == 0
+    size_index = np.repeat(first[None, :], steps, axis=0)
+    # Strut by strut, as the refusals name the first strut that fails: a strut needs work
+    # only where no size holds its first length or its size's run ends before the last step.
+    for j in np.flatnonzero(missing | (runs[first, 0, struts] < steps)):
         col = lengths[:, j]
-        if initial_sizes is not None:
-            current = catalogue.index_of(initial_sizes[j])
-            if not catalogue.sizes[current].holds(float(col[0])):
-                raise refuse(j + 1, 0, [float(col[0])])
-        else:
-            runs = [_run_length(s, col, 0) for s in catalogue.sizes]
-            best = max(runs)
-            if best == 0:
-                raise refuse(j + 1, 0, [float(col[0])])
-            current = runs.index(best)
-        size_index[0, j] = current
-        for i in range(1, steps):
-            if not catalogue.sizes[current].holds(float(col[i])):
-                candidates = [
-                    (_run_length(s, col, i), -k)
-                    for k, s in enumerate(catalogue.sizes)
-                    if s.holds(float(col[i - 1]))
-                ]
-                run, neg_k = max(candidates, default=(0, 0))
-                if run == 0:
-                    raise refuse(j + 1, i, [float(col[i - 1]), float(col[i])])
-                new = -neg_k
-                changes.append(
-                    StrutChange(
-                        strut=j + 1,
-                        step=i,
-                        from_size=catalogue.sizes[current].name,
-                        to_size=catalogue.sizes[new].name,
-                        length_mm=float(col[i - 1]),
-                        set_reading_mm=float(catalogue.reading_mm(new, col[i - 1])),
-                    )
+        if missing[j]:
+            raise refuse(int(j) + 1, 0, [float(col[0])])
+        current, i = int(first[j]), 0
+        while True:
+            end = i + int(runs[current, i, j])
+            size_index[i:end, j] = current
+            if end >= steps:
+                break
+            i = end
+            ahead = np.where(held[:, i - 1, j], runs[:, i, j], 0)
+            new = int(np.argmax(ahead))
+            if ahead[new] == 0:
+                raise refuse(int(j) + 1, i, [float(col[i - 1]), float(col[i])])
+            changes.append(
+                StrutChange(
+                    strut=int(j) + 1,
+                    step=i,
+                    from_size=catalogue.sizes[current].name,
+                    to_size=catalogue.sizes[new].name,
+                    length_mm=float(col[i - 1]),
+                    set_reading_mm=float(catalogue.reading_mm(new, col[i - 1])),
                 )
-                current = new
-            size_index[i, j] = current
+            )
+            current = new
     changes.sort(key=lambda c: (c.step, c.strut))
     return StrutAssignment(size_index, tuple(changes))
