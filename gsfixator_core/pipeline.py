@@ -46,7 +46,7 @@ from gsfixator_core.planning.delivery import (
 )
 from gsfixator_core.planning.frame_state import MountingConsistency
 from gsfixator_core.planning.options import CorrectionOptions, PaceRule, validate_options
-from gsfixator_core.planning.pace import Candidate, pace_breach, rate_refusal
+from gsfixator_core.planning.pace import Candidate, pace_breach, rate_override_warning, rate_refusal
 from gsfixator_core.planning.pacing import Calendar, candidate, fewest_days
 from gsfixator_core.planning.path_limits import PathReport, path_report, path_verdicts
 from gsfixator_core.planning.readings import Start, start_pose
@@ -265,17 +265,27 @@ def _paced(
     if given is not None:
         cand = candidate(frame, mounting, options, start, points, dated, given, k)
         breach = pace_breach(cand, points, rule)
-        if breach is not None:
+        if breach is not None and "rate_limit" in options.overrides:
+            # The surgeon chose this pace: the warning bounds what keeping the pace takes by
+            # the exact motion's days, without building schedules only to word it.
+            try:
+                exact: int | None = fewest_days(
+                    frame, mounting, options, start, points, dated, k, on_readings=False
+                ).exact_days
+            except RateLimitError:
+                exact = None
+            message, values = rate_override_warning(
+                cand, points, rule, breach, exact, options.max_steps // k
+            )
+            warnings.append(PlanWarning("rate_limit_overridden", message, values))
+        elif breach is not None:
             try:
                 best = fewest_days(frame, mounting, options, start, points, dated, k)
                 fewest: int | None = best.days if pace_breach(best, points, rule) is None else None
             except RateLimitError:
                 fewest = None
             field = "steps" if options.steps is not None else "days"
-            refusal = rate_refusal(cand, points, rule, breach, fewest, field=field)
-            if "rate_limit" not in options.overrides:
-                raise refusal
-            warnings.append(PlanWarning("rate_limit_overridden", refusal.reason, refusal.values))
+            raise rate_refusal(cand, points, rule, breach, fewest, field=field)
     else:
         cand = fewest_days(frame, mounting, options, start, points, dated, k)
         breach = pace_breach(cand, points, rule)

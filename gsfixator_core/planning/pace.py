@@ -24,6 +24,7 @@ __all__ = [
     "fits",
     "pace_breach",
     "pace_of",
+    "rate_override_warning",
     "rate_refusal",
 ]
 
@@ -288,3 +289,44 @@ def rate_refusal(
             **({} if fewest is None else {"fewest_days": float(fewest)}),
         },
     )
+
+
+def rate_override_warning(
+    cand: Candidate,
+    points: PointsOfInterest,
+    rule: PaceRule,
+    breach: Breach,
+    exact_days: int | None,
+    max_days: int,
+) -> tuple[str, dict[str, float]]:
+    """The warning of a schedule of given steps or days whose printed readings break the
+    pace rule, planned because the surgeon overrode ``rate_limit``: the breach in the words
+    and figures of :func:`rate_refusal`, and the fewest days the exact motion would need to
+    keep every point within its limit (``exact_days``; ``None`` when more than ``max_days``),
+    a lower bound of what keeping the pace takes. The printed readings of those days are not
+    built: the surgeon has chosen this pace, and no schedule is built only to word a warning.
+    """
+    n = cand.motion.lengths_mm.shape[0] - 1
+    k = cand.adjustments_per_day
+    if exact_days is not None:
+        bound = (
+            f"keeping the pace would take at least {exact_days} days ({exact_days * k} "
+            f"adjustments at {k} a day turned exactly; the readings the scales show can need "
+            "more)"
+        )
+    else:
+        bound = f"keeping the pace would take more than {max_days} days of {k} adjustments"
+    message = (
+        f"over {cand.days} days ({n} adjustments, {k} a day) {_breach_words(breach, points, rule)}"
+        f" (on the readings as printed); {bound}; planned at this pace because rate_limit is "
+        "overridden for an acute correction"
+    )
+    values = {
+        "day": float(breach.first_day),
+        "speed_mm_per_day": breach.speed_mm_per_day,
+        "allowed_mm_per_day": breach.allowed_mm_per_day,
+        "limit_mm_per_day": float(points.limits_mm_per_day[breach.point]),
+        "days": float(cand.days),
+        **({} if exact_days is None else {"exact_days": float(exact_days)}),
+    }
+    return message, values

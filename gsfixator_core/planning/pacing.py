@@ -292,9 +292,12 @@ def fewest_days(
     points: PointsOfInterest,
     calendar: Calendar,
     adjustments_per_day: int,
+    *,
+    on_readings: bool = True,
 ) -> Candidate:
     """The schedule of the fewest whole days of ``adjustments_per_day`` adjustments whose
-    printed readings keep the pace rule.
+    printed readings keep the pace rule (with ``on_readings`` false: the exact motion of the
+    fewest days within every point's limit, its readings not built).
 
     First the fewest days of the exact (unrounded) motion within every point's limit: from
     the bound no motion can beat, up by the worst speed ratio, down while it fits. Then, on
@@ -363,8 +366,8 @@ def fewest_days(
             break
         days = days - 1
     exact = days
-    if options.catalogue is None:
-        return replace(make(exact), exact_days=exact)
+    if options.catalogue is None or not on_readings:
+        return replace(make(exact, planned_only), exact_days=exact)
     rule = options.pace
     at_exact = make(exact)
     if pace_breach(at_exact, points, rule) is None:

@@ -180,7 +180,9 @@ def test_fixed_steps_faster_than_the_limit_are_refused_with_the_numbers() -> Non
 
 def test_fixed_steps_faster_than_the_limit_plan_only_when_the_surgeon_overrides() -> None:
     """Refused by default; with the ``rate_limit`` override the same schedule plans, and its
-    warning carries the refusal's sentence and numbers."""
+    warning carries the refusal's breach in the same words and numbers, and the fewest days
+    of the exact motion (the days the same search finds before the readings are weighed:
+    at most the fewest days the refusal names)."""
     frame, meas = paper.frame("example3"), paper.measurements("example3")
     with pytest.raises(RateLimitError) as info:
         plan_correction(frame, meas, CorrectionOptions(steps=10, count_assembly_modes=False))
@@ -193,8 +195,26 @@ def test_fixed_steps_faster_than_the_limit_plan_only_when_the_surgeon_overrides(
             count_assembly_modes=False,
         ),
     )
-    overridden = [(w.code, w.message, w.values) for w in s.warnings if "rate" in w.code]
-    assert overridden == [("rate_limit_overridden", info.value.reason, info.value.values)]
+    (warning,) = [w for w in s.warnings if "rate" in w.code]
+    assert warning.code == "rate_limit_overridden"
+    breach = info.value.reason.split(" (on the readings as printed)")[0]
+    assert warning.message.startswith(breach + " (on the readings as printed); keeping the pace")
+    assert "rate_limit is overridden" in warning.message
+    refused = dict(info.value.values)
+    fewest = refused.pop("fewest_days", None)
+    exact = warning.values.pop("exact_days")
+    assert warning.values == refused
+    assert f"at least {exact:g} days" in warning.message
+    if fewest is not None:
+        assert exact <= fewest
+    unpaced = plan_correction(
+        frame,
+        meas,
+        CorrectionOptions(
+            overrides=frozenset({"rate_limit", "bone_contact"}), count_assembly_modes=False
+        ),
+    )
+    assert unpaced.exact_days == exact
     assert s.overrides == ("bone_contact", "rate_limit")
 
 

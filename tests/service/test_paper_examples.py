@@ -9,6 +9,7 @@ here.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -155,9 +156,14 @@ def test_example1_plans_only_when_the_surgeon_overrides_the_rate_and_the_bone_co
     planned = post(["rate_limit", "bone_contact"])
     assert planned.status_code == 201, planned.text
     warnings = {w["code"]: w for w in planned.json()["warnings"]}
-    # the plan carries the very sentence and figures of the refusals it overrides
-    assert warnings["rate_limit_overridden"]["message"] == rate["detail"]
-    assert warnings["rate_limit_overridden"]["values"] == rate["values"]
+    # the plan carries the breach of the refusal it overrides, in its words and figures, and
+    # bounds what keeping the pace takes by the exact motion's days
+    overridden = warnings["rate_limit_overridden"]
+    breach = rate["detail"].split(" (on the readings as printed)")[0]
+    assert overridden["message"].startswith(breach + " (on the readings as printed); keeping")
+    refused = {k: v for k, v in rate["values"].items() if k != "fewest_days"}
+    assert {k: v for k, v in overridden["values"].items() if k != "exact_days"} == refused
+    assert overridden["values"]["exact_days"] <= rate["values"].get("fewest_days", math.inf)
     assert "bone_contact_overridden" in warnings
     assert "faster_than_rate_limit" not in warnings  # the old warning is gone
     assert planned.json()["request"]["correction"]["overrides"] == ["rate_limit", "bone_contact"]
