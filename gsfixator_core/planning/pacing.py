@@ -39,7 +39,12 @@ from gsfixator_core.kinematics.motion import (
     pose_distance_mm,
 )
 from gsfixator_core.kinematics.mounting import Mounting
-from gsfixator_core.planning.delivery import Delivery, PointsOfInterest, delivered_many
+from gsfixator_core.planning.delivery import (
+    Delivery,
+    PointsOfInterest,
+    delivered_many,
+    point_paths_mm,
+)
 from gsfixator_core.planning.options import CorrectionOptions, initial_strut_sizes
 from gsfixator_core.planning.pace import (
     Candidate,
@@ -339,8 +344,14 @@ def fewest_days(
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
             return float(np.max(c.pace.worst_day_mm_per_day / points.limits_mm_per_day))
 
-    first = make(1, planned_only)
-    travel = np.linalg.norm(first.delivery.paths_mm[-1] - first.delivery.paths_mm[0], axis=-1)
+    # The bound: each point's straight-line distance from the start to the corrected pose.
+    ends = point_paths_mm(
+        mounting,
+        np.stack([start[0], mounting.final_position_mm]),
+        np.stack([start[1], mounting.final_rotation]),
+        points.local_mm,
+    )
+    travel = np.linalg.norm(ends[-1] - ends[0], axis=-1)
     with np.errstate(over="ignore", divide="ignore"):
         need = float(np.max(travel / points.limits_mm_per_day))
     days = (
@@ -356,7 +367,7 @@ def fewest_days(
     while True:
         if days > max_days:
             raise too_long
-        cand = first if days == 1 else make(days, planned_only)
+        cand = make(days, planned_only)
         if fits(cand, points):
             break
         days = max(days + 1, min(math.ceil(days * ratio(cand) - 1e-9), max_days + 1))
