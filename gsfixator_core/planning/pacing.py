@@ -321,24 +321,35 @@ def fewest_days(
     planned_only = replace(options, catalogue=None)
     # The search weighs some day counts twice (up, then down; exact, then on the readings):
     # each candidate is built once, and each planned motion once for both.
-    made: dict[tuple[int, bool], Candidate] = {}
+    made: dict[tuple[int, bool], Candidate | FixatorError] = {}
+
+    def build(many: Sequence[int], o: CorrectionOptions) -> None:
+        """Build the candidates of the day counts in ``many`` (1..max_days, those not built
+        yet) in one batch; an error is kept, raised only if its candidate is asked for."""
+        exact = o.catalogue is None
+        todo = [d for d in dict.fromkeys(many) if 1 <= d <= max_days and (d, exact) not in made]
+        if not todo:
+            return
+        twins = [made.get((d, not exact)) for d in todo]
+        built = candidates(
+            frame,
+            mounting,
+            o,
+            start,
+            points,
+            calendar,
+            [d * k for d in todo],
+            k,
+            planned=[t.planned if isinstance(t, Candidate) else None for t in twins],
+        )
+        made.update({(d, exact): one for d, one in zip(todo, built, strict=True)})
 
     def make(days: int, o: CorrectionOptions = options) -> Candidate:
-        key = (days, o.catalogue is None)
-        if key not in made:
-            twin = made.get((days, not key[1]))
-            made[key] = candidate(
-                frame,
-                mounting,
-                o,
-                start,
-                points,
-                calendar,
-                days * k,
-                k,
-                planned=None if twin is None else twin.planned,
-            )
-        return made[key]
+        build([days], o)
+        one = made[(days, o.catalogue is None)]
+        if isinstance(one, FixatorError):
+            raise one
+        return one
 
     def ratio(c: Candidate) -> float:
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
@@ -364,14 +375,21 @@ def fewest_days(
         field="max_rate_mm_per_day",
         values={"max_days": float(max_days)},
     )
+    # A count not built yet is built with its neighbours in one batch: the search next asks
+    # for one of them (the day more, where the count almost fits; the day less, where it
+    # fits).
     while True:
         if days > max_days:
             raise too_long
+        if (days, True) not in made:
+            build([days, days - 1, days + 1], planned_only)
         cand = make(days, planned_only)
         if fits(cand, points):
             break
         days = max(days + 1, min(math.ceil(days * ratio(cand) - 1e-9), max_days + 1))
     while days > 1:
+        if (days - 1, True) not in made:
+            build([days - 1, days - 2], planned_only)
         fewer = make(days - 1, planned_only)
         if not fits(fewer, points):
             break
@@ -390,21 +408,9 @@ def fewest_days(
     done, size = 0, 1
     while done < len(more):
         batch = more[done : done + size]
-        twins = [made.get((d, True)) for d in batch]
-        built = candidates(
-            frame,
-            mounting,
-            options,
-            start,
-            points,
-            calendar,
-            [d * k for d in batch],
-            k,
-            planned=[None if t is None else t.planned for t in twins],
-        )
-        for one in built:
-            if isinstance(one, FixatorError):
-                raise one
+        build(batch, options)
+        for d in batch:
+            one = make(d)
             if pace_breach(one, points, rule) is None:
                 return replace(one, exact_days=exact)
         done, size = done + size, 2 * size
