@@ -12,12 +12,13 @@ is what every reader takes from then on.
 from __future__ import annotations
 
 import datetime as dt
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
 from gsfixator_core import Frame
 from gsfixator_core.errors import FixatorError, RevisionMismatchError
+from gsfixator_core.geometry.rotation import FloatArray
 from gsfixator_core.inputs.anatomy import CLINICAL_NAMES, PaperDeformity, clinical_deformity
 from gsfixator_core.pipeline import PlanResult, plan_correction
 from gsfixator_core.planning.options import RevisionStart
@@ -89,40 +90,74 @@ def _instruction(change: StrutChange, day: int, date: dt.date | None, *, by_pati
     )
 
 
+def _rows(a: FloatArray) -> list[Any]:
+    """The rows of a core array as plain floats, converted in one call for every step (one
+    conversion a step and field cost more than the steps' validation)."""
+    rows: list[Any] = np.asarray(a, dtype=np.float64).tolist()
+    return rows
+
+
 def _steps(frame: Frame, s: PlanResult) -> list[Step]:
     """Steps 0..n of a core schedule."""
     checkups = s.checkup_steps
     motion = s.motion
     assert s.struts is not None and s.readings_mm is not None and s.set_lengths_mm is not None
     assert s.rounding_error_mm is not None and s.options.catalogue is not None
-    sizes = s.options.catalogue.sizes
+    names = [size.name for size in s.options.catalogue.sizes]
     counts = s.real_assembly_modes
     change = np.vstack([np.zeros((1, 6)), np.diff(s.set_lengths_mm, axis=0)])
+    lengths = _rows(motion.lengths_mm)
+    joints = motion.distal_joints_mm.tolist()
+    centres = _rows(motion.position_mm)
+    rotations = _rows(motion.rotation_deg)
+    fragment_ends = _rows(motion.distal_fragment_end_mm)
+    openings = _rows(motion.fracture_opening_mm)
+    conditions = _rows(motion.condition_number)
+    days = s.day.tolist()
+    slots = s.slot.tolist()
+    size_indices = s.struts.size_index.tolist()
+    readings = _rows(s.readings_mm)
+    changes = _rows(change)
+    set_lengths = _rows(s.set_lengths_mm)
+    rounding = _rows(s.rounding_error_mm)
+    deviations = _rows(s.deviation_from_line_mm)
+    speeds = _rows(s.point_speed_mm_per_day)
+    path = s.path
+    separations = _rows(path.bone_end_separation_mm)
+    clearances = _rows(path.strut_clearance_mm)
+    joint_angles = np.asarray(path.joint_angles_deg)
+    # the largest of each step's angles: a maximum is exact, so one reduction over the steps
+    # gives each step's own
+    max_angles = _rows(joint_angles.reshape(joint_angles.shape[0], -1).max(axis=1))
+    near_ends = [
+        [j + 1 for j, near in enumerate(row) if near]
+        for row in np.asarray(path.near_range_end).tolist()
+    ]
     return [
         Step(
             step=i,
-            strut_lengths_mm=float_list(motion.lengths_mm[i]),
-            distal_joints_mm=motion.distal_joints_mm[i].tolist(),
-            distal_ring_center_mm=float_list(motion.position_mm[i]),
-            rotation_deg=float_list(motion.rotation_deg[i]),
-            distal_fragment_end_mm=float_list(motion.distal_fragment_end_mm[i]),
-            fracture_opening_mm=float_list(motion.fracture_opening_mm[i]),
-            jacobian_condition_number=float(motion.condition_number[i]),
+            strut_lengths_mm=lengths[i],
+            distal_joints_mm=joints[i],
+            distal_ring_center_mm=centres[i],
+            rotation_deg=rotations[i],
+            distal_fragment_end_mm=fragment_ends[i],
+            fracture_opening_mm=openings[i],
+            jacobian_condition_number=conditions[i],
             real_assembly_modes=counts[i],
-            day=int(s.day[i]),
-            slot=int(s.slot[i]),
+            day=int(days[i]),
+            slot=int(slots[i]),
             date=s.date[i],
-            strut_sizes=[sizes[k].name for k in s.struts.size_index[i]],
-            strut_readings_mm=float_list(s.readings_mm[i]),
-            strut_reading_changes_mm=float_list(change[i]),
-            set_strut_lengths_mm=float_list(s.set_lengths_mm[i]),
-            rounding_error_mm=float(s.rounding_error_mm[i]),
-            deviation_from_line_mm=float(s.deviation_from_line_mm[i]),
-            point_speeds_mm_per_day=float_list(s.point_speed_mm_per_day[i]),
-            bone_end_separation_mm=float(s.path.bone_end_separation_mm[i]),
-            strut_clearance_mm=float(s.path.strut_clearance_mm[i]),
-            max_joint_angle_deg=float(np.max(s.path.joint_angles_deg[i])),
-            near_range_end_struts=[int(j) + 1 for j in np.flatnonzero(s.path.near_range_end[i])],
+            strut_sizes=[names[k] for k in size_indices[i]],
+            strut_readings_mm=readings[i],
+            strut_reading_changes_mm=changes[i],
+            set_strut_lengths_mm=set_lengths[i],
+            rounding_error_mm=rounding[i],
+            deviation_from_line_mm=deviations[i],
+            point_speeds_mm_per_day=speeds[i],
+            bone_end_separation_mm=separations[i],
+            strut_clearance_mm=clearances[i],
+            max_joint_angle_deg=max_angles[i],
+            near_range_end_struts=near_ends[i],
             checkup=bool(checkups[i]),
         )
         for i in range(s.steps + 1)
@@ -179,7 +214,7 @@ def _strut_sizes(s: PlanResult) -> list[StrutSizeOut]:
             graduation_mm=sizes[k].graduation_mm,
             colour=sizes[k].colour,
         )
-        for k in sorted({int(k) for k in s.struts.size_index.ravel()})
+        for k in sorted(set(s.struts.size_index.ravel().tolist()))
     ]
 
 
@@ -206,15 +241,22 @@ def _strut_changes(s: PlanResult, patient_changes_struts: bool) -> list[StrutCha
 def _points_of_interest(s: PlanResult) -> list[PointOfInterestOut]:
     """The distal fragment end, its cortex, then each structure at risk, with their limits
     and speeds."""
+    positions = _rows(s.point_positions_mm)
+    ring_positions = _rows(s.point_ring_positions_mm)
+    limits = _rows(s.point_limit_mm_per_day)
+    # each point's fastest step: a maximum is exact, so one reduction gives every point's own
+    fastest = _rows(np.max(s.point_speed_mm_per_day, axis=0))
+    worst_windows = _rows(s.point_worst_window_mean_mm_per_day)
+    means = _rows(s.point_mean_mm_per_day)
     return [
         PointOfInterestOut(
             name=name,
-            position_mm=float_list(s.point_positions_mm[k]),
-            position_ring_mm=float_list(s.point_ring_positions_mm[k]),
-            max_rate_mm_per_day=float(s.point_limit_mm_per_day[k]),
-            max_speed_mm_per_day=float(np.max(s.point_speed_mm_per_day[:, k])),
-            worst_window_mean_mm_per_day=float(s.point_worst_window_mean_mm_per_day[k]),
-            mean_speed_mm_per_day=float(s.point_mean_mm_per_day[k]),
+            position_mm=positions[k],
+            position_ring_mm=ring_positions[k],
+            max_rate_mm_per_day=limits[k],
+            max_speed_mm_per_day=fastest[k],
+            worst_window_mean_mm_per_day=worst_windows[k],
+            mean_speed_mm_per_day=means[k],
         )
         for k, name in enumerate(s.point_names)
     ]
