@@ -24,9 +24,11 @@ each scenario for ``--duration`` seconds (at most ``--max-requests`` requests):
   latency measured from that scheduled time, not from when it could be sent (so a server or
   generator that falls behind shows in the figures instead of slowing the offered load).
 
-It prints requests/s, p50/p99 latency and errors of each, the closed-loop ones with their
-ratio to ``/livez``, the open loop with the generator's own send lag, then the targets
-(>= 200 plans/s with 16 closed-loop clients; p99 < 50 ms open loop at ``--rate``).
+It prints requests/s (every answer, a 503 ``overloaded`` refusal too), planned plans/s (the
+201 answers alone) of the plan scenarios, p50/p99 latency and errors of each, the closed-loop
+ones with their ratio to ``/livez``, the open loop with the generator's own send lag, then the
+targets, judged on the plans planned (>= 200 planned plans/s with 16 closed-loop clients; p99
+of the 201 answers < 50 ms open loop at ``--rate``, every request planned).
 
 The closed-loop generator is ``wrk`` (``apt-get install wrk``; Lua scripts vary the bodies) or,
 when it is missing (or ``--client python``), a small asyncio HTTP/1.1 client in this process,
@@ -207,7 +209,23 @@ class Result:
 
     @property
     def rps(self) -> float:
+        """Answers per second, whatever their status (503 refusals included)."""
         return self.requests / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def planned(self) -> int:
+        """Answers that planned and stored a plan (201); a 503 ``overloaded`` planned none."""
+        return self.statuses.get("201", 0)
+
+    @property
+    def planned_per_s(self) -> float:
+        """Plans planned per second (201 answers only): what the plans/s targets are about."""
+        return self.planned / self.seconds if self.seconds > 0 else 0.0
+
+    @property
+    def plans(self) -> bool:
+        """Whether the scenario creates plans (its planned/s is a figure, not a dash)."""
+        return self.name.startswith("POST /v1/plans")
 
     @property
     def cpu(self) -> str:
@@ -583,10 +601,11 @@ def report(results: list[Result]) -> None:
     base = results[0]
     print()
     print(
-        f"{'scenario':<38} {'requests':>8} {'req/s':>8} {'p50 ms':>8} {'p99 ms':>8} "
-        f"{'max ms':>8} {'x livez req/s':>13} {'x livez p50':>11} {'x livez p99':>11}  "
-        "server CPU s (per worker); statuses"
+        f"{'scenario':<38} {'requests':>8} {'req/s':>8} {'plans/s':>8} {'p50 ms':>8} "
+        f"{'p99 ms':>8} {'max ms':>8} {'x livez req/s':>13} {'x livez p50':>11} "
+        f"{'x livez p99':>11}  server CPU s (per worker); statuses"
     )
+    print("  (req/s counts every answer, 503 refusals too; plans/s only the 201s, plans made)")
     closed = [r for r in results if r.offered_rps is None]
     opened = [r for r in results if r.offered_rps is not None]
     for r in closed:
@@ -599,15 +618,16 @@ def report(results: list[Result]) -> None:
         if r.bound:
             errors += " (stopped at --max-requests: req/s understated with wrk)"
         print(
-            f"{r.name:<38} {r.requests:>8} {r.rps:>8.1f} {r.p50_ms:>8.1f} {r.p99_ms:>8.1f} "
-            f"{r.max_ms:>8.1f} {slower:>13.1f} {p50:>11.1f} {p99:>11.1f}  {cpu}; {statuses}{errors}"
+            f"{r.name:<38} {r.requests:>8} {r.rps:>8.1f} {_planned_cell(r):>8} "
+            f"{r.p50_ms:>8.1f} {r.p99_ms:>8.1f} {r.max_ms:>8.1f} {slower:>13.1f} {p50:>11.1f} "
+            f"{p99:>11.1f}  {cpu}; {statuses}{errors}"
         )
     if opened:
         print()
         print(
             f"{'open loop (Poisson arrivals)':<38} {'offered':>8} {'sent':>8} {'answered':>8} "
-            f"{'req/s':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}  generator lag p50/p99/max "
-            "ms; connections; server CPU s; statuses"
+            f"{'req/s':>8} {'plans/s':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}  generator "
+            "lag p50/p99/max ms; connections; server CPU s; statuses"
         )
     for r in opened:
         statuses = ", ".join(f"{k}: {v}" for k, v in sorted(r.statuses.items()))
@@ -621,8 +641,8 @@ def report(results: list[Result]) -> None:
         lag = "/".join(f"{value:.1f}" for value in r.lag_ms)
         print(
             f"{r.name:<38} {r.offered_rps:>6g}/s {r.scheduled:>8} {r.requests:>8} {r.rps:>8.1f} "
-            f"{r.p50_ms:>8.1f} {r.p99_ms:>8.1f} {r.max_ms:>8.1f}  {lag}; {r.connections}; "
-            f"{cpu}; {statuses}"
+            f"{_planned_cell(r):>8} {r.p50_ms:>8.1f} {r.p99_ms:>8.1f} {r.max_ms:>8.1f}  {lag}; "
+            f"{r.connections}; {cpu}; {statuses}"
         )
         for status, (p50, p99, worst) in sorted(r.by_status_ms.items()):
             print(f"  answered {status}: p50 {p50:.1f} ms, p99 {p99:.1f} ms, max {worst:.1f} ms")
@@ -633,18 +653,28 @@ def report(results: list[Result]) -> None:
     print()
     for r in results:
         if r.name.startswith("POST /v1/plans (") and r.offered_rps is None:
-            met = r.rps >= TARGET_PLANS_PER_S
+            met = r.planned_per_s >= TARGET_PLANS_PER_S
             print(
                 f"target {r.name} >= {TARGET_PLANS_PER_S:g} plans/s closed loop: "
-                f"{'MET' if met else 'NOT MET'} ({r.rps:.1f})"
+                f"{'MET' if met else 'NOT MET'} ({r.planned_per_s:.1f} planned plans/s, "
+                f"{r.rps:.1f} answers/s)"
             )
         if r.offered_rps is not None:
-            met = r.p99_ms < TARGET_P99_MS and r.requests == r.scheduled
+            # a 503 refusal is answered fast: its latency must not count toward the target,
+            # nor its answer as a plan served at the rate offered
+            planned_p99 = r.by_status_ms.get("201", (math.nan, math.nan, math.nan))[1]
+            met = planned_p99 < TARGET_P99_MS and r.planned == r.scheduled
             print(
-                f"target {r.name} p99 < {TARGET_P99_MS:g} ms, every request answered: "
-                f"{'MET' if met else 'NOT MET'} ({r.p99_ms:.1f} ms, {r.requests} of "
-                f"{r.scheduled})"
+                f"target {r.name} p99 < {TARGET_P99_MS:g} ms, every request planned: "
+                f"{'MET' if met else 'NOT MET'} (p99 of the 201s {planned_p99:.1f} ms, "
+                f"{r.planned} of {r.scheduled} planned, {r.planned_per_s:.1f} planned plans/s "
+                f"of {r.offered_rps:g} offered)"
             )
+
+
+def _planned_cell(r: Result) -> str:
+    """The plans/s column of ``r``: its planned plans per second, a dash where it makes none."""
+    return f"{r.planned_per_s:.1f}" if r.plans else "-"
 
 
 # --- profile --------------------------------------------------------------------------------
@@ -686,7 +716,10 @@ def profile(server: procs.ServiceProcess, scenario: Scenario, args: argparse.Nam
     quick = argparse.Namespace(**{**vars(args), "duration": seconds + 1})
     result = run(scenario, server.port, quick, raw.parent, args.steps)
     spying.wait(timeout=60)
-    print(f"  (during it: {result.rps:.1f} plans/s, p50 {result.p50_ms:.0f} ms)")
+    print(
+        f"  (during it: {result.planned_per_s:.1f} planned plans/s of {result.rps:.1f} answers/s, "
+        f"p50 {result.p50_ms:.0f} ms)"
+    )
     samples: Counter[str] = Counter()
     functions: Counter[str] = Counter()
     total = 0
