@@ -60,6 +60,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -238,10 +239,28 @@ def _standard_deviations(m: Measurements, sd: Mapping[str, float] | None) -> dic
     return {name: float(given.get(name, MEASUREMENT_SD[name])) for name in case_values(m)}
 
 
+#: Most trials whose standard normal draws are kept between plans (about 1.4 MB for the
+#: largest case's measurements); more are drawn afresh each time.
+_KEPT_DRAWS_TRIALS = 10_000
+
+
+@lru_cache(maxsize=8)
+def _standard_normals(seed: int, trials: int, count: int) -> FloatArray:
+    """Seeded independent standard normal draws, shape (trials, count), read-only: every plan
+    of the same seed, trials and number of measurements draws the same, so they are drawn
+    once."""
+    draws = np.random.default_rng(seed).standard_normal((trials, count))
+    draws.flags.writeable = False
+    return draws
+
+
 def _errors(sds: Mapping[str, float], trials: int, seed: int) -> FloatArray:
     """The trials' measurement errors, column k the k-th measurement of ``sds``: normal,
     independent, seeded, shape (trials, K)."""
-    draws = np.random.default_rng(seed).standard_normal((trials, len(sds)))
+    if trials <= _KEPT_DRAWS_TRIALS:
+        draws = _standard_normals(seed, trials, len(sds))
+    else:
+        draws = np.random.default_rng(seed).standard_normal((trials, len(sds)))
     out: FloatArray = draws * np.array(list(sds.values()))
     return out
 
@@ -366,17 +385,16 @@ def correction_uncertainty(
     share_mm, largest_mm = _shares(var_mm, names)
     share_deg, largest_deg = _shares(var_deg, names)
 
-    def pct(x: FloatArray) -> Percentiles:
-        if x.size == 0:
-            return Percentiles(0.0, 0.0)
-        p50, p95 = np.percentile(x, [50.0, 95.0])
-        return Percentiles(float(p50), float(p95))
+    # Both residuals' percentiles in one call (the same trials converged for both).
+    p50, p95 = (
+        np.percentile(np.stack([mm, deg]), [50.0, 95.0], axis=1) if mm.size else np.zeros((2, 2))
+    )
 
     return Uncertainty(
         trials=trials,
         seed=SEED,
-        residual_mm=pct(mm),
-        residual_deg=pct(deg),
+        residual_mm=Percentiles(float(p50[0]), float(p95[0])),
+        residual_deg=Percentiles(float(p50[1]), float(p95[1])),
         sd=sds,
         share_mm=share_mm,
         share_deg=share_deg,
