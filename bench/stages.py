@@ -66,6 +66,7 @@ CORE_STAGES = (
     "candidate",
     "fewest_days",
     "rate_refusal",
+    "rate_override_warning",
     "realisable",
     "path_report",
     "path_verdicts",
