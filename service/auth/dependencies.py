@@ -21,10 +21,11 @@ served as :data:`~service.auth.principal.DEVELOPMENT`, which has every role and 
 from __future__ import annotations
 
 import secrets
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Coroutine, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Annotated, Any, Final
 
+import anyio.to_thread
 from fastapi import Depends, Request
 from fastapi.routing import APIRoute, RouteContext, iter_route_contexts
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
@@ -32,7 +33,7 @@ from starlette.routing import BaseRoute
 
 from service.auth.canonical import NOT_PARSED, canonical_request
 from service.auth.principal import DEVELOPMENT, KeyRecord, Origin, Principal
-from service.body_checks import PARSED_BODY
+from service.body_checks import PARSE_IN_THREAD_BYTES, PARSED_BODY
 from service.deps import RawBodyDep, SettingsDep
 from service.problems import HTTPProblem
 from service.roles import Role
@@ -46,6 +47,7 @@ __all__ = [
     "AuditContext",
     "api_routes",
     "bearer_scheme",
+    "body_digest",
     "declared_roles",
     "deny_undeclared",
     "document_roles",
@@ -111,6 +113,15 @@ def request_digest(request: Request, body: bytes = b"") -> str:
     )
 
 
+async def body_digest(request: Request, body: bytes) -> str:
+    """:func:`request_digest` of ``request`` with ``body``, hashed in a worker thread when the
+    body is over :data:`~service.body_checks.PARSE_IN_THREAD_BYTES` (the event loop, which
+    serves every other request meanwhile, hashes only small ones)."""
+    if len(body) > PARSE_IN_THREAD_BYTES:
+        return await anyio.to_thread.run_sync(request_digest, request, body)
+    return request_digest(request, body)
+
+
 def request_origin(request: Request, principal: Principal | None = None) -> Origin:
     """The audit origin of an HTTP request: the caller's key id, the request ids (the server's
     and the client's), and the canonical request hash the authentication dependency took (with
@@ -157,7 +168,9 @@ def _path_plan_id(request: Request) -> str | None:
     return plan_id if isinstance(plan_id, str) and len(plan_id) <= 64 else None
 
 
-def require_roles(*roles: Role, action: str | None = None) -> Callable[..., Principal]:
+def require_roles(
+    *roles: Role, action: str | None = None
+) -> Callable[..., Coroutine[Any, Any, Principal]]:
     """A dependency admitting API keys of ``roles``; it returns the :class:`Principal`.
 
     ``action`` names the request in the audit log when it is refused (default:
@@ -167,9 +180,10 @@ def require_roles(*roles: Role, action: str | None = None) -> Callable[..., Prin
         raise ValueError("require_roles needs at least one role")
     allowed: frozenset[Role] = frozenset(roles)
 
-    # A plain def (run in the thread pool): the request hash of a large body is work the
-    # event loop should not do. The key was found by the credentials middleware already.
-    def authenticated(
+    # async: a plain def would cost every request a hop to the thread pool (and a wait for
+    # its token behind the plans being computed) for a hash of a few microseconds; a large
+    # body's hash still goes to a thread. The key was found by the credentials middleware.
+    async def authenticated(
         request: Request,
         raw_body: RawBodyDep,
         settings: SettingsDep,
@@ -178,7 +192,7 @@ def require_roles(*roles: Role, action: str | None = None) -> Callable[..., Prin
         route = request.scope.get("route")
         context = AuditContext(
             action=action or f"http.{getattr(route, 'name', 'unknown')}",
-            request_sha256=request_digest(request, raw_body),
+            request_sha256=await body_digest(request, raw_body),
             plan_id=_path_plan_id(request),
         )
         request.state.audit = context
