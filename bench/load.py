@@ -799,8 +799,8 @@ def breakdown(database_url: str, key: str, steps: int, repeats: int = 40) -> Non
                 body["measurements"]["e_x_mm"] = round(-25.9 + n / 50, 3)
                 body["correction"] = plan_correction(steps)
                 raw = json.dumps(body).encode()
-                with watch("API key check (keys.authenticate)"):
-                    keys.authenticate(session, key)
+                with watch("API key check (keys.authenticate_in)"):
+                    keys.authenticate_in(database, key)
                 with watch("request validation (PlanRequest)"):
                     request = PlanRequest.model_validate_json(raw)
                 with watch("plan computation (service.plans.service and the core)"):

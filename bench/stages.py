@@ -12,7 +12,8 @@ overridden, the load benchmark's body), each with 0 and 1000 Monte Carlo trials,
 (``time.process_time``, one thread, no HTTP) of every stage the service runs for
 ``POST /v1/plans``, in the order it runs them:
 
-- the API key check (``service.keys.service.authenticate``), the body's parse and validation
+- the API key check (``service.keys.service.authenticate_in``, as the credentials middleware
+  calls it: on a connection of its own), the body's parse and validation
   (``PlanRequest.model_validate_json``);
 - the core, split into the functions ``gsfixator_core.pipeline.plan_correction`` calls (each
   timed exclusive of the others it calls back, e.g. ``realisable``'s candidates); "rest of the
@@ -197,8 +198,8 @@ def bench_plans(args: argparse.Namespace, directory: Path) -> None:
                 try:
                     for n in range(args.repeats + 3):
                         raw = _varied(body, n)
-                        with clock("API key check (keys.authenticate)"):
-                            keys.authenticate(session, key)
+                        with clock("API key check (keys.authenticate_in)"):
+                            keys.authenticate_in(database, key)
                         with clock("body parse + validation (PlanRequest)"):
                             request = PlanRequest.model_validate_json(raw)
                         started = time.process_time()

@@ -38,6 +38,7 @@ __all__ = [
     "WRITE",
     "Database",
     "create_engine",
+    "read_connection",
     "read_transaction",
     "write_transaction",
 ]
@@ -70,6 +71,16 @@ def read_transaction(session: Session) -> Iterator[Session]:
     snapshot and none leaves the session holding one between calls."""
     with session.begin():
         yield session
+
+
+@contextmanager
+def read_connection(engine: Engine) -> Iterator[Connection]:
+    """A connection of ``engine`` of its own, in a transaction that only reads (begun deferred,
+    as :func:`read_transaction`'s), ended and handed back to the pool when the block ends: for
+    a lookup of every request, where a :class:`Session`'s bookkeeping would cost as much as
+    the query itself."""
+    with engine.connect() as connection, connection.begin():
+        yield connection
 
 
 def create_engine(database_url: str, *, pool_size: int = 40) -> Engine:

@@ -11,6 +11,7 @@ from datetime import datetime
 from typing import Any, Final, NamedTuple, cast
 
 import sqlalchemy as sa
+from sqlalchemy.engine import Connection
 from sqlalchemy.orm import Session
 
 from service.auth.principal import KeyRecord
@@ -18,7 +19,7 @@ from service.db.engine import read_transaction
 from service.db.models import ApiKeyRow
 from service.roles import Role
 
-__all__ = ["KeyRepository", "StoredKey"]
+__all__ = ["KeyRepository", "StoredKey", "find_key"]
 
 _KEYS: Final = cast(sa.Table, ApiKeyRow.__table__)
 
@@ -48,6 +49,14 @@ def _record(row: Any) -> KeyRecord:
     return KeyRecord(row.id, row.name, cast(Role, row.role), row.created_at, row.revoked_at, owner)
 
 
+def find_key(connection: Connection, key_id: str) -> StoredKey | None:
+    """The key ``key_id`` and its hash, or ``None`` if there is none, read on ``connection``
+    in the transaction it is in (:func:`service.db.engine.read_connection`'s, for the key
+    check of every request)."""
+    row = connection.execute(_KEY_BY_ID, {"key_id": key_id}).first()
+    return None if row is None else StoredKey(_record(row), row.hash)
+
+
 class KeyRepository:
     """The API keys, in one session."""
 
@@ -57,8 +66,7 @@ class KeyRepository:
     def find(self, key_id: str) -> StoredKey | None:
         """The key ``key_id`` and its hash, or ``None`` if there is none."""
         with read_transaction(self._session):
-            row = self._session.execute(_KEY_BY_ID, {"key_id": key_id}).first()
-        return None if row is None else StoredKey(_record(row), row.hash)
+            return find_key(self._session.connection(), key_id)
 
     def owner_of(self, key_id: str) -> str | None:
         """The owner of key ``key_id`` (itself unless made by rotation); ``None`` if unknown."""

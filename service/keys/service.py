@@ -28,8 +28,8 @@ from sqlalchemy.orm import Session
 
 from service.audit import service as audit
 from service.auth.principal import KeyRecord
-from service.db.engine import write_transaction
-from service.keys.repository import KeyRepository
+from service.db.engine import Database, read_connection, write_transaction
+from service.keys.repository import KeyRepository, StoredKey, find_key
 from service.roles import ROLES, Role
 from service.schemas.base import PRINTABLE_LINE_PATTERN
 
@@ -40,6 +40,7 @@ __all__ = [
     "NewKey",
     "RevokedKeyError",
     "authenticate",
+    "authenticate_in",
     "check_name",
     "create",
     "key_hash",
@@ -88,7 +89,24 @@ def authenticate(session: Session, text: str) -> tuple[KeyRecord | None, bool]:
     """``(record, secret_matches)`` of a presented key: the record it names (``None`` if
     none), and whether its text hashes to the stored hash (constant-time comparison)."""
     key_id = key_id_of(text)
-    found = KeyRepository(session).find(key_id) if key_id is not None else None
+    return _checked(KeyRepository(session).find(key_id) if key_id is not None else None, text)
+
+
+def authenticate_in(database: Database, text: str) -> tuple[KeyRecord | None, bool]:
+    """:func:`authenticate` read from the database on a connection of its own, without a
+    session: the check of every request's key (looked up each time, so a revocation holds
+    from the next request on), at half the cost of a session's."""
+    key_id = key_id_of(text)
+    if key_id is None:
+        return _checked(None, text)
+    with read_connection(database.engine) as connection:
+        found = find_key(connection, key_id)
+    return _checked(found, text)
+
+
+def _checked(found: StoredKey | None, text: str) -> tuple[KeyRecord | None, bool]:
+    """``(record, secret_matches)`` of the key ``found`` for ``text`` (``None``: it names no
+    stored key, and is compared against a dummy hash, so both cases take the same time)."""
     stored = found.hash if found is not None else _DUMMY_HASH
     matches = hmac.compare_digest(stored, key_hash(text))
     return (None if found is None else found.record), (found is not None and matches)

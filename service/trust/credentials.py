@@ -117,7 +117,7 @@ class CredentialsMiddleware:
             await self._refuse(scope, send, refusal, client, action, params, key_id=None)
             return
         database: Database = scope["app"].state.database
-        record, matches = await anyio.to_thread.run_sync(_authenticate, database, text)
+        record, matches = await anyio.to_thread.run_sync(keys.authenticate_in, database, text)
         if record is not None:
             # a real key was named (its secret may be wrong): say which in the logs and audit
             state["key_id"] = record.id
@@ -179,11 +179,6 @@ class CredentialsMiddleware:
             request_id=state.get("request_id"),
             headers=refusal.headers,
         )
-
-
-def _authenticate(database: Database, text: str) -> tuple[keys.KeyRecord | None, bool]:
-    with database.sessions() as session:
-        return keys.authenticate(session, text)
 
 
 def _query(scope: Scope) -> list[tuple[str, str]]:

@@ -208,6 +208,33 @@ def test_a_revoked_key_is_refused_at_once(
     assert problem["detail"] == "The API key was revoked."
 
 
+def test_the_key_check_of_every_request_answers_as_a_session_lookup(
+    make_key: KeyMaker, database_url: str
+) -> None:
+    key = make_key("clinician", "check on a connection")
+    key_id = keys.key_id_of(key) or ""
+    other_id = keys.key_id_of(make_key("clinician")) or ""
+    presented = [
+        key,
+        key[:-1] + ("A" if key[-1] != "A" else "B"),  # its id, another secret
+        key.replace(key_id, other_id),  # another key's id with this secret
+        key.replace(key_id, "0" * 12),  # an id no key has
+        "not a key",
+    ]
+    database = Database.connect(database_url, pool_size=1)
+    try:
+        with database.sessions() as session:
+            expected = [keys.authenticate(session, text) for text in presented]
+        assert [keys.authenticate_in(database, text) for text in presented] == expected
+        assert [matches for _, matches in expected] == [True, False, False, False, False]
+        with database.sessions() as session:
+            keys.revoke(session, key_id, origin=audit.Origin.of_command({}))
+        record, matches = keys.authenticate_in(database, key)
+        assert matches and record is not None and record.revoked_at is not None
+    finally:
+        database.dispose()
+
+
 def test_keys_are_stored_only_as_hashes(make_key: KeyMaker, database_url: str) -> None:
     key = make_key("auditor", "hash check")
     key_id = keys.key_id_of(key)
