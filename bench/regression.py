@@ -11,8 +11,14 @@ to the character.
     python bench/regression.py --base REV        # REV (checked out in a temporary worktree)
                                                  # against the working tree
     python bench/regression.py --base REV --out DIR   # also keep both captures
+    python bench/regression.py --base REV --tolerance 1e-9   # numbers equal within 1e-9
 
-Exit status 0 when identical, 1 with a summary of the differences otherwise. The capture only
+With ``--tolerance``, records that differ are compared again value by value (JSON documents
+parsed, CSV schedules split into cells): every number within the tolerance (absolute, in the
+unit of its field), everything else equal; the largest difference of each field is printed.
+
+Exit status 0 when identical (or equal within the tolerance), 1 with a summary of the
+differences otherwise. The capture only
 uses ``service.app.create_app``, ``service.settings.Settings`` and the ``gsfixator migrate``
 command, so it runs on any version of the tree that has them.
 """
@@ -54,10 +60,65 @@ def capture(tree: Path, out: Path, workdir: Path) -> list[dict[str, Any]]:
     return records
 
 
+def _parsed(value: Any) -> Any:
+    """A captured value as data: JSON text parsed, CSV text split into rows of cells."""
+    if not isinstance(value, str):
+        return value
+    try:
+        return json.loads(value)
+    except ValueError:
+        pass
+    if "\n" in value and "," in value:
+        return [line.split(",") for line in value.splitlines()]
+    return value
+
+
+def _number(value: Any) -> float | None:
+    """``value`` as a number (a CSV cell included), or ``None``."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int | float):
+        return float(value)
+    if isinstance(value, str):
+        try:
+            return float(value)
+        except ValueError:
+            return None
+    return None
+
+
+def _differences(a: Any, b: Any, path: str, out: dict[str, float | str]) -> None:
+    """Record in ``out`` each field path where ``a`` and ``b`` differ: the largest numeric
+    difference there, or ``"not equal"``."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in sorted(set(a) | set(b)):
+            _differences(a.get(key), b.get(key), f"{path}/{key}", out)
+        return
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for x, y in zip(a, b, strict=True):
+            _differences(x, y, f"{path}[]", out)
+        return
+    if a == b:
+        return
+    x, y = _number(a), _number(b)
+    if x is not None and y is not None:
+        previous = out.get(path, 0.0)
+        if isinstance(previous, float):
+            out[path] = max(previous, abs(x - y))
+        return
+    out[path] = "not equal"
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--base", required=True, help="the git revision to compare against")
     parser.add_argument("--out", type=Path, help="keep both captures in this directory")
+    parser.add_argument(
+        "--tolerance",
+        type=float,
+        default=None,
+        help="compare differing records value by value, numbers within this (absolute)",
+    )
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -106,6 +167,21 @@ def main() -> int:
         if a != b:
             keys = sorted(k for k in set(a) | set(b) if a.get(k) != b.get(k))
             differ.append(f"{a['name']}: {', '.join(keys)} differ")
+    if differ and args.tolerance is not None and len(base) == len(head):
+        fields: dict[str, float | str] = {}
+        for a, b in zip(base, head, strict=True):
+            for key in sorted(set(a) | set(b)):
+                if a.get(key) != b.get(key):
+                    _differences(_parsed(a.get(key)), _parsed(b.get(key)), key, fields)
+        beyond = {k: v for k, v in fields.items() if isinstance(v, str) or v > args.tolerance}
+        print(f"{len(differ)} records differ; the largest difference of each field:")
+        for key, value in sorted(fields.items()):
+            print(f"  {key}: {value if isinstance(value, str) else f'{value:.3g}'}")
+        if beyond:
+            print(f"DIFFERENT beyond {args.tolerance:g}: {', '.join(sorted(beyond))}")
+            return 1
+        print(f"equal within {args.tolerance:g}: every other value identical")
+        return 0
     if differ:
         print(f"DIFFERENT: {len(differ)} records")
         for line in differ[:40]:

@@ -12,8 +12,11 @@ module estimates by how much, with a seeded Monte Carlo:
   takes that plan's final strut lengths;
 - the true frame is driven to those lengths (the start, the mounting lengths or the frame's
   readings, does not enter: the final lengths alone fix the final pose of the assembly mode
-  the correction follows), and its pose found by Newton on the true geometry from the true
-  corrected pose (all trials in one batch, :func:`gsfixator_core.solve_poses`);
+  the correction follows), and its pose found by Newton (all trials in one batch,
+  :func:`gsfixator_core.solve_poses`). The frame is the same in every trial (only the
+  measurements of the bone in it are off), so the trial's lengths hold the corrected pose the
+  trial planned: Newton starts there and confirms it to the rounding, where a start at the
+  true corrected pose spent four iterations finding it again;
 - there, ``residual_mm`` is the distance between the distal fragment end ``G1'`` and the
   proximal fragment end ``K`` (the fracture opening ``KG1'``, eq 11, which the correction
   should close), and ``residual_deg`` the angle between where the distal bone frame ends up
@@ -210,18 +213,20 @@ def _drive_truth(
     frame: Frame, truth: Mounting, case: int, values: Mapping[str, FloatArray], n: int
 ) -> TrialResiduals:
     """The true frame at the final lengths of ``n`` plans from ``values`` (each (n,) or
-    scalar)."""
+    scalar), found by Newton from each plan's own corrected pose (module docstring)."""
     g = mounting_geometry(case, values)
-    lengths = np.broadcast_to(
-        frame.strut_lengths_mm(g.final_position_mm, g.final_rotation), (n, 6)
-    ).copy()
+    planned_p = np.broadcast_to(g.final_position_mm, (n, 3)).copy()
+    planned_r = np.broadcast_to(g.final_rotation, (n, 3, 3)).copy()
+    lengths = frame.strut_lengths_mm(planned_p, planned_r)
     finite = np.all(np.isfinite(lengths), axis=-1) & np.all(lengths > 0.0, axis=-1)
     lengths[~finite] = truth.final_lengths_mm
+    planned_p[~finite] = truth.final_position_mm
+    planned_r[~finite] = truth.final_rotation
     p, r, converged = solve_poses_in_groups(
         frame,
         lengths,
-        np.broadcast_to(truth.final_position_mm, (n, 3)).copy(),
-        np.broadcast_to(truth.final_rotation, (n, 3, 3)).copy(),
+        planned_p,
+        planned_r,
         np.arange(n),
         max_iterations_together=MAX_ITERATIONS,
     )
