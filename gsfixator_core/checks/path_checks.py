@@ -93,17 +93,28 @@ def day_speeds_mm_per_day(paths_mm: FloatArray, day: np.ndarray) -> tuple[np.nda
     return days, speed
 
 
+def _unit_disc() -> FloatArray:
+    """The samples of a disc of radius 1 in its plane: the centre, then each ring of
+    ``DISC_RINGS`` at ``RIM_SAMPLES`` angles, shape (S, 2)."""
+    angles = np.linspace(0.0, 2.0 * np.pi, RIM_SAMPLES, endpoint=False)
+    unit = [np.zeros((1, 2))] + [
+        f * np.stack([np.cos(angles), np.sin(angles)], axis=1) for f in DISC_RINGS if f > 0
+    ]
+    out: FloatArray = np.concatenate(unit)
+    out.flags.writeable = False
+    return out
+
+
+_UNIT_DISC = _unit_disc()
+
+
 def _disc_samples(centre: FloatArray, normal: FloatArray, radius: float) -> FloatArray:
     """Points of a disc (centre, unit normal, radius) at steps; shape (n, S, 3)."""
     helper = np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
     e1 = np.cross(normal, helper)
     e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
     e2 = np.cross(normal, e1)
-    angles = np.linspace(0.0, 2.0 * np.pi, RIM_SAMPLES, endpoint=False)
-    unit = [np.zeros((1, 2))] + [
-        f * np.stack([np.cos(angles), np.sin(angles)], axis=1) for f in DISC_RINGS if f > 0
-    ]
-    plane = np.concatenate(unit) * radius  # (S, 2)
+    plane = _UNIT_DISC * radius  # (S, 2)
     out: FloatArray = (
         centre[:, None, :]
         + plane[None, :, 0, None] * e1[:, None, :]
