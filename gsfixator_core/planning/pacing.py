@@ -47,6 +47,7 @@ from gsfixator_core.planning.delivery import (
 )
 from gsfixator_core.planning.options import CorrectionOptions, initial_strut_sizes
 from gsfixator_core.planning.pace import (
+    LIMIT_SLACK,
     Candidate,
     fits,
     pace_breach,
@@ -375,21 +376,28 @@ def fewest_days(
         field="max_rate_mm_per_day",
         values={"max_days": float(max_days)},
     )
+
+    def too_few(d: int) -> bool:
+        """Whether ``d`` days cannot fit whatever the path: some point's straight line is
+        longer than ``d`` days at its limit (its days' travels add up to at least that line;
+        the margin is far above the rounding of either)."""
+        return d * (1 + LIMIT_SLACK) < need * (1 - 1e-9)
+
     # A count not built yet is built with its neighbours in one batch: the search next asks
     # for one of them (the day more, where the count almost fits; the day less, where it
-    # fits).
+    # fits, unless the bound already rules it out).
     while True:
         if days > max_days:
             raise too_long
         if (days, True) not in made:
-            build([days, days - 1, days + 1], planned_only)
+            build([d for d in (days, days - 1, days + 1) if not too_few(d)], planned_only)
         cand = make(days, planned_only)
         if fits(cand, points):
             break
         days = max(days + 1, min(math.ceil(days * ratio(cand) - 1e-9), max_days + 1))
-    while days > 1:
+    while days > 1 and not too_few(days - 1):
         if (days - 1, True) not in made:
-            build([days - 1, days - 2], planned_only)
+            build([d for d in (days - 1, days - 2) if not too_few(d)], planned_only)
         fewer = make(days - 1, planned_only)
         if not fits(fewer, points):
             break
