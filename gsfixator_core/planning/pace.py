@@ -281,14 +281,22 @@ def rate_refusal(
         "correction",
         field=field,
         values={
-            "day": float(breach.first_day),
-            "speed_mm_per_day": breach.speed_mm_per_day,
-            "allowed_mm_per_day": breach.allowed_mm_per_day,
-            "limit_mm_per_day": float(points.limits_mm_per_day[breach.point]),
-            "days": float(cand.days),
+            **_breach_values(cand, points, breach),
             **({} if fewest is None else {"fewest_days": float(fewest)}),
         },
     )
+
+
+def _breach_values(cand: Candidate, points: PointsOfInterest, breach: Breach) -> dict[str, float]:
+    """The figures of a breach of the pace rule: its first day, the speed there and what the
+    rule allows (mm/day), the point's limit (mm/day), and the schedule's days."""
+    return {
+        "day": float(breach.first_day),
+        "speed_mm_per_day": breach.speed_mm_per_day,
+        "allowed_mm_per_day": breach.allowed_mm_per_day,
+        "limit_mm_per_day": float(points.limits_mm_per_day[breach.point]),
+        "days": float(cand.days),
+    }
 
 
 def rate_override_warning(
@@ -322,11 +330,7 @@ def rate_override_warning(
         "overridden for an acute correction"
     )
     values = {
-        "day": float(breach.first_day),
-        "speed_mm_per_day": breach.speed_mm_per_day,
-        "allowed_mm_per_day": breach.allowed_mm_per_day,
-        "limit_mm_per_day": float(points.limits_mm_per_day[breach.point]),
-        "days": float(cand.days),
+        **_breach_values(cand, points, breach),
         **({} if exact_days is None else {"exact_days": float(exact_days)}),
     }
     return message, values
