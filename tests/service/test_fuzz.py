@@ -242,12 +242,18 @@ def fuzzed(database_url: str) -> Iterator[Fuzzed]:
             spare = keys.create(session, role="integration", name="fuzz spare", origin=origin)
     finally:
         database.dispose()
-    # The fuzzer sends thousands of bad keys from one address: the per-address limit of
-    # refused keys (tested in tests/service/trust/test_limits.py) is lifted here, or every
-    # later request, good keys too, would be a 429.
+    # The fuzzer sends thousands of bad keys from one address, and thousands of plan requests
+    # with one key within a minute: the per-address limit of refused keys and the per-key
+    # limit of plans (both tested in tests/service/trust/test_limits.py) are lifted here, or
+    # every later request, good ones too, would be a 429 (the faster plans are computed, the
+    # sooner the fuzzer would reach the plans' limit).
     FORWARD.target = create_app(
         Settings(
-            database_url=database_url, auth="on", max_steps=60, auth_failures_per_minute=10_000
+            database_url=database_url,
+            auth="on",
+            max_steps=60,
+            auth_failures_per_minute=10_000,
+            plans_per_minute=10_000_000,
         )
     )
     STATUSES.clear()
