@@ -51,6 +51,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from gsfixator_core import kernels
 from gsfixator_core.errors import InvalidInputError, UnreachableLengthsError
 from gsfixator_core.geometry.frame import Frame
 from gsfixator_core.geometry.rotation import FloatArray
@@ -191,7 +192,6 @@ def build_chains(
     prox = frame.proximal_joints_mm
     sides = distal_sides_mm(frame)
     ka, kb, ip, iq = (list(c) for c in zip(*circle_struts(frame), strict=True))
-    scale = np.maximum(lengths.max(axis=1), max(sides.max(), np.abs(prox).max()))
     # Frame only: hinge edges A_p A_q (unit e, length d) and the bases (E1_j, E2_j).
     edge = prox[iq] - prox[ip]
     d = np.sqrt((edge * edge).sum(axis=1))
@@ -202,26 +202,19 @@ def build_chains(
     cos_w, sin_w = np.cos(offsets)[:, None], np.sin(offsets)[:, None]
     k_hat = np.array([0.0, 0.0, 1.0])
     bases = np.stack([cos_w * normal + sin_w * k_hat, -sin_w * normal + cos_w * k_hat], axis=-1)
-    # Per set: circle centres and radii (units of the scale).
-    la, lb = lengths[:, ka], lengths[:, kb]
-    x = (la * la - lb * lb + d * d) / (2.0 * d)
-    rho2 = la * la - x * x
-    ok = (la + lb > d) & (np.abs(la - lb) < d) & (rho2 > MIN_CIRCLE_RADIUS_MM**2)
-    centres = (prox[ip] + x[..., None] * e) / scale[:, None, None]
-    radii = np.sqrt(np.where(ok, rho2, 1.0)) / scale[:, None]
-    # M_12, M_23, M_31 together: pairs (i, j) = (0, 1), (1, 2), (2, 0), sides b3, b1, b2.
-    i, j = [0, 1, 2], [1, 2, 0]
-    side = sides[[2, 0, 1]] / scale[:, None]
-    dd = centres[:, i] - centres[:, j]  # (N, 3 pairs, 3)
-    ri, rj = radii[:, i], radii[:, j]
-    m = np.empty((lengths.shape[0], 3, 3, 3))
-    m[..., :2, :2] = (-2.0 * ri * rj)[..., None, None] * np.einsum(
-        "kai,kaj->kij", bases[i], bases[j]
+    scale, centres, radii, m, k, valid = kernels.chain_matrices(
+        kernels.plain(lengths, np.shape(lengths)),
+        np.array(ka, dtype=np.int64),
+        np.array(kb, dtype=np.int64),
+        np.ascontiguousarray(prox[ip]),
+        e,
+        d,
+        np.ascontiguousarray(bases),
+        np.ascontiguousarray(sides[[2, 0, 1]]),
+        float(max(sides.max(), np.abs(prox).max())),
+        MIN_CIRCLE_RADIUS_MM,
+        HALF_ANGLE_T,
     )
-    m[..., :2, 2] = 2.0 * ri[..., None] * np.einsum("nka,kai->nki", dd, bases[i])
-    m[..., 2, :2] = -2.0 * rj[..., None] * np.einsum("nka,kai->nki", dd, bases[j])
-    m[..., 2, 2] = (dd * dd).sum(axis=-1) + ri**2 + rj**2 - side**2
-    k = HALF_ANGLE_T.T @ m @ HALF_ANGLE_T
     return JointChains(
         scale,
         centres,
@@ -233,7 +226,7 @@ def build_chains(
         k[:, 0],
         k[:, 1],
         k[:, 2],
-        ok.all(axis=1),
+        valid,
     )
 
 

@@ -276,7 +276,7 @@ def _even_eliminant(chains: JointChains) -> tuple[FloatArray, FloatArray]:
     m1 = _COUNT_POWERS
     a = m1 @ chains.k12  # (N, n, 3)
     g = m1 @ np.swapaxes(chains.k31, -1, -2)
-    values = resultant(chains.k23[:, None], a, g)
+    values = resultant(chains.k23, a, g)
     finite = np.logical_and.reduce(np.isfinite(values), axis=1)
     values = np.where(finite[:, None], values, 0.0)
     coefficients = np.fft.fft(values, axis=1) / n

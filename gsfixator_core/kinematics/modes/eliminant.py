@@ -33,6 +33,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from gsfixator_core import kernels
 from gsfixator_core.geometry.rotation import FloatArray
 from gsfixator_core.kinematics.modes.chain import (
     HALF_ANGLE_T,
@@ -79,44 +80,28 @@ _LEVELS = 3
 _RECONSTRUCTION_RESIDUAL = 1e-3
 
 
-# Products of quadratics: (a outer b) flattened @ _CONV gives the 5 coefficients (ascending).
-_CONV = np.zeros((9, 5))
-for _i in range(3):
-    for _j in range(3):
-        _CONV[3 * _i + _j, _i + _j] = 1.0
-# The 6x6 Sylvester matrix of a quartic f and a quadratic g (ascending coefficients
-# [f0..f4, g0..g2]), flattened: [f, g] @ _SYLVESTER. Rows 0-1: f (descending) shifted; rows
-# 2-5: g (descending) shifted.
-_SYLVESTER = np.zeros((8, 36))
-for _i in range(2):
-    for _k in range(5):
-        _SYLVESTER[4 - _k, 6 * _i + _i + _k] = 1.0
-for _i in range(4):
-    for _k in range(3):
-        _SYLVESTER[5 + 2 - _k, 6 * (2 + _i) + _i + _k] = 1.0
-
-
 def resultant(k23: FloatArray, a: InexactArray, g: InexactArray) -> InexactArray:
-    """``Res_t3(Res_t2(P12, P23), P31)`` for batches of fixed ``t1``, shape (...).
+    """``Res_t3(Res_t2(P12, P23), P31)`` for batches of fixed ``t1``, shape (...) or (N, ...).
 
     ``a[..., k]`` is the coefficient of ``t2^k`` in ``P12`` and ``g[..., k]`` that of ``t3^k``
-    in ``P31`` at each ``t1``; ``k23`` (broadcast against ``a[..., None]``) holds ``P23``'s,
-    ``k23[..., i, j]`` of ``t2^i t3^j``. ``R13`` comes from Bezout's formula as a quartic in
-    ``t3``, then the 6x6 Sylvester determinant with the quadratic ``P31``.
+    in ``P31`` at each ``t1`` (shape (S, 3), or (N, S, 3) for N chains); ``k23`` holds
+    ``P23``'s, ``k23[..., i, j]`` of ``t2^i t3^j`` (shape (3, 3), or (N, 3, 3)). ``R13``
+    comes from Bezout's formula as a quartic in ``t3``, then the 6x6 Sylvester determinant
+    with the quadratic ``P31`` (:func:`gsfixator_core.kernels.resultants`).
     """
-    b0, b1, b2 = k23[..., 0, :], k23[..., 1, :], k23[..., 2, :]
-    a0, a1, a2 = a[..., 0, None], a[..., 1, None], a[..., 2, None]
-    p = a2 * b0 - a0 * b2
-    q = a2 * b1 - a1 * b2
-    r = a1 * b0 - a0 * b1
-    outer = p[..., :, None] * p[..., None, :] - q[..., :, None] * r[..., None, :]
-    r13 = outer.reshape(outer.shape[:-2] + (9,)) @ _CONV  # R13 at t1, ascending in t3
-    coefficients = np.empty(r13.shape[:-1] + (8,), dtype=np.result_type(r13, g))
-    coefficients[..., :5] = r13
-    coefficients[..., 5:] = g
-    sylvester = (coefficients @ _SYLVESTER).reshape(r13.shape[:-1] + (6, 6))
-    values: InexactArray = np.linalg.det(sylvester)
-    return values
+    kind = np.result_type(a, g, np.float64)
+    one = np.ndim(k23) == 2
+    k = np.ascontiguousarray(np.asarray(k23, dtype=np.float64)[None] if one else k23)
+    a3 = np.asarray(a, dtype=kind)
+    batch = a3.shape[:-1]
+    shape = (1, -1, 3) if one else (a3.shape[0], -1, 3)
+    values = kernels.resultants(
+        k,
+        np.ascontiguousarray(a3.reshape(shape)),
+        np.ascontiguousarray(np.asarray(g, dtype=kind).reshape(shape)),
+    )
+    out: InexactArray = values.reshape(batch)
+    return out
 
 
 def eliminant(chain: JointChain) -> tuple[FloatArray, float]:
@@ -251,7 +236,8 @@ def _suspect_indices(
         d1 = ((y1 - y0) / h0 * h1 + (y2 - y1) / h1 * h0) / (h0 + h1)
         c2 = ((y2 - y1) / h1 - (y1 - y0) / h0) / (h0 + h1)
         vertex = y1 - d1 * d1 / (4.0 * c2)
-    suspicious = (sy[:, 1:-1] * vertex <= 0.5 * ay[:, 1:-1]) | (ay[:, 1:-1] <= tangent)
+        # Where c2 is 0 or a sample is not finite the product is NaN; those are masked below.
+        suspicious = (sy[:, 1:-1] * vertex <= 0.5 * ay[:, 1:-1]) | (ay[:, 1:-1] <= tangent)
     minimum = (
         ok[:, :-2]
         & ok[:, 1:-1]

@@ -1,0 +1,233 @@
+"""The pose kernels: the struts (eq 29), Rodrigues' formula, the Jacobian and damped Newton on
+the strut lengths, on N poses a call (see :mod:`gsfixator_core.kernels`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from gsfixator_core.kernels.linear import back_substitute, eliminate
+
+__all__ = ["jacobians", "newton_poses", "rotation_matrices", "struts"]
+
+#: Newton backtracking halves a step at most this many times before the pose counts as stalled.
+_HALVINGS = 12
+
+
+@njit(cache=True, nogil=True)
+def _struts_into(
+    p: np.ndarray,
+    r: np.ndarray,
+    proximal: np.ndarray,
+    distal: np.ndarray,
+    arm: np.ndarray,
+    v: np.ndarray,
+    length: np.ndarray,
+) -> None:
+    """Eq 29 at one pose: arms ``R b_k``, strut vectors ``p + R b_k - a_k`` and lengths."""
+    for k in range(proximal.shape[0]):
+        s = 0.0
+        for i in range(3):
+            a_i = r[i, 0] * distal[k, 0] + r[i, 1] * distal[k, 1] + r[i, 2] * distal[k, 2]
+            arm[k, i] = a_i
+            v_i = p[i] + a_i - proximal[k, i]
+            v[k, i] = v_i
+            s += v_i * v_i
+        length[k] = math.sqrt(s)
+
+
+@njit(cache=True, nogil=True)
+def struts(
+    p: np.ndarray, r: np.ndarray, proximal: np.ndarray, distal: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq 29 at N poses ``p`` (N, 3), ``r`` (N, 3, 3) of the joints ``proximal`` ``a_k`` and
+    ``distal`` ``b_k`` (m, 3), mm: arms (N, m, 3), vectors (N, m, 3), lengths (N, m)."""
+    n, m = p.shape[0], proximal.shape[0]
+    arm = np.empty((n, m, 3))
+    v = np.empty((n, m, 3))
+    length = np.empty((n, m))
+    for q in range(n):
+        _struts_into(p[q], r[q], proximal, distal, arm[q], v[q], length[q])
+    return arm, v, length
+
+
+@njit(cache=True, nogil=True)
+def _rotation_into(x: float, y: float, z: float, out: np.ndarray) -> None:
+    """Rodrigues' formula ``R = I + a [w]x + b [w]x^2``, ``a = sin(t) / t``,
+    ``b = (1 - cos t) / t^2``, ``t = |w|``; below ``t = 1e-6`` rad the Taylor series
+    ``a = 1 - t^2 / 6``, ``b = 1/2 - t^2 / 24`` keeps the precision ``sin(t) / t`` loses."""
+    t2 = x * x + y * y + z * z
+    if t2 < 1e-12:
+        a = 1.0 - t2 / 6.0
+        b = 0.5 - t2 / 24.0
+    else:
+        t = math.sqrt(t2)
+        a = math.sin(t) / t
+        b = (1.0 - math.cos(t)) / t2
+    out[0, 0] = 1.0 + b * (x * x - t2)
+    out[0, 1] = b * x * y - a * z
+    out[0, 2] = b * x * z + a * y
+    out[1, 0] = b * x * y + a * z
+    out[1, 1] = 1.0 + b * (y * y - t2)
+    out[1, 2] = b * y * z - a * x
+    out[2, 0] = b * x * z - a * y
+    out[2, 1] = b * y * z + a * x
+    out[2, 2] = 1.0 + b * (z * z - t2)
+
+
+@njit(cache=True, nogil=True)
+def rotation_matrices(w: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of rotation vectors ``w`` (N, 3), rad (Rodrigues)."""
+    out = np.empty((w.shape[0], 3, 3))
+    for q in range(w.shape[0]):
+        _rotation_into(w[q, 0], w[q, 1], w[q, 2], out[q])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _jacobian_into(arm: np.ndarray, v: np.ndarray, length: np.ndarray, j: np.ndarray) -> None:
+    """Row k ``[n_k, (R b_k) x n_k]`` of the Jacobian, ``n_k = v_k / L_k`` the unit strut."""
+    for k in range(arm.shape[0]):
+        n0 = v[k, 0] / length[k]
+        n1 = v[k, 1] / length[k]
+        n2 = v[k, 2] / length[k]
+        j[k, 0] = n0
+        j[k, 1] = n1
+        j[k, 2] = n2
+        j[k, 3] = arm[k, 1] * n2 - arm[k, 2] * n1
+        j[k, 4] = arm[k, 2] * n0 - arm[k, 0] * n2
+        j[k, 5] = arm[k, 0] * n1 - arm[k, 1] * n0
+
+
+@njit(cache=True, nogil=True)
+def jacobians(p: np.ndarray, r: np.ndarray, proximal: np.ndarray, distal: np.ndarray) -> np.ndarray:
+    """Jacobians (N, m, 6) of the strut lengths by ``(p, w)`` at N poses (see
+    :func:`gsfixator_core.kinematics.forward.jacobian`)."""
+    n, m = p.shape[0], proximal.shape[0]
+    arm = np.empty((m, 3))
+    v = np.empty((m, 3))
+    length = np.empty(m)
+    out = np.empty((n, m, 6))
+    for q in range(n):
+        _struts_into(p[q], r[q], proximal, distal, arm, v, length)
+        _jacobian_into(arm, v, length, out[q])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _newton_step(j: np.ndarray, residual: np.ndarray, a: np.ndarray, x: np.ndarray) -> bool:
+    """``x = -J^-1 r`` by Gaussian elimination with partial pivoting (what LAPACK's gesv
+    does), ``a`` a scratch copy of ``J``; false (no step) when ``J`` is singular."""
+    a[:, :] = j
+    for i in range(j.shape[0]):
+        x[i] = -residual[i]
+    if eliminate(a, x) == 0:
+        return False
+    back_substitute(a, x)
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _newton_one(
+    target: np.ndarray,
+    p: np.ndarray,
+    r: np.ndarray,
+    proximal: np.ndarray,
+    distal: np.ndarray,
+    polish_mm: float,
+    max_iterations: int,
+    work: np.ndarray,
+) -> tuple[int, float]:
+    """Damped Newton on one pose, ``p`` and ``r`` updated in place: steps ``-J^-1 r``, each
+    halved until the largest strut residual falls; stops below ``polish_mm``, at
+    ``max_iterations``, at a strut of zero length (no direction: no step is defined), at an
+    exactly singular Jacobian (a least-squares step there cost half the kernels' compile
+    time for a case rounding all but never produces) or when
+    no halving lowers the residual (the rounding floor). ``work`` is scratch space of
+    ``27 m + 27`` floats. Returns the iterations taken and the largest residual left, mm."""
+    m = proximal.shape[0]
+    # Scratch arrays as views of one buffer: a pose allocates nothing.
+    arm = work[0 : 3 * m].reshape((m, 3))
+    v = work[3 * m : 6 * m].reshape((m, 3))
+    arm_n = work[6 * m : 9 * m].reshape((m, 3))
+    v_n = work[9 * m : 12 * m].reshape((m, 3))
+    j = work[12 * m : 18 * m].reshape((m, 6))
+    a = work[18 * m : 24 * m].reshape((m, 6))
+    length = work[24 * m : 25 * m]
+    length_n = work[25 * m : 26 * m]
+    residual = work[26 * m : 27 * m]
+    step = work[27 * m : 27 * m + 6]
+    r_step = work[27 * m + 6 : 27 * m + 15].reshape((3, 3))
+    r_n = work[27 * m + 15 : 27 * m + 24].reshape((3, 3))
+    p_n = work[27 * m + 24 : 27 * m + 27]
+    _struts_into(p, r, proximal, distal, arm, v, length)
+    err = 0.0
+    for k in range(m):
+        residual[k] = length[k] - target[k]
+        err = max(err, abs(residual[k]))
+    iterations = 0
+    while err >= polish_mm and iterations < max_iterations:
+        if length.min() <= 0.0:
+            break
+        _jacobian_into(arm, v, length, j)
+        if not _newton_step(j, residual, a, step):
+            break  # an exactly singular Jacobian: no step is defined from here either
+        scale = 1.0
+        accepted = False
+        err_n = err
+        for _ in range(_HALVINGS):
+            for i in range(3):
+                p_n[i] = p[i] + scale * step[i]
+            _rotation_into(scale * step[3], scale * step[4], scale * step[5], r_step)
+            for i in range(3):
+                for c in range(3):
+                    r_n[i, c] = (
+                        r_step[i, 0] * r[0, c] + r_step[i, 1] * r[1, c] + (r_step[i, 2] * r[2, c])
+                    )
+            _struts_into(p_n, r_n, proximal, distal, arm_n, v_n, length_n)
+            err_n = 0.0
+            for k in range(m):
+                err_n = max(err_n, abs(length_n[k] - target[k]))
+            if err_n < err:
+                accepted = True
+                break
+            scale /= 2.0
+        if not accepted:
+            break
+        p[:] = p_n
+        r[:, :] = r_n
+        arm[:, :] = arm_n
+        v[:, :] = v_n
+        length[:] = length_n
+        for k in range(m):
+            residual[k] = length[k] - target[k]
+        err = err_n
+        iterations += 1
+    return iterations, err
+
+
+@njit(cache=True, nogil=True)
+def newton_poses(
+    target: np.ndarray,
+    p: np.ndarray,
+    r: np.ndarray,
+    proximal: np.ndarray,
+    distal: np.ndarray,
+    polish_mm: float,
+    max_iterations: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_newton_one` on N poses from the guesses ``p`` (N, 3), ``r`` (N, 3, 3) to the
+    lengths ``target`` (N, m), mm: poses, iterations (N,) and largest residuals (N,), mm."""
+    n = target.shape[0]
+    p_out = p.copy()
+    r_out = r.copy()
+    iterations = np.zeros(n, dtype=np.int64)
+    err = np.empty(n)
+    work = np.empty(27 * proximal.shape[0] + 27)
+    for q in range(n):
+        iterations[q], err[q] = _newton_one(
+            target[q], p_out[q], r_out[q], proximal, distal, polish_mm, max_iterations, work
+        )
+    return p_out, r_out, iterations, err
