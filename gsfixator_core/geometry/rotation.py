@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from gsfixator_core import kernels
+from gsfixator_core.geometry.products import matrix_products
 
 FloatArray = NDArray[np.float64]
 
@@ -156,7 +157,7 @@ def relative_rotation_vectors(rotation_from: ArrayLike, rotation_to: ArrayLike) 
     ndarray, shape (..., 3)
         Axis times angle, rad, the angle in [0, pi].
     """
-    rel = np.asarray(rotation_to) @ np.swapaxes(np.asarray(rotation_from), -1, -2)
+    rel = matrix_products(rotation_to, np.swapaxes(np.asarray(rotation_from), -1, -2))
     flat = rel.reshape(rel.shape[:-2] + (9,))
     # minimum(maximum()) is np.clip's arithmetic without its Python wrapper.
     trace = flat[..., 0] + flat[..., 4] + flat[..., 8]

@@ -19,9 +19,10 @@ stay numpy's batched ``eigvalsh``: a 6 x 6 eigenvalue problem costs more arithme
 overhead, and a compiled Jacobi sweep measured no faster.
 
 The package holds a module per kind: :mod:`.poses` (struts, rotations, Jacobians, Newton),
-:mod:`.pace` (a schedule's pace), :mod:`.eliminant` (the assembly modes' joint chains and
-resultants), :mod:`.fit` (the rigid fit of joints to positions) and :mod:`.linear` (the
-Gaussian elimination the Newton step and the resultants share).
+:mod:`.products` (products of stacks of 3 x 3 matrices), :mod:`.pace` (a schedule's pace),
+:mod:`.eliminant` (the assembly modes' joint chains and resultants), :mod:`.fit` (the rigid
+fit of joints to positions) and :mod:`.linear` (the Gaussian elimination the Newton step and
+the resultants share).
 
 They are compiled by numba (``@njit(cache=True)``) once per machine and kept on disk; a
 process loads them from there. :func:`warm_up` compiles or loads every kernel, and the
@@ -49,6 +50,8 @@ __all__ = [
     "chain_matrices",
     "day_end_steps",
     "jacobians",
+    "matrix_products",
+    "matrix_vector_products",
     "newton_poses",
     "pace_figures",
     "plain",
@@ -87,6 +90,10 @@ from gsfixator_core.kernels.poses import (  # noqa: E402
     newton_poses,
     rotation_matrices,
     struts,
+)
+from gsfixator_core.kernels.products import (  # noqa: E402
+    matrix_products,
+    matrix_vector_products,
 )
 
 
@@ -155,3 +162,6 @@ def warm_up() -> None:
         1e-3,
         np.eye(3),
     )
+    stack = np.ones((2, 3, 3))
+    matrix_products(stack, stack, 2)
+    matrix_vector_products(stack, np.ones((1, 3)), 2)

@@ -31,6 +31,7 @@ from numpy.typing import ArrayLike
 
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.geometry.frame import Frame
+from gsfixator_core.geometry.products import matrix_products, matrix_vector_products
 from gsfixator_core.geometry.rotation import FloatArray, rot_z, rotation_from_axis
 from gsfixator_core.inputs.measurements import Measurements, case_values
 from gsfixator_core.inputs.radiographs import fragment_axis, fragment_length_mm
@@ -68,8 +69,7 @@ def _vector(x: ArrayLike, y: ArrayLike, z: ArrayLike) -> FloatArray:
 
 def _apply(rotation: FloatArray, vector: FloatArray) -> FloatArray:
     """``R v`` of rotations (..., 3, 3) and vectors (..., 3), broadcast, shape (..., 3)."""
-    out: FloatArray = (rotation @ vector[..., None])[..., 0]
-    return out
+    return matrix_vector_products(rotation, vector)
 
 
 @dataclass(frozen=True, eq=False)
@@ -137,11 +137,11 @@ class Mounting:
 
     def distal_bone_rotation(self, rotation: FloatArray) -> FloatArray:
         """``[A^{G1''u'v'w'}_{Gxyz}]_i = [A]_i [A^{G1uvw}_{G1''u'v'w'}]^T`` (eq 74), (..., 3, 3)."""
-        return np.asarray(rotation) @ self.ring_in_bone.T
+        return matrix_products(rotation, self.ring_in_bone.T)
 
     def distal_bone_centre_mm(self, position_mm: FloatArray, rotation: FloatArray) -> FloatArray:
         """``GG1'' = GG1 + r_u e_u + r_v e_v`` (eqs 70-71), shape (..., 3), mm."""
-        return np.asarray(position_mm) + np.asarray(rotation) @ self.bone_offset_mm
+        return np.asarray(position_mm) + matrix_vector_products(rotation, self.bone_offset_mm)
 
     def distal_fragment_end_mm(self, position_mm: FloatArray, rotation: FloatArray) -> FloatArray:
         """``GG1' = GG1 + G1G1'' - c e_w'`` (eqs 69-73; docs/paper-readings.md, reading 12), shape
@@ -241,7 +241,7 @@ def case_1_mounting_pose(
     -------
     (position_mm (..., 3), rotation (..., 3, 3))
     """
-    rotation: FloatArray = distal_bone_rotation @ rot_z(delta_0_rad)
+    rotation = matrix_products(distal_bone_rotation, rot_z(delta_0_rad))
     position: FloatArray = (
         proximal_end_mm
         + opening_mm
@@ -329,8 +329,7 @@ def ring_in_bone_rotation(
     ring_rotation : ndarray, shape (..., 3, 3)
         ``[A]_1``, the ring at mounting.
     """
-    out: FloatArray = np.swapaxes(distal_bone_rotation, -1, -2) @ ring_rotation
-    return out
+    return matrix_products(np.swapaxes(distal_bone_rotation, -1, -2), ring_rotation)
 
 
 def corrected_rotation(corrected_bone_rotation: FloatArray, ring_in_bone: FloatArray) -> FloatArray:
@@ -346,8 +345,7 @@ def corrected_rotation(corrected_bone_rotation: FloatArray, ring_in_bone: FloatA
     ring_in_bone : ndarray, shape (..., 3, 3)
         Eq 33.
     """
-    out: FloatArray = corrected_bone_rotation @ ring_in_bone
-    return out
+    return matrix_products(corrected_bone_rotation, ring_in_bone)
 
 
 def corrected_position_mm(
