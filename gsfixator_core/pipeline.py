@@ -212,17 +212,19 @@ def calendar(
     i = np.arange(1, steps + 1)
     day = np.concatenate([[0], first_day + (i - 1) // adjustments_per_day])
     slot = np.concatenate([[0], (i - 1) % adjustments_per_day + 1])
-    dates: list[dt.date | None] = [None]
-    try:
-        for d in day[1:]:
-            dates.append(
-                None if start_date is None else start_date + dt.timedelta(days=int(d - first_day))
-            )
-    except OverflowError:
-        raise InvalidInputError(
-            f"the schedule would run past the last date there is ({dt.date.max.isoformat()})",
-            field="start_date",
-        ) from None
+    dates: list[dt.date | None] = [None] * (steps + 1)
+    if start_date is not None and steps > 0:
+        # A date for each day, not each step; days only grow, so the last one overflows first.
+        try:
+            by_day = [
+                start_date + dt.timedelta(days=d) for d in range(int(day[-1]) - first_day + 1)
+            ]
+        except OverflowError:
+            raise InvalidInputError(
+                f"the schedule would run past the last date there is ({dt.date.max.isoformat()})",
+                field="start_date",
+            ) from None
+        dates[1:] = [by_day[d - first_day] for d in day[1:].tolist()]
     return day.astype(np.int64), slot.astype(np.int64), tuple(dates)
 
 

@@ -108,33 +108,6 @@ def _unit_disc() -> FloatArray:
 _UNIT_DISC = _unit_disc()
 
 
-def _disc_samples(centre: FloatArray, normal: FloatArray, radius: float) -> FloatArray:
-    """Points of a disc (centre, unit normal, radius) at steps; shape (n, S, 3)."""
-    helper = np.where(np.abs(normal[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = np.cross(normal, helper)
-    e1 /= np.linalg.norm(e1, axis=-1, keepdims=True)
-    e2 = np.cross(normal, e1)
-    plane = _UNIT_DISC * radius  # (S, 2)
-    out: FloatArray = (
-        centre[:, None, :]
-        + plane[None, :, 0, None] * e1[:, None, :]
-        + plane[None, :, 1, None] * e2[:, None, :]
-    )
-    return out
-
-
-def _penetration(
-    points: FloatArray, centre: FloatArray, normal: FloatArray, radius: float
-) -> FloatArray:
-    """Signed height of ``points`` above the face (``centre``, ``normal`` pointing out of the
-    bone) of a cylinder of ``radius``, for the points over the face; +inf for the others."""
-    rel = points - centre[:, None, :]
-    height = np.einsum("nsi,ni->ns", rel, normal)
-    radial = np.linalg.norm(rel - height[..., None] * normal[:, None, :], axis=-1)
-    out: FloatArray = np.where(radial <= radius, height, np.inf)
-    return out
-
-
 def bone_end_separation_mm(
     proximal_end_mm: FloatArray,
     proximal_axis: FloatArray,
@@ -162,22 +135,14 @@ def bone_end_separation_mm(
     bone_diameter_mm : float
     """
     n = proximal_end_mm.shape[0]
-    k_axis = np.broadcast_to(proximal_axis, (n, 3))
-    d_axis = np.broadcast_to(distal_axis, (n, 3))
-    radius = 0.5 * bone_diameter_mm
-    prox = _disc_samples(proximal_end_mm, k_axis, radius)
-    dist = _disc_samples(distal_end_mm, d_axis, radius)
-    # distal samples against the proximal face (out of the proximal bone = distally)
-    a = _penetration(dist, proximal_end_mm, k_axis, radius)
-    # proximal samples against the distal face (out of the distal bone = proximally)
-    b = _penetration(prox, distal_end_mm, -d_axis, radius)
-    out: FloatArray = np.minimum(a.min(axis=1), b.min(axis=1))
-    # The all-pairs distance is the costly part: only the steps where the ends slid past
-    # each other (no sample over the other face) need it.
-    slid = ~np.isfinite(out)
-    if np.any(slid):
-        gaps = prox[slid][:, :, None, :] - dist[slid][:, None, :, :]
-        out[slid] = np.linalg.norm(gaps, axis=-1).min(axis=(1, 2))
+    out: FloatArray = kernels.end_separations(
+        kernels.plain(proximal_end_mm, (n, 3)),
+        kernels.plain(proximal_axis, (n, 3)),
+        kernels.plain(distal_end_mm, (n, 3)),
+        kernels.plain(distal_axis, (n, 3)),
+        0.5 * bone_diameter_mm,
+        _UNIT_DISC,
+    )
     return out
 
 

@@ -20,6 +20,16 @@ FloatArray = NDArray[np.float64]
 
 __all__ = ["matrix_products", "matrix_vector_products"]
 
+
+def _batch(a: tuple[int, ...], b: tuple[int, ...]) -> tuple[int, ...]:
+    """The broadcast of two batch shapes (the common cases first: numpy's is slower)."""
+    if a == b or not b:
+        return a
+    if not a:
+        return b
+    return tuple(np.broadcast_shapes(a, b))
+
+
 #: Products in a stack from which the kernel computes them (below, numpy's matmul is as fast).
 _COMPILED_FROM = 64
 
@@ -41,7 +51,7 @@ def matrix_products(a: ArrayLike, b: ArrayLike) -> FloatArray:
     (..., 3, 3)."""
     x = np.asarray(a, dtype=np.float64)
     y = np.asarray(b, dtype=np.float64)
-    batch = np.broadcast_shapes(x.shape[:-2], y.shape[:-2])
+    batch = _batch(x.shape[:-2], y.shape[:-2])
     count = math.prod(batch)
     if count < _COMPILED_FROM:
         small: FloatArray = x @ y
@@ -56,7 +66,7 @@ def matrix_vector_products(a: ArrayLike, v: ArrayLike) -> FloatArray:
     shape (..., 3)."""
     x = np.asarray(a, dtype=np.float64)
     y = np.asarray(v, dtype=np.float64)
-    batch = np.broadcast_shapes(x.shape[:-2], y.shape[:-1])
+    batch = _batch(x.shape[:-2], y.shape[:-1])
     count = math.prod(batch)
     if count < _COMPILED_FROM:
         small: FloatArray = (x @ y[..., None])[..., 0]

@@ -20,9 +20,9 @@ overhead, and a compiled Jacobi sweep measured no faster.
 
 The package holds a module per kind: :mod:`.poses` (struts, rotations, Jacobians, Newton),
 :mod:`.products` (products of stacks of 3 x 3 matrices), :mod:`.pace` (a schedule's pace),
-:mod:`.eliminant` (the assembly modes' joint chains and resultants), :mod:`.fit` (the rigid
-fit of joints to positions) and :mod:`.linear` (the Gaussian elimination the Newton step and
-the resultants share).
+:mod:`.bone_ends` (the separation of the bone ends), :mod:`.eliminant` (the assembly modes'
+joint chains and resultants), :mod:`.fit` (the rigid fit of joints to positions) and
+:mod:`.linear` (the Gaussian elimination the Newton step and the resultants share).
 
 They are compiled by numba (``@njit(cache=True)``) once per machine and kept on disk; a
 process loads them from there. :func:`warm_up` compiles or loads every kernel, and the
@@ -49,6 +49,7 @@ import numpy as np
 __all__ = [
     "chain_matrices",
     "day_end_steps",
+    "end_separations",
     "jacobians",
     "matrix_products",
     "matrix_vector_products",
@@ -82,6 +83,7 @@ def _cache_directory() -> None:
 _cache_directory()
 
 # The kernels' modules import numba only now, once its cache directory is settled.
+from gsfixator_core.kernels.bone_ends import end_separations  # noqa: E402
 from gsfixator_core.kernels.eliminant import chain_matrices, resultants  # noqa: E402
 from gsfixator_core.kernels.fit import rigid_fits  # noqa: E402
 from gsfixator_core.kernels.pace import day_end_steps, pace_figures  # noqa: E402
@@ -165,3 +167,8 @@ def warm_up() -> None:
     stack = np.ones((2, 3, 3))
     matrix_products(stack, stack, 2)
     matrix_vector_products(stack, np.ones((1, 3)), 2)
+    ends = np.zeros((1, 3))
+    axes = np.array([[0.0, 0.0, 1.0]])
+    disc = np.zeros((1, 2))
+    disc.flags.writeable = False  # the bone-end check's unit disc is shared, read-only
+    end_separations(ends, axes, ends, axes, 1.0, disc)

@@ -204,3 +204,14 @@ def test_a_6_6_frame_on_neighbouring_holes_plans_and_crossed_struts_are_refused(
     # Each strut on the hole on the far side: the struts of a former pair cross mid-way.
     with pytest.raises(StrutCollisionError):
         plan_correction(_split_frame(-12.0), m, options)
+
+
+def test_bone_end_separation_of_a_step_without_a_pose_is_no_figure() -> None:
+    # A step whose end is not a number has no separation (NaN), never one that looks safe;
+    # the other steps of the batch keep theirs.
+    k = np.zeros((2, 3))
+    axis = np.array([0.0, 0.0, 1.0])
+    g1 = np.array([[0.0, 0.0, np.nan], [0.0, 0.0, 4.0]])
+    got = bone_end_separation_mm(k, axis, g1, axis, 30.0)
+    assert np.isnan(got[0])
+    assert got[1] == pytest.approx(4.0, abs=1e-9)
