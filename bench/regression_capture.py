@@ -230,6 +230,10 @@ options = [
             {"name": "peroneal nerve", "position_mm": [20, -15, 10], "max_rate_mm_per_day": 0.5}
         ]
     },
+    # Given steps or days over the pace, planned under the overrides (the refusal's breach
+    # and the bound of what keeping the pace takes, in the warning).
+    {"steps": 10, "overrides": ["rate_limit", "bone_contact"]},
+    {"days": 4, "adjustments_per_day": 2, "overrides": ["rate_limit", "bone_contact"]},
 ]
 for number in (1, 2, 3):
     for o in options:

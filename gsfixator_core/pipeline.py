@@ -47,7 +47,12 @@ from gsfixator_core.planning.delivery import (
 from gsfixator_core.planning.frame_state import MountingConsistency
 from gsfixator_core.planning.options import CorrectionOptions, PaceRule, validate_options
 from gsfixator_core.planning.pace import Candidate, pace_breach, rate_override_warning, rate_refusal
-from gsfixator_core.planning.pacing import Calendar, candidate, fewest_days
+from gsfixator_core.planning.pacing import (
+    Calendar,
+    candidate,
+    fewest_days,
+    straight_line_bound,
+)
 from gsfixator_core.planning.path_limits import PathReport, path_report, path_verdicts
 from gsfixator_core.planning.readings import Start, start_pose
 from gsfixator_core.planning.struts import StrutAssignment
@@ -269,15 +274,17 @@ def _paced(
         breach = pace_breach(cand, points, rule)
         if breach is not None and "rate_limit" in options.overrides:
             # The surgeon chose this pace: the warning bounds what keeping the pace takes by
-            # the exact motion's days, without building schedules only to word it.
-            try:
-                exact: int | None = fewest_days(
-                    frame, mounting, options, start, points, dated, k, on_readings=False
-                ).exact_days
-            except RateLimitError:
-                exact = None
+            # each point's straight line, no schedule built only to word it.
+            line = straight_line_bound(mounting, start, points)
             message, values = rate_override_warning(
-                cand, points, rule, breach, exact, options.max_steps // k
+                cand,
+                points,
+                rule,
+                breach,
+                line.least_days(),
+                line.point,
+                line.travel_mm,
+                options.max_steps // k,
             )
             warnings.append(PlanWarning("rate_limit_overridden", message, values))
         elif breach is not None:

@@ -6,6 +6,7 @@ printed readings produce, the schedule weighed with it, and how it breaks the pa
 from __future__ import annotations
 
 import datetime as dt
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -304,23 +305,29 @@ def rate_override_warning(
     points: PointsOfInterest,
     rule: PaceRule,
     breach: Breach,
-    exact_days: int | None,
+    least_days: float,
+    line_point: int,
+    line_mm: float,
     max_days: int,
 ) -> tuple[str, dict[str, float]]:
     """The warning of a schedule of given steps or days whose printed readings break the
     pace rule, planned because the surgeon overrode ``rate_limit``: the breach in the words
-    and figures of :func:`rate_refusal`, and the fewest days the exact motion would need to
-    keep every point within its limit (``exact_days``; ``None`` when more than ``max_days``),
-    a lower bound of what keeping the pace takes. The printed readings of those days are not
-    built: the surgeon has chosen this pace, and no schedule is built only to word a warning.
+    and figures of :func:`rate_refusal`, and the fewest days no path can beat
+    (``least_days``, set by point ``line_point``'s straight line of ``line_mm`` mm at its
+    limit; more than ``max_days`` or not finite: none within the limit of adjustments), a
+    lower bound of what keeping the pace takes. No schedule is built for it: the surgeon has
+    chosen this pace, and none is built only to word a warning.
     """
     n = cand.motion.lengths_mm.shape[0] - 1
     k = cand.adjustments_per_day
-    if exact_days is not None:
+    within = math.isfinite(least_days) and least_days <= max_days
+    if within:
+        name = points.names[line_point]
+        limit = float(points.limits_mm_per_day[line_point])
         bound = (
-            f"keeping the pace would take at least {exact_days} days ({exact_days * k} "
-            f"adjustments at {k} a day turned exactly; the readings the scales show can need "
-            "more)"
+            f"keeping the pace would take at least {least_days:g} days ({name} is "
+            f"{line_mm:.1f} mm in a straight line from where it starts to where it ends, at "
+            f"most {limit:g} mm a day; its path and the readings the scales show can need more)"
         )
     else:
         bound = f"keeping the pace would take more than {max_days} days of {k} adjustments"
@@ -331,6 +338,6 @@ def rate_override_warning(
     )
     values = {
         **_breach_values(cand, points, breach),
-        **({} if exact_days is None else {"exact_days": float(exact_days)}),
+        **({"least_days": float(least_days)} if within else {}),
     }
     return message, values

@@ -23,7 +23,7 @@ from __future__ import annotations
 import datetime as dt
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -59,9 +59,11 @@ from gsfixator_core.planning.trajectory import straight_line_poses
 __all__ = [
     "TRAJECTORY_CHECK_MM",
     "Calendar",
+    "StraightLineBound",
     "candidate",
     "candidates",
     "fewest_days",
+    "straight_line_bound",
 ]
 
 #: The straight-line poses must be what the struts produce, to this, mm.
@@ -72,6 +74,58 @@ DROP_PASSES = 3
 
 #: ``calendar(steps, adjustments_per_day) -> (day, slot, dates)`` of steps 0..n.
 Calendar = Callable[[int, int], tuple[np.ndarray, np.ndarray, tuple[dt.date | None, ...]]]
+
+
+@dataclass(frozen=True)
+class StraightLineBound:
+    """The days no path of a correction can beat: each point of interest's straight line
+    from where it starts to where the correction leaves it, at its limit (its days' travels
+    add up to at least that line).
+
+    Attributes
+    ----------
+    need_days : float
+        The largest line over its point's limit, days (not finite where a limit is 0).
+    point : int
+        The point whose line sets it (index into the points of interest).
+    travel_mm : float
+        That point's straight line, mm.
+    """
+
+    need_days: float
+    point: int
+    travel_mm: float
+
+    def too_few(self, days: int) -> bool:
+        """Whether ``days`` cannot fit whatever the path (the margin is far above the
+        rounding of either side)."""
+        return days * (1 + LIMIT_SLACK) < self.need_days * (1 - 1e-9)
+
+    def least_days(self) -> float:
+        """The fewest whole days not ruled out, at least 1 (inf where none is)."""
+        if not np.isfinite(self.need_days):
+            return math.inf
+        days = max(1, math.floor(self.need_days * (1 - 1e-9) / (1 + LIMIT_SLACK)))
+        while self.too_few(days):
+            days += 1
+        return days
+
+
+def straight_line_bound(
+    mounting: Mounting, start: Start, points: PointsOfInterest
+) -> StraightLineBound:
+    """The :class:`StraightLineBound` of a correction from ``start`` to the corrected pose."""
+    ends = point_paths_mm(
+        mounting,
+        np.stack([start[0], mounting.final_position_mm]),
+        np.stack([start[1], mounting.final_rotation]),
+        points.local_mm,
+    )
+    travel = np.linalg.norm(ends[-1] - ends[0], axis=-1)
+    with np.errstate(over="ignore", divide="ignore"):
+        ratio = travel / points.limits_mm_per_day
+    worst = int(np.argmax(ratio))  # a NaN, as np.max has it, wins
+    return StraightLineBound(float(ratio[worst]), worst, float(travel[worst]))
 
 
 def _motions_for(
@@ -298,12 +352,9 @@ def fewest_days(
     points: PointsOfInterest,
     calendar: Calendar,
     adjustments_per_day: int,
-    *,
-    on_readings: bool = True,
 ) -> Candidate:
     """The schedule of the fewest whole days of ``adjustments_per_day`` adjustments whose
-    printed readings keep the pace rule (with ``on_readings`` false: the exact motion of the
-    fewest days within every point's limit, its readings not built).
+    printed readings keep the pace rule.
 
     First the fewest days of the exact (unrounded) motion within every point's limit: from
     the bound no motion can beat, up by the worst speed ratio, down while it fits. Then, on
@@ -356,16 +407,8 @@ def fewest_days(
         with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
             return float(np.max(c.pace.worst_day_mm_per_day / points.limits_mm_per_day))
 
-    # The bound: each point's straight-line distance from the start to the corrected pose.
-    ends = point_paths_mm(
-        mounting,
-        np.stack([start[0], mounting.final_position_mm]),
-        np.stack([start[1], mounting.final_rotation]),
-        points.local_mm,
-    )
-    travel = np.linalg.norm(ends[-1] - ends[0], axis=-1)
-    with np.errstate(over="ignore", divide="ignore"):
-        need = float(np.max(travel / points.limits_mm_per_day))
+    bound = straight_line_bound(mounting, start, points)
+    need = bound.need_days
     days = (
         max_days + 1 if not np.isfinite(need) or need > max_days else max(1, math.ceil(need - 1e-9))
     )
@@ -377,11 +420,7 @@ def fewest_days(
         values={"max_days": float(max_days)},
     )
 
-    def too_few(d: int) -> bool:
-        """Whether ``d`` days cannot fit whatever the path: some point's straight line is
-        longer than ``d`` days at its limit (its days' travels add up to at least that line;
-        the margin is far above the rounding of either)."""
-        return d * (1 + LIMIT_SLACK) < need * (1 - 1e-9)
+    too_few = bound.too_few
 
     # A count not built yet is built with its neighbours in one batch: the search next asks
     # for one of them (the day more, where the count almost fits; the day less, where it
@@ -403,7 +442,7 @@ def fewest_days(
             break
         days = days - 1
     exact = days
-    if options.catalogue is None or not on_readings:
+    if options.catalogue is None:
         return replace(make(exact, planned_only), exact_days=exact)
     rule = options.pace
     at_exact = make(exact)

@@ -4,6 +4,7 @@ calendar and revisions."""
 from __future__ import annotations
 
 import datetime as dt
+import math
 from pathlib import Path
 
 import numpy as np
@@ -181,8 +182,8 @@ def test_fixed_steps_faster_than_the_limit_are_refused_with_the_numbers() -> Non
 def test_fixed_steps_faster_than_the_limit_plan_only_when_the_surgeon_overrides() -> None:
     """Refused by default; with the ``rate_limit`` override the same schedule plans, and its
     warning carries the refusal's breach in the same words and numbers, and the fewest days
-    of the exact motion (the days the same search finds before the readings are weighed:
-    at most the fewest days the refusal names)."""
+    no path can beat: each point's straight line from its start to its end at its limit (at
+    most the exact motion's fewest days, and the fewest days the refusal names)."""
     frame, meas = paper.frame("example3"), paper.measurements("example3")
     with pytest.raises(RateLimitError) as info:
         plan_correction(frame, meas, CorrectionOptions(steps=10, count_assembly_modes=False))
@@ -202,11 +203,17 @@ def test_fixed_steps_faster_than_the_limit_plan_only_when_the_surgeon_overrides(
     assert "rate_limit is overridden" in warning.message
     refused = dict(info.value.values)
     fewest = refused.pop("fewest_days", None)
-    exact = warning.values.pop("exact_days")
+    least = warning.values.pop("least_days")
     assert warning.values == refused
-    assert f"at least {exact:g} days" in warning.message
+    assert f"at least {least:g} days" in warning.message
     if fewest is not None:
-        assert exact <= fewest
+        assert least <= fewest
+    # The bound by hand: the points' straight lines over their limits, in the plan's own
+    # paths (the same start and end whatever the steps), rounded up to whole days.
+    line = np.linalg.norm(s.point_paths_mm[-1] - s.point_paths_mm[0], axis=-1)
+    worst = int(np.argmax(line / s.point_limit_mm_per_day))
+    assert least == math.ceil(line[worst] / s.point_limit_mm_per_day[worst])
+    assert f"{s.point_names[worst]} is {line[worst]:.1f} mm in a straight line" in warning.message
     unpaced = plan_correction(
         frame,
         meas,
@@ -214,7 +221,7 @@ def test_fixed_steps_faster_than_the_limit_plan_only_when_the_surgeon_overrides(
             overrides=frozenset({"rate_limit", "bone_contact"}), count_assembly_modes=False
         ),
     )
-    assert unpaced.exact_days == exact
+    assert unpaced.exact_days is not None and least <= unpaced.exact_days
     assert s.overrides == ("bone_contact", "rate_limit")
 
 

@@ -157,13 +157,13 @@ def test_example1_plans_only_when_the_surgeon_overrides_the_rate_and_the_bone_co
     assert planned.status_code == 201, planned.text
     warnings = {w["code"]: w for w in planned.json()["warnings"]}
     # the plan carries the breach of the refusal it overrides, in its words and figures, and
-    # bounds what keeping the pace takes by the exact motion's days
+    # bounds what keeping the pace takes by the points' straight lines
     overridden = warnings["rate_limit_overridden"]
     breach = rate["detail"].split(" (on the readings as printed)")[0]
     assert overridden["message"].startswith(breach + " (on the readings as printed); keeping")
     refused = {k: v for k, v in rate["values"].items() if k != "fewest_days"}
-    assert {k: v for k, v in overridden["values"].items() if k != "exact_days"} == refused
-    assert overridden["values"]["exact_days"] <= rate["values"].get("fewest_days", math.inf)
+    assert {k: v for k, v in overridden["values"].items() if k != "least_days"} == refused
+    assert overridden["values"]["least_days"] <= rate["values"].get("fewest_days", math.inf)
     assert "bone_contact_overridden" in warnings
     assert "faster_than_rate_limit" not in warnings  # the old warning is gone
     assert planned.json()["request"]["correction"]["overrides"] == ["rate_limit", "bone_contact"]
