@@ -155,29 +155,17 @@ def relative_rotation_vectors(rotation_from: ArrayLike, rotation_to: ArrayLike) 
     Returns
     -------
     ndarray, shape (..., 3)
-        Axis times angle, rad, the angle in [0, pi].
+        Axis times angle, rad, the angle in [0, pi] (:func:`gsfixator_core.kernels.rotation_logs`;
+        near pi, where the antisymmetric part vanishes, scipy's from the symmetric part).
     """
     rel = matrix_products(rotation_to, np.swapaxes(np.asarray(rotation_from), -1, -2))
-    flat = rel.reshape(rel.shape[:-2] + (9,))
-    # minimum(maximum()) is np.clip's arithmetic without its Python wrapper.
-    trace = flat[..., 0] + flat[..., 4] + flat[..., 8]
-    cos_t = np.minimum(np.maximum((trace - 1.0) / 2.0, -1.0), 1.0)
-    theta = np.arccos(cos_t)
-    # (R32 - R23, R13 - R31, R21 - R12) by two takes of the flat matrices
-    vee = flat.take(_VEE_PLUS, axis=-1) - flat.take(_VEE_MINUS, axis=-1)
-    small = theta < 1e-6
-    sin_t = np.where(small, 1.0, np.sin(theta))
-    scale = np.where(small, 0.5 + theta * theta / 12.0, theta / (2.0 * sin_t))
-    out: FloatArray = scale[..., None] * vee
-    near_pi = theta > np.pi - 1e-3
+    batch = rel.shape[:-2]
+    flat = kernels.plain(rel, rel.shape).reshape(-1, 3, 3)
+    logs, near_pi = kernels.rotation_logs(flat)
     if near_pi.any():
         # The antisymmetric part vanishes at pi; scipy takes the axis from the symmetric part.
         from scipy.spatial.transform import Rotation
 
-        out[near_pi] = Rotation.from_matrix(rel[near_pi]).as_rotvec()
+        logs[near_pi] = Rotation.from_matrix(flat[near_pi]).as_rotvec()
+    out: FloatArray = logs.reshape(batch + (3,))
     return out
-
-
-#: Flat indices of ``R[2, 1], R[0, 2], R[1, 0]`` and of ``R[1, 2], R[2, 0], R[0, 1]``.
-_VEE_PLUS = np.array([7, 2, 3])
-_VEE_MINUS = np.array([5, 6, 1])

@@ -20,7 +20,8 @@ overhead, and a compiled Jacobi sweep measured no faster.
 
 The package holds a module per kind: :mod:`.poses` (struts, rotations, Jacobians, Newton),
 :mod:`.products` (products of stacks of 3 x 3 matrices), :mod:`.pace` (a schedule's pace),
-:mod:`.bone_ends` (the separation of the bone ends), :mod:`.eliminant` (the assembly modes'
+:mod:`.bone_ends` (the separation of the bone ends), :mod:`.continuation` (a path's steps
+against their tangents), :mod:`.eliminant` (the assembly modes'
 joint chains and resultants), :mod:`.fit` (the rigid fit of joints to positions) and
 :mod:`.linear` (the Gaussian elimination the Newton step and the resultants share).
 
@@ -49,6 +50,7 @@ import numpy as np
 __all__ = [
     "chain_matrices",
     "day_end_steps",
+    "determinants",
     "end_separations",
     "jacobians",
     "matrix_products",
@@ -58,7 +60,10 @@ __all__ = [
     "plain",
     "poses_of",
     "resultants",
+    "rotation_logs",
     "rigid_fits",
+    "scaled_motions",
+    "step_strays",
     "rotation_matrices",
     "struts",
     "warm_up",
@@ -84,12 +89,15 @@ _cache_directory()
 
 # The kernels' modules import numba only now, once its cache directory is settled.
 from gsfixator_core.kernels.bone_ends import end_separations  # noqa: E402
+from gsfixator_core.kernels.continuation import scaled_motions, step_strays  # noqa: E402
 from gsfixator_core.kernels.eliminant import chain_matrices, resultants  # noqa: E402
 from gsfixator_core.kernels.fit import rigid_fits  # noqa: E402
+from gsfixator_core.kernels.linear import determinants  # noqa: E402
 from gsfixator_core.kernels.pace import day_end_steps, pace_figures  # noqa: E402
 from gsfixator_core.kernels.poses import (  # noqa: E402
     jacobians,
     newton_poses,
+    rotation_logs,
     rotation_matrices,
     struts,
 )
@@ -172,3 +180,11 @@ def warm_up() -> None:
     disc = np.zeros((1, 2))
     disc.flags.writeable = False  # the bone-end check's unit disc is shared, read-only
     end_separations(ends, axes, ends, axes, 1.0, disc)
+    rotation_logs(r)
+    determinants(np.eye(6)[None].copy())
+    j6 = np.eye(6)[None].copy()
+    step_strays(
+        j6, np.ones((2, 6)), np.zeros((1, 3)), np.zeros((1, 3)),
+        np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), 1.0, 0.1,
+    )  # fmt: skip
+    scaled_motions(np.zeros((1, 3)), np.zeros((1, 3)), 1.0)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["back_substitute", "determinant", "eliminate"]
+__all__ = ["back_substitute", "determinant", "determinants", "eliminate"]
 
 
 @njit(cache=True, nogil=True)
@@ -66,4 +66,18 @@ def determinant(a: np.ndarray, scratch: np.ndarray) -> complex:
     out += sign
     for i in range(a.shape[0]):
         out *= a[i, i]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def determinants(a: np.ndarray) -> np.ndarray:
+    """``det a[q]`` of a stack (N, n, n) of real matrices (:func:`determinant`; ``a`` is not
+    changed), shape (N,)."""
+    n, size = a.shape[0], a.shape[1]
+    out = np.empty(n)
+    work = np.empty((size, size))
+    scratch = np.empty(size)
+    for q in range(n):
+        work[:, :] = a[q]
+        out[q] = determinant(work, scratch).real
     return out

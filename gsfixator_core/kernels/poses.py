@@ -10,7 +10,7 @@ from numba import njit
 
 from gsfixator_core.kernels.linear import back_substitute, eliminate
 
-__all__ = ["jacobians", "newton_poses", "rotation_matrices", "struts"]
+__all__ = ["jacobians", "newton_poses", "rotation_logs", "rotation_matrices", "struts"]
 
 #: Newton backtracking halves a step at most this many times before the pose counts as stalled.
 _HALVINGS = 12
@@ -84,6 +84,28 @@ def rotation_matrices(w: np.ndarray) -> np.ndarray:
     for q in range(w.shape[0]):
         _rotation_into(w[q, 0], w[q, 1], w[q, 2], out[q])
     return out
+
+
+@njit(cache=True, nogil=True)
+def rotation_logs(rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The log map of rotation matrices ``rel`` (N, 3, 3): rotation vectors (N, 3), rad, the
+    angle ``t = acos((tr R - 1) / 2)`` in [0, pi] times the axis ``vee(R - R^T) / (2 sin t)``
+    (below ``t = 1e-6`` rad the series ``1/2 + t^2 / 12`` for ``t / (2 sin t)``), and where
+    ``t > pi - 1e-3`` (N,): there the antisymmetric part vanishes and the axis must come from
+    the symmetric one (the caller's)."""
+    n = rel.shape[0]
+    out = np.empty((n, 3))
+    near_pi = np.zeros(n, dtype=np.bool_)
+    for q in range(n):
+        m = rel[q]
+        cos_t = min(max((m[0, 0] + m[1, 1] + m[2, 2] - 1.0) / 2.0, -1.0), 1.0)
+        theta = math.acos(cos_t)
+        scale = 0.5 + theta * theta / 12.0 if theta < 1e-6 else theta / (2.0 * math.sin(theta))
+        out[q, 0] = scale * (m[2, 1] - m[1, 2])
+        out[q, 1] = scale * (m[0, 2] - m[2, 0])
+        out[q, 2] = scale * (m[1, 0] - m[0, 1])
+        near_pi[q] = theta > math.pi - 1e-3
+    return out, near_pi
 
 
 @njit(cache=True, nogil=True)

@@ -113,8 +113,15 @@ def condition_number(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) 
 def jacobian_determinant(frame: Frame, position_mm: ArrayLike, rotation: ArrayLike) -> FloatArray:
     """Determinant of the dimensionless Jacobian, shape (...). Its sign marks the side of a
     singularity (docs/paper-readings.md, "Where the paper's premise fails")."""
-    j = dimensionless_jacobian(frame, position_mm, rotation)
-    return np.asarray(np.linalg.det(j), dtype=np.float64)
+    return determinants_of(dimensionless_jacobian(frame, position_mm, rotation))
+
+
+def determinants_of(j: FloatArray) -> FloatArray:
+    """Determinants of (dimensionless) Jacobians (..., 6, 6), shape (...)
+    (:func:`gsfixator_core.kernels.determinants`: LU with partial pivoting)."""
+    flat = kernels.plain(j, j.shape).reshape(-1, 6, 6)
+    out: FloatArray = kernels.determinants(flat).reshape(j.shape[:-2])
+    return out
 
 
 def solve_poses(

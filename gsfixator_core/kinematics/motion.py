@@ -27,6 +27,7 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike
 
+from gsfixator_core import kernels
 from gsfixator_core.errors import (
     CorrectionCrossesSingularityError,
     FixatorError,
@@ -43,6 +44,7 @@ from gsfixator_core.geometry.rotation import (
 )
 from gsfixator_core.kinematics.forward import (
     condition_numbers_of,
+    determinants_of,
     dimensionless_jacobian,
     jacobian,
     jacobian_determinant,
@@ -147,9 +149,14 @@ class ContinuedPoses:
 
 def _scaled_motion(frame: Frame, dp: FloatArray, dw: FloatArray) -> FloatArray:
     """Size of a small motion ``(dp, dw)`` in mm, the rotation counted at the joint radius."""
-    return np.asarray(
-        np.sqrt((dp**2).sum(axis=-1) + (frame.distal_radius_mm**2) * (dw**2).sum(axis=-1))
+    dp = np.asarray(dp, dtype=np.float64)
+    flat = kernels.scaled_motions(
+        kernels.plain(dp, dp.shape).reshape(-1, 3),
+        kernels.plain(dw, dp.shape).reshape(-1, 3),
+        frame.distal_radius_mm,
     )
+    out: FloatArray = flat.reshape(dp.shape[:-1])
+    return out
 
 
 def _tangent(frame: Frame, p: FloatArray, r: FloatArray, dl: FloatArray) -> FloatArray:
@@ -161,7 +168,7 @@ def _tangent(frame: Frame, p: FloatArray, r: FloatArray, dl: FloatArray) -> Floa
 def _path_at(frame: Frame, p: FloatArray, r: FloatArray) -> ContinuedPoses:
     """The poses with their Jacobians' determinants."""
     j = dimensionless_jacobian(frame, p, r)
-    return ContinuedPoses(p, r, np.asarray(np.linalg.det(j), dtype=np.float64), j)
+    return ContinuedPoses(p, r, determinants_of(j), j)
 
 
 def _batch_paths(
@@ -196,24 +203,26 @@ def _batch_paths(
     p, r = poses.position_mm, poses.rotation
     path = _path_at(frame, p, r)
     # Steps: from each pose to the next within a sequence.
-    step_from = np.concatenate([f + np.arange(k - 1) for f, k in zip(first, sizes, strict=True)])
+    step_from = np.concatenate(
+        [f + np.arange(k - 1, dtype=np.int64) for f, k in zip(first, sizes, strict=True)]
+    )
     step_to = step_from + 1
     # Each step must be what the tangent at its start predicts, to second order.
-    try:
-        scaled = np.linalg.solve(
-            path.dimensionless_jacobian[step_from], (every[step_to] - every[step_from])[..., None]
-        )
-    except np.linalg.LinAlgError:
+    jac = path.dimensionless_jacobian
+    strays, singular = kernels.step_strays(
+        kernels.plain(jac, jac.shape),
+        kernels.plain(every, every.shape),
+        p[step_to] - p[step_from],
+        relative_rotation_vectors(r[step_from], r[step_to]),
+        step_from,
+        step_to,
+        frame.distal_radius_mm,
+        CONTINUATION_RATIO,
+    )
+    if singular:
         if len(lengths) == 1:
             return [None]
         return [_batch_paths(frame, [a], p0, r0, p_end, r_end, sign0)[0] for a in lengths]
-    predicted: FloatArray = np.array(scaled[..., 0], dtype=np.float64)
-    predicted[:, 3:] /= frame.distal_radius_mm
-    actual_dp = p[step_to] - p[step_from]
-    actual_dw = relative_rotation_vectors(r[step_from], r[step_to])
-    miss = _scaled_motion(frame, actual_dp - predicted[:, :3], actual_dw - predicted[:, 3:])
-    size = _scaled_motion(frame, predicted[:, :3], predicted[:, 3:])
-    strays = miss > CONTINUATION_RATIO * size + 1e-9
     flips = np.sign(path.jacobian_determinant) != sign0
     out: list[ContinuedPoses | None] = []
     step_first = 0

@@ -49,6 +49,7 @@ from gsfixator_core.geometry.frame import Frame, rigid_fit
 from gsfixator_core.geometry.rotation import FloatArray
 from gsfixator_core.kinematics.forward import (
     condition_numbers_of,
+    determinants_of,
     dimensionless_jacobian,
     solve_poses_in_groups,
 )
@@ -386,7 +387,7 @@ def _well_conditioned(frame: Frame, p: FloatArray, r: FloatArray) -> BoolArray:
     (:func:`forward.condition_numbers_of`) where that does not tell."""
     j = dimensionless_jacobian(frame, p, r)
     frobenius = (j * j).sum(axis=(-1, -2))
-    good: BoolArray = np.asarray(np.abs(np.linalg.det(j)) >= frobenius**3 / _COUNT_CONDITION)
+    good: BoolArray = np.asarray(np.abs(determinants_of(j)) >= frobenius**3 / _COUNT_CONDITION)
     unsure = np.nonzero(~good)[0]
     if unsure.size:
         good[unsure] = condition_numbers_of(j[unsure]) <= _COUNT_CONDITION
