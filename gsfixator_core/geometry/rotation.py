@@ -40,28 +40,20 @@ def rot_matrix(gamma_rad: ArrayLike, eta_rad: ArrayLike, alpha_rad: ArrayLike) -
     Returns
     -------
     ndarray, shape (..., 3, 3)
-        ``[e_u e_v e_w]`` of the rotated frame in the fixed frame (eq 6).
+        ``[e_u e_v e_w]`` of the rotated frame in the fixed frame (eq 6), computed by
+        :func:`gsfixator_core.kernels.angle_rotations`.
     """
     g, e, a = np.broadcast_arrays(
         np.asarray(gamma_rad, dtype=np.float64),
         np.asarray(eta_rad, dtype=np.float64),
         np.asarray(alpha_rad, dtype=np.float64),
     )
-    cg, sg = np.cos(g), np.sin(g)
-    ce, se = np.cos(e), np.sin(e)
-    ca, sa = np.cos(a), np.sin(a)
-    entries = (
-        ca * ce,
-        ca * se * sg - sa * cg,
-        ca * se * cg + sa * sg,
-        sa * ce,
-        sa * se * sg + ca * cg,
-        sa * se * cg - ca * sg,
-        -se,
-        ce * sg,
-        ce * cg,
-    )
-    out: FloatArray = np.stack(entries, axis=-1).reshape(g.shape + (3, 3))
+    shape = g.shape
+    out: FloatArray = kernels.angle_rotations(
+        kernels.plain(g, shape).reshape(-1),
+        kernels.plain(e, shape).reshape(-1),
+        kernels.plain(a, shape).reshape(-1),
+    ).reshape(shape + (3, 3))
     return out
 
 

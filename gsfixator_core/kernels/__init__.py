@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "angle_rotations",
     "chain_matrices",
     "day_end_steps",
     "determinants",
@@ -95,6 +96,7 @@ from gsfixator_core.kernels.fit import rigid_fits  # noqa: E402
 from gsfixator_core.kernels.linear import determinants  # noqa: E402
 from gsfixator_core.kernels.pace import day_end_steps, pace_figures  # noqa: E402
 from gsfixator_core.kernels.poses import (  # noqa: E402
+    angle_rotations,
     jacobians,
     newton_poses,
     rotation_logs,
@@ -188,3 +190,4 @@ def warm_up() -> None:
         np.zeros(1, dtype=np.int64), np.ones(1, dtype=np.int64), 1.0, 0.1,
     )  # fmt: skip
     scaled_motions(np.zeros((1, 3)), np.zeros((1, 3)), 1.0)
+    angle_rotations(np.zeros(1), np.zeros(1), np.zeros(1))

@@ -10,7 +10,14 @@ from numba import njit
 
 from gsfixator_core.kernels.linear import back_substitute, eliminate
 
-__all__ = ["jacobians", "newton_poses", "rotation_logs", "rotation_matrices", "struts"]
+__all__ = [
+    "angle_rotations",
+    "jacobians",
+    "newton_poses",
+    "rotation_logs",
+    "rotation_matrices",
+    "struts",
+]
 
 #: Newton backtracking halves a step at most this many times before the pose counts as stalled.
 _HALVINGS = 12
@@ -83,6 +90,28 @@ def rotation_matrices(w: np.ndarray) -> np.ndarray:
     out = np.empty((w.shape[0], 3, 3))
     for q in range(w.shape[0]):
         _rotation_into(w[q, 0], w[q, 1], w[q, 2], out[q])
+    return out
+
+
+@njit(cache=True, nogil=True)
+def angle_rotations(gamma: np.ndarray, eta: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Eq 7, ``Rz(alpha) Ry(eta) Rx(gamma)``, of N angle triples (N,) each, rad: (N, 3, 3)
+    (see :func:`gsfixator_core.geometry.rotation.rot_matrix`)."""
+    n = gamma.shape[0]
+    out = np.empty((n, 3, 3))
+    for q in range(n):
+        cg, sg = math.cos(gamma[q]), math.sin(gamma[q])
+        ce, se = math.cos(eta[q]), math.sin(eta[q])
+        ca, sa = math.cos(alpha[q]), math.sin(alpha[q])
+        out[q, 0, 0] = ca * ce
+        out[q, 0, 1] = ca * se * sg - sa * cg
+        out[q, 0, 2] = ca * se * cg + sa * sg
+        out[q, 1, 0] = sa * ce
+        out[q, 1, 1] = sa * se * sg + ca * cg
+        out[q, 1, 2] = sa * se * cg - ca * sg
+        out[q, 2, 0] = -se
+        out[q, 2, 1] = ce * sg
+        out[q, 2, 2] = ce * cg
     return out
 
 
