@@ -50,6 +50,7 @@ import numpy as np
 __all__ = [
     "angle_rotations",
     "chain_matrices",
+    "companion_matrices",
     "day_end_steps",
     "determinants",
     "end_separations",
@@ -63,6 +64,7 @@ __all__ = [
     "resultants",
     "rotation_logs",
     "rigid_fits",
+    "root_discs",
     "scaled_motions",
     "step_strays",
     "rotation_matrices",
@@ -91,7 +93,12 @@ _cache_directory()
 # The kernels' modules import numba only now, once its cache directory is settled.
 from gsfixator_core.kernels.bone_ends import end_separations  # noqa: E402
 from gsfixator_core.kernels.continuation import scaled_motions, step_strays  # noqa: E402
-from gsfixator_core.kernels.eliminant import chain_matrices, resultants  # noqa: E402
+from gsfixator_core.kernels.eliminant import (  # noqa: E402
+    chain_matrices,
+    companion_matrices,
+    resultants,
+    root_discs,
+)
 from gsfixator_core.kernels.fit import rigid_fits  # noqa: E402
 from gsfixator_core.kernels.linear import determinants  # noqa: E402
 from gsfixator_core.kernels.pace import day_end_steps, pace_figures  # noqa: E402
@@ -191,3 +198,6 @@ def warm_up() -> None:
     )  # fmt: skip
     scaled_motions(np.zeros((1, 3)), np.zeros((1, 3)), 1.0)
     angle_rotations(np.zeros(1), np.zeros(1), np.zeros(1))
+    g = np.ones((1, 9))
+    companion, _, slack, lead = companion_matrices(g, np.ones(1), 100.0, 1e-14)
+    root_discs(g, np.linalg.eigvals(companion).astype(np.complex128), slack, lead, 2.0)

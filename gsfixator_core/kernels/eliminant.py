@@ -12,7 +12,7 @@ from numba import njit
 
 from gsfixator_core.kernels.linear import determinant
 
-__all__ = ["chain_matrices", "resultants"]
+__all__ = ["chain_matrices", "companion_matrices", "resultants", "root_discs"]
 
 
 @njit(cache=True, nogil=True)
@@ -145,3 +145,90 @@ def chain_matrices(
                         acc += half_angle[x, a] * tm[x, b]
                     k[c, t, a, b] = acc
     return scale, centres, radii, m, k, valid
+
+
+@njit(cache=True, nogil=True)
+def companion_matrices(
+    g: np.ndarray, snr: np.ndarray, noise_safety: float, noise_floor: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The 8 x 8 companion matrices of N polynomials ``G`` (N, 9) (coefficients ascending)
+    whose coefficients are known to within ``eta max|g|``, ``eta = noise_safety / max(snr,
+    1) + noise_floor`` (see
+    :mod:`gsfixator_core.kinematics.modes.count`).
+
+    Returns the matrices (N, 8, 8) (first row ``-g[7::-1] / g8``, ones below the diagonal,
+    entries that are not finite set to 0), whether ``|g8|`` is more than twice that slack
+    (N,) (elsewhere ``g8`` is taken as 1), the slack (N,) and the leading coefficient used
+    (N,)."""
+    n, d = g.shape[0], g.shape[1] - 1
+    companion = np.zeros((n, d, d))
+    ok = np.empty(n, dtype=np.bool_)
+    slack = np.empty(n)
+    lead = np.empty(n)
+    for c in range(n):
+        size = 0.0
+        for k in range(d + 1):
+            a = abs(g[c, k])
+            if a > size or a != a:  # a NaN, once met, stays (as numpy's max has it)
+                size = a
+        s = (noise_safety / max(snr[c], 1.0) + noise_floor) * size
+        slack[c] = s
+        ok[c] = abs(g[c, d]) > 2.0 * s
+        top = g[c, d] if ok[c] else 1.0
+        lead[c] = top
+        for k in range(d):
+            v = -g[c, d - 1 - k] / top
+            companion[c, 0, k] = v if math.isfinite(v) else 0.0
+        for k in range(1, d):
+            companion[c, k, k - 1] = 1.0
+    return companion, ok, slack, lead
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def root_discs(
+    g: np.ndarray, u: np.ndarray, slack: np.ndarray, lead: np.ndarray, disc_factor: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The inclusion discs of the computed roots ``u`` (N, 8) of polynomials ``G`` (N, 9),
+    their coefficients within ``slack`` (N,) of the exact ones, leading coefficient ``lead``
+    (N,), and whether the number of positive real roots is certain (N,).
+
+    A disc's radius is ``disc_factor * 8 * w_i``, ``w_i = (|G(z_i)| + slack sum_k |z_i|^k) /
+    ((|lead| - slack) prod_{j != i} |z_i - z_j|)`` (the bound of the Weierstrass correction,
+    Gerschgorin's theorem; :mod:`gsfixator_core.kinematics.modes.count`
+    has the argument). Certain: the disc of every positive real root (imaginary part exactly 0)
+    is disjoint from the discs of the others and from 0, and every other disc misses the
+    half-line ``[0, inf)``. Arithmetic that overflows gives inf or NaN, and no certainty.
+    """
+    n, d = u.shape[0], u.shape[1]
+    radius = np.empty((n, d))
+    certain = np.ones(n, dtype=np.bool_)
+    for c in range(n):
+        lead_low = abs(lead[c]) - slack[c]
+        for i in range(d):
+            z = u[c, i]
+            value = 0.0 + 0.0j
+            for k in range(d, -1, -1):
+                value = value * z + g[c, k]
+            size, spread = abs(z), 1.0
+            for _ in range(d):
+                spread = spread * size + 1.0
+            product = 1.0
+            for j in range(d):
+                if j != i:
+                    product *= abs(z - u[c, j])
+            weierstrass = (abs(value) + slack[c] * spread) / (lead_low * product)
+            radius[c, i] = disc_factor * d * weierstrass
+        for i in range(d):
+            z = u[c, i]
+            positive = z.imag == 0.0 and z.real > 0.0
+            if positive:
+                sure = radius[c, i] < z.real
+                for j in range(d):
+                    if j != i and not radius[c, i] + radius[c, j] < abs(z - u[c, j]):
+                        sure = False
+            else:  # (its overlap with a positive root's disc fails that root)
+                reach = abs(z.imag) if z.real > 0.0 else abs(z)
+                sure = radius[c, i] < reach
+            if not sure:
+                certain[c] = False
+    return radius, certain

@@ -44,6 +44,7 @@ import threading
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gsfixator_core import kernels
 from gsfixator_core.errors import InvalidInputError
 from gsfixator_core.geometry.frame import Frame, rigid_fit
 from gsfixator_core.geometry.rotation import FloatArray
@@ -295,9 +296,6 @@ def _even_eliminant(chains: JointChains) -> tuple[FloatArray, FloatArray]:
 #: ``(1, t1, t1^2)`` at the samples ``t1 = exp(i pi k / 16)`` of :func:`_even_eliminant`.
 _COUNT_T = np.exp(1j * np.pi * np.arange(_COUNT_SAMPLES) / _COUNT_SAMPLES)
 _COUNT_POWERS = np.stack([np.ones_like(_COUNT_T), _COUNT_T, _COUNT_T * _COUNT_T], axis=-1)
-#: The subdiagonal of an 8x8 companion matrix, and its diagonal (a mask).
-_SUBDIAGONAL = (np.arange(1, _COUNT_DEGREE), np.arange(_COUNT_DEGREE - 1))
-_EYE = np.eye(_COUNT_DEGREE, dtype=bool)
 
 
 def _certified_roots(g: FloatArray, snr: FloatArray) -> tuple[ComplexArray, FloatArray, BoolArray]:
@@ -318,37 +316,15 @@ def _certified_roots(g: FloatArray, snr: FloatArray) -> tuple[ComplexArray, Floa
     as the disc is symmetric about the real axis and ``H`` real, and positive) and the disc of
     every other ``z_i`` misses the half-line ``[0, inf)``.
     """
-    n, d = g.shape[0], _COUNT_DEGREE
-    size = np.abs(g).max(axis=1)
-    lead = g[:, d]
-    eta = _ROOT_NOISE_SAFETY / np.maximum(snr, 1.0) + _ROOT_NOISE_FLOOR
-    slack = eta * size
-    ok = np.abs(lead) > 2.0 * slack
-    lead = np.where(ok, lead, 1.0)
-    companion = np.zeros((n, d, d))
-    companion[:, 0, :] = -g[:, d - 1 :: -1] / lead[:, None]
-    companion[:, _SUBDIAGONAL[0], _SUBDIAGONAL[1]] = 1.0
-    companion = np.where(np.isfinite(companion), companion, 0.0)
+    companion, ok, slack, lead = kernels.companion_matrices(
+        kernels.plain(g, g.shape),
+        kernels.plain(snr, snr.shape),
+        _ROOT_NOISE_SAFETY,
+        _ROOT_NOISE_FLOOR,
+    )
     u = np.linalg.eigvals(companion).astype(np.complex128)
-    eye = _EYE
-    diff = u[:, :, None] - u[:, None, :]
-    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
-        value = np.zeros_like(u)
-        for k in range(d, -1, -1):
-            value = value * u + g[:, k, None]
-        absu, spread = np.abs(u), np.ones(u.shape)
-        for _ in range(d):
-            spread = spread * absu + 1.0  # sum_k |u|^k
-        product = np.where(eye, 1.0, np.abs(diff)).prod(axis=-1)
-        lead_low = np.abs(lead) - slack
-        weierstrass = (np.abs(value) + slack[:, None] * spread) / (lead_low[:, None] * product)
-        radius = _ROOT_DISC * d * weierstrass
-        positive = (u.imag == 0.0) & (u.real > 0.0)
-        apart = radius[:, :, None] + radius[:, None, :] < np.abs(diff)
-        isolated = (apart | eye | ~(positive[:, :, None] | positive[:, None, :])).all(axis=2)
-        to_half_line = np.where(u.real > 0.0, np.abs(u.imag), np.abs(u))
-        certain = np.where(positive, isolated & (radius < u.real), radius < to_half_line)
-    ok &= certain.all(axis=1)
+    radius, certain = kernels.root_discs(kernels.plain(g, g.shape), u, slack, lead, _ROOT_DISC)
+    ok &= certain
     return u, radius, ok
 
 
