@@ -279,7 +279,15 @@ def rigid_fit(local_mm: FloatArray, world_mm: FloatArray) -> tuple[FloatArray, F
     (position_mm, rotation) : ndarray (n, 3), ndarray (n, 3, 3)
         Proper rotations.
     """
-    p, r = kernels.rigid_fits(
-        kernels.plain(local_mm, np.shape(local_mm)), kernels.plain(world_mm, np.shape(world_mm))
-    )
+    # numpy, not a kernel: numba's SVD and determinant took 9 s to compile, for 0.2 ms a plan.
+    bc = local_mm.mean(axis=0)
+    wc = world_mm.mean(axis=1)
+    h = np.einsum("ja,njb->nab", local_mm - bc, world_mm - wc[:, None, :])
+    u, _, vt = np.linalg.svd(h)
+    v = np.transpose(vt, (0, 2, 1))
+    d = np.sign(np.linalg.det(v @ np.transpose(u, (0, 2, 1))))
+    fix = np.ones((world_mm.shape[0], 3))
+    fix[:, 2] = np.where(d == 0, 1.0, d)
+    r: FloatArray = np.einsum("nab,nb,ncb->nac", v, fix, u)
+    p: FloatArray = wc - np.einsum("nab,b->na", r, bc)
     return p, r

@@ -12,9 +12,8 @@ holds for the pace of a schedule on its delivered poses
 mean of every point), which each candidate of the fewest-days search needs, and for the
 resultants of the assembly modes' eliminant
 (:func:`gsfixator_core.kinematics.modes.eliminant.resultant`: tens to a thousand 6 x 6
-Sylvester determinants a call), the joint chains they are built on
-(:func:`gsfixator_core.kinematics.modes.chain.build_chains`) and the rigid fit of a ring's
-joints (:func:`gsfixator_core.geometry.frame.rigid_fit`). The condition numbers
+Sylvester determinants a call) and the joint chains they are built on
+(:func:`gsfixator_core.kinematics.modes.chain.build_chains`). The condition numbers
 stay numpy's batched ``eigvalsh``: a 6 x 6 eigenvalue problem costs more arithmetic than call
 overhead, and a compiled Jacobi sweep measured no faster.
 
@@ -22,7 +21,7 @@ The package holds a module per kind: :mod:`.poses` (struts, rotations, Jacobians
 :mod:`.products` (products of stacks of 3 x 3 matrices), :mod:`.pace` (a schedule's pace),
 :mod:`.bone_ends` (the separation of the bone ends), :mod:`.continuation` (a path's steps
 against their tangents), :mod:`.eliminant` (the assembly modes'
-joint chains and resultants), :mod:`.fit` (the rigid fit of joints to positions) and
+joint chains and resultants) and
 :mod:`.linear` (the Gaussian elimination the Newton step and the resultants share).
 
 They are compiled by numba (``@njit(cache=True)``) once per machine and kept on disk; a
@@ -63,7 +62,6 @@ __all__ = [
     "poses_of",
     "resultants",
     "rotation_logs",
-    "rigid_fits",
     "root_discs",
     "scaled_motions",
     "step_strays",
@@ -99,7 +97,6 @@ from gsfixator_core.kernels.eliminant import (  # noqa: E402
     resultants,
     root_discs,
 )
-from gsfixator_core.kernels.fit import rigid_fits  # noqa: E402
 from gsfixator_core.kernels.linear import determinants  # noqa: E402
 from gsfixator_core.kernels.pace import day_end_steps, pace_figures  # noqa: E402
 from gsfixator_core.kernels.poses import (  # noqa: E402
@@ -167,7 +164,6 @@ def warm_up() -> None:
     for kind in (np.float64, np.complex128):
         resultants(k23, np.ones((1, 2, 3), dtype=kind), np.ones((1, 2, 3), dtype=kind))
     joints = joints_a[:3].copy()
-    rigid_fits(joints, joints[None])
     chain_matrices(
         np.full((1, 6), 150.0),
         np.array([0, 2, 4], dtype=np.int64),
