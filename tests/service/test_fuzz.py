@@ -23,7 +23,8 @@ positive cases are aimed (deterministically, from the generated values):
   Example 1's mounting lengths) in 10 steps with the overrides the paper's 100 mm rings need
   (``PAPER_CORRECTION``: under the default checks no pace plans them), with generated parts
   swapped in (one correction option, one measurement, the initial guess and assembly-mode
-  flag).
+  flag); a third of the revisions keep Example 2 as measured, and half of the near-valid ones
+  name no check-up (none is stored).
 
 Generation is derandomised (fixed seed): the same examples run every time. Checks: no 5xx, every
 status documented, bodies and headers matching the schema, documented content types, schema-
@@ -368,6 +369,10 @@ def _near_valid(path: str, generated: dict[str, Any], fuzzed: Fuzzed) -> dict[st
             if name in generated:
                 forward[name] = generated[name]
         return forward
+    if path.endswith("/revisions") and zlib.crc32(repr(generated).encode()) % 3 == 0:
+        # A third as measured: a check-up X-ray's every measurement is tied to the others, so a
+        # generated one in its place is almost always a contradiction the service refuses.
+        return body
     _swap_one(body, generated, "measurements")
     if path == "/v1/kinematics/inverse":
         return {name: body[name] for name in ("frame", "mounting_case", "measurements")}
@@ -446,6 +451,10 @@ def aim(case: Case[Any], fuzzed: Fuzzed) -> dict[str, str]:
             path[name] = stored
     if case.operation.path in NEAR_VALID and isinstance(case.body, dict) and _chosen(case.body):
         case.body = _near_valid(case.operation.path, case.body, fuzzed)
+        if case.query and "checkup_id" in case.query and _chosen(case.query):
+            # No check-up is stored: a revision from one named is a 404 (tested in
+            # tests/service/plans/test_checkups.py), and the body would not be reached.
+            del case.query["checkup_id"]
     if isinstance(case.body, dict) and "radiograph_landmarks_id" in case.body:
         _aim_landmark_set(case.body, fuzzed)
     if case.operation.path == "/v1/radiographs/measure" and isinstance(case.body, dict):
