@@ -28,7 +28,9 @@ It prints requests/s (every answer, a 503 ``overloaded`` refusal too), planned p
 201 answers alone) of the plan scenarios, p50/p99 latency and errors of each, the closed-loop
 ones with their ratio to ``/livez``, the open loop with the generator's own send lag, then the
 targets, judged on the plans planned (>= 200 planned plans/s with 16 closed-loop clients; p99
-of the 201 answers < 50 ms open loop at ``--rate``, every request planned).
+of the 201 answers < 50 ms open loop at ``--rate``, every request planned). A closed-loop
+client answered 503 waits its ``Retry-After`` before its next request, as docs/api.md asks of
+clients; an open-loop arrival refused is not sent again.
 
 The closed-loop generator is ``wrk`` (``apt-get install wrk``; Lua scripts vary the bodies) or,
 when it is missing (or ``--client python``), a small asyncio HTTP/1.1 client in this process,
@@ -93,12 +95,25 @@ function init(args)
   math.randomseed(tonumber(string.sub(nonce, 1, 6), 16) + tid)
 end
 
+-- A 503's Retry-After is honoured as a client should (docs/api.md): the Lua state is the
+-- thread's, not the connection's, so the waits owed are counted and the next delay() of the
+-- thread pays one (the connection whose response comes next, near enough).
+local waits = {}
+
 function response(status, headers, body)
   done_requests = done_requests + 1
   statuses[status] = (statuses[status] or 0) + 1
+  if status == 503 and headers["Retry-After"] ~= nil then
+    table.insert(waits, 1000 * (tonumber(headers["Retry-After"]) or 1))
+  end
   if limit > 0 and done_requests >= limit then
     wrk.thread:stop()
   end
+end
+
+function delay()
+  if #waits > 0 then return table.remove(waits, 1) end
+  return 0
 end
 
 function done(summary, latency, requests)
@@ -318,12 +333,14 @@ def _request_bytes(scenario: Scenario, port: int, number: int, n: int) -> bytes:
     return head.encode("latin-1") + body
 
 
-async def _read_response(reader: asyncio.StreamReader) -> str:
-    """Read one response (status line, headers, a Content-Length body); its status."""
+async def _read_response(reader: asyncio.StreamReader) -> tuple[str, float]:
+    """Read one response (status line, headers, a Content-Length body); its status and its
+    ``Retry-After``, s (0 when absent)."""
     status_line = await reader.readline()
     if not status_line:
         raise asyncio.IncompleteReadError(b"", None)
     length = 0
+    retry_after_s = 0.0
     while True:
         line = await reader.readline()
         if line in (b"\r\n", b""):
@@ -331,9 +348,11 @@ async def _read_response(reader: asyncio.StreamReader) -> str:
         name, _, value = line.decode("latin-1").partition(":")
         if name.strip().lower() == "content-length":
             length = int(value)
+        elif name.strip().lower() == "retry-after":
+            retry_after_s = float(value)
     await reader.readexactly(length)
     parts = status_line.split()
-    return parts[1].decode() if len(parts) > 1 else "?"
+    return (parts[1].decode() if len(parts) > 1 else "?"), retry_after_s
 
 
 async def _one_client(
@@ -356,9 +375,11 @@ async def _one_client(
             started = time.perf_counter()
             writer.write(message)
             await writer.drain()
-            status = await _read_response(reader)
+            status, retry_after_s = await _read_response(reader)
             latencies.append(time.perf_counter() - started)
             statuses[status] += 1
+            if status == "503" and retry_after_s > 0:  # as docs/api.md asks of a client
+                await asyncio.sleep(min(retry_after_s, max(0.0, deadline - time.monotonic())))
     except (OSError, asyncio.IncompleteReadError):
         errors[0] += 1
     finally:
@@ -473,7 +494,7 @@ def run_open(scenario: Scenario, port: int, args: argparse.Namespace) -> Result:
                 try:
                     writer.write(message)
                     await writer.drain()
-                    status = await _read_response(reader)
+                    status, _ = await _read_response(reader)  # an arrival is not retried
                 except (OSError, asyncio.IncompleteReadError):
                     writer.close()
                     opened[0] -= 1

@@ -18,6 +18,7 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from typing import Any
 
+import anyio
 import anyio.to_thread
 from fastapi import Depends, FastAPI
 from fastapi.openapi.utils import get_openapi
@@ -42,12 +43,13 @@ from service.middleware import (
     SecurityHeadersMiddleware,
 )
 from service.plans import routes as plan_routes
-from service.plans.capacity import PlanningSlots
+from service.plans.capacity import PlanningSlotMiddleware, PlanningSlots
 from service.plans.checkups import routes as checkup_routes
 from service.prescriptions import routes as prescription_routes
 from service.prescriptions.cache import RenderedCache
 from service.radiographs import routes as radiograph_routes
 from service.settings import Settings, check_production_catalogue
+from service.threads import SIDE_THREADS
 from service.trust import refusals
 from service.trust.credentials import CredentialsMiddleware
 from service.web import install as install_pages
@@ -82,6 +84,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         # Sync routes and dependencies run on anyio's default thread limiter (40 by default);
         # it belongs to this event loop, so it is set here, not at import.
         anyio.to_thread.current_default_thread_limiter().total_tokens = settings.threads
+        app.state.side_limiter = anyio.CapacityLimiter(SIDE_THREADS)
         quiet_uvicorn_access()
         logger.info(
             "gsfixator %s serving: env=%s, database=%s, auth=%s, threads=%d",
@@ -126,8 +129,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     problems.install(app, observe=refusals.observe_problem)
     docs_assets.install(app)
     # The last added is the outermost: request ids wrap the access log, which wraps the body
-    # limit and timeout, so a 413 or 408 carries a request id and is logged. The API key is
-    # checked next, before anything reads the body; the JSON body checks read within that.
+    # limit and timeout, so a 413 or 408 carries a request id and is logged. A plan request
+    # beyond the process's planning slots is refused next; then the API key is checked,
+    # before anything reads the body; the JSON body checks read within that.
     app.add_middleware(FhirBodyMiddleware, patient_identifier_system=settings.fhir_patient_system)
     app.add_middleware(JsonBodyMiddleware)
     app.add_middleware(
@@ -136,6 +140,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         failures=app.state.auth_failures,
         tally=app.state.refusals,
     )
+    # A plan request beyond the process's slots is refused before its key is checked.
+    app.add_middleware(PlanningSlotMiddleware, slots=app.state.planning_slots)
     app.add_middleware(BodyTimeoutMiddleware, timeout_s=settings.body_read_timeout_s)
     app.add_middleware(
         BodyLimitMiddleware,

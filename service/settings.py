@@ -46,6 +46,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 from sqlalchemy.engine import URL, make_url
 from sqlalchemy.exc import ArgumentError
 
+from service.threads import SIDE_THREADS
+
 #: Hard ceiling of ``correction.steps`` whatever the settings say (a day per step is 270 years).
 STEPS_HARD_LIMIT = 100_000
 
@@ -167,7 +169,10 @@ class Settings(BaseSettings):
         40,
         ge=1,
         le=200,
-        description="Database connections per process (at least GSFIXATOR_THREADS).",
+        description=(
+            "Database connections per process (at least GSFIXATOR_THREADS + 2: the routes' "
+            "threads and the two that check keys and record refusals)."
+        ),
     )
     threads: int = Field(
         1,
@@ -298,10 +303,11 @@ class Settings(BaseSettings):
                 "GSFIXATOR_LOG_LEVEL=debug is refused in production: debug logs may carry "
                 "patient data"
             )
-        if self.db_pool_size < self.threads:
+        if self.db_pool_size < self.threads + SIDE_THREADS:
             raise ValueError(
                 f"GSFIXATOR_DB_POOL_SIZE={self.db_pool_size} is less than GSFIXATOR_THREADS="
-                f"{self.threads}: requests would wait for a database connection"
+                f"{self.threads} plus the {SIDE_THREADS} threads that check keys and record "
+                "refusals: requests would wait for a database connection"
             )
         if self.env == "production" and self.auth == "off":
             raise ValueError(

@@ -14,7 +14,8 @@ write:
   fail with ``SQLITE_BUSY`` without waiting, an immediate one cannot.
 
 PostgreSQL gets a pool of ``GSFIXATOR_DB_POOL_SIZE`` connections (at least
-``GSFIXATOR_THREADS``, the requests a process serves at once), so a request never waits for
+``GSFIXATOR_THREADS``, the requests a process serves at once, plus the two side threads of
+:mod:`service.threads`), so a request never waits for
 a connection that another thread of the same process holds idle, and
 ``pool_pre_ping`` so a restarted server costs no failed request.
 """

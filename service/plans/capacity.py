@@ -4,20 +4,30 @@ A plan is CPU-bound work; a process offered more plans than it can compute would
 without bound, and every caller would wait longer and longer until its client gave up
 without an answer. Instead each process admits at most ``GSFIXATOR_MAX_PLANS_IN_FLIGHT``
 planning requests (being computed or waiting for the process's thread); the next is answered
-at once with 503 ``overloaded`` and ``Retry-After``, before its key is checked or its body
-validated, and nothing of it is computed or stored. Cheap requests (``/livez``, ``/readyz``,
-reads of stored plans) are not counted and keep being answered.
+at once with 503 ``overloaded`` and ``Retry-After`` by :class:`PlanningSlotMiddleware`, before
+anything else of it is done: its key is not checked, its body not read, nothing of it is
+computed or stored, so a refusal costs the process next to nothing. The routes that plan
+declare :func:`planning_slot`. Cheap requests (``/livez``, ``/readyz``, reads of stored plans)
+are not counted and keep being answered.
 """
 
 from __future__ import annotations
 
-from collections.abc import AsyncIterator
+from typing import Any
 
-from fastapi import Request
+from fastapi.routing import APIRoute
+from starlette.types import ASGIApp, Receive, Scope, Send
 
-from service.problems import HTTPProblem
+from service.problems import HTTPProblem, send_problem
+from service.route_index import RouteIndex
 
-__all__ = ["RETRY_AFTER_S", "PlanningSlots", "overloaded_problem", "planning_slot"]
+__all__ = [
+    "RETRY_AFTER_S",
+    "PlanningSlotMiddleware",
+    "PlanningSlots",
+    "overloaded_problem",
+    "planning_slot",
+]
 
 #: The delay a refused caller is asked to wait before retrying, s (the Retry-After header):
 #: about the time a process needs to finish the plans it holds.
@@ -27,8 +37,8 @@ RETRY_AFTER_S = 1
 class PlanningSlots:
     """The planning requests a process has admitted and not yet answered, and its limit.
 
-    Taken and given back on the event loop's thread only (by :func:`planning_slot`), so the
-    count needs no lock.
+    Taken and given back on the event loop's thread only (by :class:`PlanningSlotMiddleware`),
+    so the count needs no lock.
     """
 
     def __init__(self, limit: int) -> None:
@@ -61,17 +71,46 @@ def overloaded_problem(limit: int) -> HTTPProblem:
     )
 
 
-async def planning_slot(request: Request) -> AsyncIterator[None]:
-    """Hold one of the process's planning slots while the request is served, or refuse it
-    with 503 ``overloaded`` at once (a route dependency, resolved before the others).
+async def planning_slot() -> None:
+    """Marks a route as one that plans (a route dependency): :class:`PlanningSlotMiddleware`
+    holds one of the process's planning slots while each of its requests is served, or
+    refuses the request first."""
 
-    ``async``: it runs on the event loop, never waiting for the worker thread that the plans
-    in flight occupy.
-    """
-    slots: PlanningSlots = request.app.state.planning_slots
-    if not slots.take():
-        raise overloaded_problem(slots.limit)
-    try:
-        yield
-    finally:
-        slots.give_back()
+
+def _plans(route: Any) -> bool:
+    """Whether an API route declares :func:`planning_slot`."""
+    declared = getattr(route, "original_route", route)
+    if not isinstance(declared, APIRoute):
+        return False
+    return any(d.call is planning_slot for d in declared.dependant.dependencies)
+
+
+class PlanningSlotMiddleware:
+    """Admit a request to a planning route into one of the process's :class:`PlanningSlots`
+    for as long as it is served, or answer 503 ``overloaded`` at once (pure ASGI, outside the
+    key check: see the module docstring). The count is taken and given back on the event
+    loop only."""
+
+    def __init__(self, app: ASGIApp, *, slots: PlanningSlots) -> None:
+        self.app = app
+        self.slots = slots
+        self._index: RouteIndex[bool] = RouteIndex(_plans, False)
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http" or not self._index.of(scope):
+            await self.app(scope, receive, send)
+            return
+        if not self.slots.take():
+            refusal = overloaded_problem(self.slots.limit)
+            await send_problem(
+                send,
+                refusal.body,
+                instance=scope["path"],
+                request_id=scope.get("state", {}).get("request_id"),
+                headers=refusal.headers,
+            )
+            return
+        try:
+            await self.app(scope, receive, send)
+        finally:
+            self.slots.give_back()

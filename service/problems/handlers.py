@@ -8,6 +8,8 @@ from collections.abc import Callable, Mapping
 from http import HTTPStatus
 from typing import Any
 
+import anyio
+import anyio.to_thread
 from fastapi import FastAPI, Request
 from fastapi import routing as fastapi_routing
 from fastapi.exceptions import RequestValidationError
@@ -29,6 +31,7 @@ from service.problems.document import (
     ProblemResponse,
     problem,
 )
+from service.threads import side_limiter
 
 logger = logging.getLogger("service.problems")
 
@@ -184,23 +187,28 @@ def install(app: FastAPI, observe: ProblemObserver | None = None) -> None:
     """Register the problem handlers on ``app``; ``observe`` hears of every 4xx they answer
     (the audit log records refused requests through it)."""
 
-    def observed(handler: Callable[[Request, Exception], ProblemResponse]) -> Any:
-        if observe is None:
-            return handler
-
-        def handle(request: Request, exc: Exception) -> ProblemResponse:
+    def on_loop(
+        handler: Callable[[Request, Exception], ProblemResponse], *, observed: bool = True
+    ) -> Any:
+        # async: a sync handler would be run on the routes' thread, behind every plan in
+        # flight (service.threads); building a problem does no I/O, and the audit entry of a
+        # 4xx is written on the side threads.
+        async def handle(request: Request, exc: Exception) -> ProblemResponse:
             response = handler(request, exc)
-            observe(request, response.status_code)
+            status = response.status_code
+            if observed and observe is not None and 400 <= status < 500:
+                await anyio.to_thread.run_sync(
+                    observe, request, status, limiter=side_limiter(request.app)
+                )
             return response
 
         return handle
 
-    app.add_exception_handler(RequestValidationError, observed(_on_validation_error))
-    app.add_exception_handler(FixatorError, observed(_on_fixator_error))
-    app.add_exception_handler(HTTPProblem, observed(_on_http_problem))
-    app.add_exception_handler(StarletteHTTPException, observed(_on_http_exception))
-    app.add_exception_handler(sa_exc.DataError, observed(_on_data_error))
-    app.add_exception_handler(sa_exc.OperationalError, _on_storage_unavailable)
-    app.add_exception_handler(sa_exc.InterfaceError, _on_storage_unavailable)
-    app.add_exception_handler(sa_exc.TimeoutError, _on_storage_unavailable)
-    app.add_exception_handler(Exception, _on_unexpected)
+    app.add_exception_handler(RequestValidationError, on_loop(_on_validation_error))
+    app.add_exception_handler(FixatorError, on_loop(_on_fixator_error))
+    app.add_exception_handler(HTTPProblem, on_loop(_on_http_problem))
+    app.add_exception_handler(StarletteHTTPException, on_loop(_on_http_exception))
+    app.add_exception_handler(sa_exc.DataError, on_loop(_on_data_error))
+    for error in (sa_exc.OperationalError, sa_exc.InterfaceError, sa_exc.TimeoutError):
+        app.add_exception_handler(error, on_loop(_on_storage_unavailable, observed=False))
+    app.add_exception_handler(Exception, on_loop(_on_unexpected, observed=False))

@@ -20,6 +20,7 @@ from __future__ import annotations
 from typing import Any, Final
 from urllib.parse import parse_qsl
 
+import anyio
 import anyio.to_thread
 from fastapi.routing import APIRoute
 from starlette.datastructures import Headers
@@ -40,6 +41,7 @@ from service.keys import service as keys
 from service.problems import HTTPProblem, send_problem
 from service.route_index import RouteIndex
 from service.settings import Settings
+from service.threads import side_limiter
 from service.trust.refusals import RefusalTally, client_address, record_refusal
 
 __all__ = ["SESSION_ATTRIBUTE", "CredentialsMiddleware", "too_many_problem"]
@@ -117,7 +119,9 @@ class CredentialsMiddleware:
             await self._refuse(scope, send, refusal, client, action, params, key_id=None)
             return
         database: Database = scope["app"].state.database
-        record, matches = await anyio.to_thread.run_sync(keys.authenticate_in, database, text)
+        record, matches = await anyio.to_thread.run_sync(
+            keys.authenticate_in, database, text, limiter=side_limiter(scope["app"])
+        )
         if record is not None:
             # a real key was named (its secret may be wrong): say which in the logs and audit
             state["key_id"] = record.id
@@ -170,7 +174,8 @@ class CredentialsMiddleware:
                 action=action,
                 status=int(refusal.body["status"]),
                 plan_id=plan_id if plan_id is None or len(plan_id) <= 64 else None,
-            )
+            ),
+            limiter=side_limiter(scope["app"]),
         )
         await send_problem(
             send,

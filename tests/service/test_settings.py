@@ -93,7 +93,7 @@ def test_database_url_is_normalised(monkeypatch: pytest.MonkeyPatch, given: str,
         ("GSFIXATOR_DB_POOL_SIZE", "0", "greater than or equal"),
         ("GSFIXATOR_AUTH", "maybe", "'on' or 'off'"),
         ("GSFIXATOR_THREADS", "0", "greater than or equal"),
-        ("GSFIXATOR_THREADS", "41", "less than GSFIXATOR_THREADS"),  # the pool is 40
+        ("GSFIXATOR_THREADS", "39", "less than GSFIXATOR_THREADS"),  # pool 40, side threads 2
         ("GSFIXATOR_WORKERS", "0", "greater than or equal"),
     ],
 )
