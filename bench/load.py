@@ -103,8 +103,12 @@ local waits = {}
 function response(status, headers, body)
   done_requests = done_requests + 1
   statuses[status] = (statuses[status] or 0) + 1
-  if status == 503 and headers["Retry-After"] ~= nil then
-    table.insert(waits, 1000 * (tonumber(headers["Retry-After"]) or 1))
+  if status == 503 then
+    for name, value in pairs(headers) do  -- header names as sent: any case
+      if string.lower(name) == "retry-after" then
+        table.insert(waits, 1000 * (tonumber(value) or 1))
+      end
+    end
   end
   if limit > 0 and done_requests >= limit then
     wrk.thread:stop()
