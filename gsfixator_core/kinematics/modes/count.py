@@ -316,14 +316,15 @@ def _certified_roots(g: FloatArray, snr: FloatArray) -> tuple[ComplexArray, Floa
     as the disc is symmetric about the real axis and ``H`` real, and positive) and the disc of
     every other ``z_i`` misses the half-line ``[0, inf)``.
     """
+    g = kernels.plain(g, g.shape)
     companion, ok, slack, lead = kernels.companion_matrices(
-        kernels.plain(g, g.shape),
+        g,
         kernels.plain(snr, snr.shape),
         _ROOT_NOISE_SAFETY,
         _ROOT_NOISE_FLOOR,
     )
     u = np.linalg.eigvals(companion).astype(np.complex128)
-    radius, certain = kernels.root_discs(kernels.plain(g, g.shape), u, slack, lead, _ROOT_DISC)
+    radius, certain = kernels.root_discs(g, u, slack, lead, _ROOT_DISC)
     ok &= certain
     return u, radius, ok
 
