@@ -67,6 +67,7 @@ __all__ = [
     "step_strays",
     "rotation_matrices",
     "struts",
+    "triangle_poses",
     "warm_up",
 ]
 
@@ -106,6 +107,7 @@ from gsfixator_core.kernels.poses import (  # noqa: E402
     rotation_logs,
     rotation_matrices,
     struts,
+    triangle_poses,
 )
 from gsfixator_core.kernels.products import (  # noqa: E402
     matrix_products,
@@ -156,6 +158,7 @@ def warm_up() -> None:
         _, _, length = struts(p, r, a, b)
         jacobians(p, r, a, b)
         newton_poses(length, p, r, a, b, 1e-13, 2)
+    triangle_poses(joints_b[:3].copy(), joints_b[None, :3].copy())
     paths = np.zeros((3, 2, 3))
     day = np.array([0, 1, 2], dtype=np.int64)
     pace_figures(paths, day, 1, 2, 1)

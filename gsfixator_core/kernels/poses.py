@@ -17,6 +17,7 @@ __all__ = [
     "rotation_logs",
     "rotation_matrices",
     "struts",
+    "triangle_poses",
 ]
 
 #: Newton backtracking halves a step at most this many times before the pose counts as stalled.
@@ -282,3 +283,53 @@ def newton_poses(
             target[q], p_out[q], r_out[q], proximal, distal, polish_mm, max_iterations, work
         )
     return p_out, r_out, iterations, err
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _triangle_frame(x: np.ndarray, out: np.ndarray) -> None:
+    """The orthonormal frame of three points ``x`` (3, 3), as the columns of ``out``: the unit
+    vector from the first point to the second, the unit normal of the triangle (right-handed
+    from the first to the second to the third point), and their cross product between."""
+    e = np.empty(3)
+    w = np.empty(3)
+    for i in range(3):
+        e[i] = x[1, i] - x[0, i]
+        w[i] = x[2, i] - x[0, i]
+    ne = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+    n0 = e[1] * w[2] - e[2] * w[1]
+    n1 = e[2] * w[0] - e[0] * w[2]
+    n2 = e[0] * w[1] - e[1] * w[0]
+    nn = math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    for i in range(3):
+        out[i, 0] = e[i] / ne
+    out[0, 2], out[1, 2], out[2, 2] = n0 / nn, n1 / nn, n2 / nn
+    out[0, 1] = out[1, 2] * out[2, 0] - out[2, 2] * out[1, 0]
+    out[1, 1] = out[2, 2] * out[0, 0] - out[0, 2] * out[2, 0]
+    out[2, 1] = out[0, 2] * out[1, 0] - out[1, 2] * out[0, 0]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def triangle_poses(local: np.ndarray, world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The poses ``(p (N, 3), R (N, 3, 3))`` that carry three ring joints ``local`` (3, 3)
+    onto each of ``world`` (N, 3, 3), mm, where the two triangles are congruent: ``R`` turns
+    the frame of the local triangle onto that of the world one, and ``p`` carries the local
+    centroid onto the world's. Exact for congruent triangles (what the chains of the
+    assembly-mode count give, up to rounding); NaN for a degenerate one."""
+    n = world.shape[0]
+    p = np.empty((n, 3))
+    r = np.empty((n, 3, 3))
+    lf = np.empty((3, 3))
+    wf = np.empty((3, 3))
+    _triangle_frame(local, lf)
+    lc = np.empty(3)
+    for i in range(3):
+        lc[i] = (local[0, i] + local[1, i] + local[2, i]) / 3.0
+    for q in range(n):
+        _triangle_frame(world[q], wf)
+        for i in range(3):
+            for j in range(3):
+                r[q, i, j] = wf[i, 0] * lf[j, 0] + wf[i, 1] * lf[j, 1] + wf[i, 2] * lf[j, 2]
+        for i in range(3):
+            wc = (world[q, 0, i] + world[q, 1, i] + world[q, 2, i]) / 3.0
+            p[q, i] = wc - (r[q, i, 0] * lc[0] + r[q, i, 1] * lc[1] + r[q, i, 2] * lc[2])
+    return p, r

@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from gsfixator_core import kernels
 from gsfixator_core.errors import InvalidInputError
-from gsfixator_core.geometry.frame import Frame, rigid_fit
+from gsfixator_core.geometry.frame import Frame
 from gsfixator_core.geometry.rotation import FloatArray
 from gsfixator_core.kinematics.forward import (
     condition_numbers_of,
@@ -218,7 +218,12 @@ def certified_mode_counts(frame: Frame, lengths: FloatArray) -> tuple[IntArray, 
     phi1 = 2.0 * np.arctan(np.sqrt(u[cand, root].real))
     world, good = _count_candidates(chains, cand, phi1)
     target = lengths[cand]
-    p0, r0 = rigid_fit(frame.distal_joints_mm, world)
+    # The chains' joints form the ring's own triangle (to the roots' rounding): its frame gives
+    # the start exactly, without the least-squares fit (and its batched SVD) that the
+    # enumeration of assembly_modes needs.
+    p0, r0 = kernels.triangle_poses(
+        kernels.plain(frame.distal_joints_mm, (3, 3)), kernels.plain(world, world.shape)
+    )
     miss = np.abs(frame.strut_lengths_mm(p0, r0) - target).max(axis=-1)
     good &= miss <= CANDIDATE_RELATIVE_RESIDUAL * chains.scale[cand]
     ok &= np.bincount(cand, weights=~good, minlength=n) == 0  # no Newton for a lost set
