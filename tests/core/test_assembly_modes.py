@@ -31,11 +31,13 @@ from gsfixator_core import (
     assembly_mode_counts,
     assembly_modes,
     condition_number,
+    kernels,
     plan_correction,
     rot_matrix,
     rot_z,
 )
 from gsfixator_core.geometry.frame import STRUT_DISTAL_3_3, STRUT_PROXIMAL_3_3
+from gsfixator_core.geometry.rotation import exp_so3
 from gsfixator_core.kinematics.modes.chain import build_chain
 from gsfixator_core.kinematics.modes.count import certified_mode_counts
 from gsfixator_core.kinematics.modes.enumeration import polish_candidates
@@ -717,3 +719,26 @@ def test_counts_equal_assembly_modes(
         ]
     )
     check_counts(frame, lengths)
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3),
+    st.lists(st.floats(-300.0, 300.0), min_size=3, max_size=3),
+)
+def test_a_triangle_frame_gives_the_pose_of_its_image(
+    rotation_vector: list[float], position_mm: list[float]
+) -> None:
+    """The count's Newton start: the pose carrying the ring's three joints onto their image
+    under a known pose is that pose (Rodrigues' rotation of the drawn vector, the drawn
+    position), to rounding; a degenerate image has no pose (NaN, which the count's check of
+    the start's strut lengths then refuses)."""
+    angles = np.radians([30.0, 150.0, 270.0])  # a ring's three joints, 60 mm from its centre
+    local = np.stack([60.0 * np.cos(angles), 60.0 * np.sin(angles), np.zeros(3)], axis=1)
+    rotation = exp_so3(np.array(rotation_vector))
+    world = (np.array(position_mm) + local @ rotation.T)[None]
+    p, r = kernels.triangle_poses(local, world)
+    assert np.allclose(r[0], rotation, atol=1e-12)
+    assert np.allclose(p[0], position_mm, atol=1e-9)
+    p, r = kernels.triangle_poses(local, np.zeros((1, 3, 3)))
+    assert np.isnan(p).all() and np.isnan(r).all()
