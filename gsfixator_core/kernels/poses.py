@@ -1,5 +1,6 @@
 """The pose kernels: the struts (eq 29), Rodrigues' formula, the Jacobian and damped Newton on
-the strut lengths, on N poses a call (see :mod:`gsfixator_core.kernels`)."""
+the strut lengths, on N poses a call, and the pose of a ring's joint triangle from their
+positions (the assembly-mode count's Newton start; see :mod:`gsfixator_core.kernels`)."""
 
 from __future__ import annotations
 
