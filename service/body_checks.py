@@ -302,13 +302,7 @@ class JsonBodyMiddleware:
                     document = parse_json(raw)
                 scope.setdefault("state", {})[PARSED_BODY] = document
             except BodyProblem as refused:
-                await send_problem(
-                    send,
-                    refused.body,
-                    instance=scope["path"],
-                    request_id=scope.get("state", {}).get("request_id"),
-                    headers=refused.headers,
-                )
+                await send_problem(scope, send, refused.body, refused.headers)
                 return
 
         async def replay() -> Message:

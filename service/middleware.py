@@ -142,16 +142,10 @@ class BodyLimitMiddleware:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        request_id = scope.get("state", {}).get("request_id")
         limit = self.larger_bodies.get(scope["path"], self.max_body_bytes)
         declared = Headers(scope=scope).get("content-length")
         if declared is not None and declared.isdigit() and int(declared) > limit:
-            await send_problem(
-                send,
-                body_too_large_problem(limit),
-                instance=scope["path"],
-                request_id=request_id,
-            )
+            await send_problem(scope, send, body_too_large_problem(limit))
             return
 
         received = 0
@@ -205,13 +199,7 @@ async def _refusing_aborted_reads(app: ASGIApp, scope: Scope, receive: Receive, 
     except _AbortedRead:
         pass
     if aborted is not None and not response_started:
-        await send_problem(
-            send,
-            aborted.problem,
-            instance=scope["path"],
-            request_id=scope.get("state", {}).get("request_id"),
-            headers=aborted.headers,
-        )
+        await send_problem(scope, send, aborted.problem, aborted.headers)
 
 
 class BodyTimeoutMiddleware:

@@ -102,13 +102,7 @@ class PlanningSlotMiddleware:
             return
         if not self.slots.take():
             refusal = overloaded_problem(self.slots.limit)
-            await send_problem(
-                send,
-                refusal.body,
-                instance=scope["path"],
-                request_id=scope.get("state", {}).get("request_id"),
-                headers=refusal.headers,
-            )
+            await send_problem(scope, send, refusal.body, refusal.headers)
             return
         try:
             await self.app(scope, receive, send)

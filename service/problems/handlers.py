@@ -15,7 +15,7 @@ from fastapi import routing as fastapi_routing
 from fastapi.exceptions import RequestValidationError
 from sqlalchemy import exc as sa_exc
 from starlette.exceptions import HTTPException as StarletteHTTPException
-from starlette.types import Send
+from starlette.types import Scope, Send
 
 from gsfixator_core.errors import FixatorError
 from service.problems.bodies import (
@@ -50,15 +50,16 @@ def problem_response(
 
 
 async def send_problem(
+    scope: Scope,
     send: Send,
     body: Mapping[str, Any],
-    *,
-    instance: str,
-    request_id: str | None,
     headers: Mapping[str, str] | None = None,
 ) -> None:
-    """Send a problem from pure ASGI middleware (before any route ran)."""
-    full = {**body, "instance": instance}
+    """Send a problem from pure ASGI middleware (before any route ran), its ``instance`` the
+    request's path and its ``request_id`` the one the request-id middleware put in the
+    scope's state (none when it has not run)."""
+    full = {**body, "instance": scope["path"]}
+    request_id = scope.get("state", {}).get("request_id")
     extra = [(name.lower().encode(), value.encode()) for name, value in (headers or {}).items()]
     headers_out: list[tuple[bytes, bytes]] = [(b"content-type", PROBLEM_JSON.encode()), *extra]
     if request_id:

@@ -177,13 +177,7 @@ class CredentialsMiddleware:
             ),
             limiter=side_limiter(scope["app"]),
         )
-        await send_problem(
-            send,
-            refusal.body,
-            instance=scope["path"],
-            request_id=state.get("request_id"),
-            headers=refusal.headers,
-        )
+        await send_problem(scope, send, refusal.body, refusal.headers)
 
 
 def _query(scope: Scope) -> list[tuple[str, str]]:
