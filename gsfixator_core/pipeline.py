@@ -275,15 +275,12 @@ def _paced(
         if breach is not None and "rate_limit" in options.overrides:
             # The surgeon chose this pace: the warning bounds what keeping the pace takes by
             # each point's straight line, no schedule built only to word it.
-            line = straight_line_bound(mounting, start, points)
             message, values = rate_override_warning(
                 cand,
                 points,
                 rule,
                 breach,
-                line.least_days(),
-                line.point,
-                line.travel_mm,
+                straight_line_bound(mounting, start, points),
                 options.max_steps // k,
             )
             warnings.append(PlanWarning("rate_limit_overridden", message, values))

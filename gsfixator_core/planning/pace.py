@@ -22,6 +22,7 @@ __all__ = [
     "Breach",
     "Candidate",
     "Pace",
+    "StraightLineBound",
     "fits",
     "pace_breach",
     "pace_of",
@@ -31,6 +32,41 @@ __all__ = [
 
 #: Relative slack of every comparison with a limit (floating-point rounding only).
 LIMIT_SLACK = 1e-9
+
+
+@dataclass(frozen=True)
+class StraightLineBound:
+    """The days no path of a correction can beat: each point of interest's straight line
+    from where it starts to where the correction leaves it, at its limit (its days' travels
+    add up to at least that line).
+
+    Attributes
+    ----------
+    need_days : float
+        The largest line over its point's limit, days (not finite where a limit is 0).
+    point : int
+        The point whose line sets it (index into the points of interest).
+    travel_mm : float
+        That point's straight line, mm.
+    """
+
+    need_days: float
+    point: int
+    travel_mm: float
+
+    def too_few(self, days: int) -> bool:
+        """Whether ``days`` cannot fit whatever the path (the margin is far above the
+        rounding of either side)."""
+        return days * (1 + LIMIT_SLACK) < self.need_days * (1 - 1e-9)
+
+    def least_days(self) -> float:
+        """The fewest whole days not ruled out, at least 1 (inf where none is)."""
+        if not np.isfinite(self.need_days):
+            return math.inf
+        days = max(1, math.floor(self.need_days * (1 - 1e-9) / (1 + LIMIT_SLACK)))
+        while self.too_few(days):
+            days += 1
+        return days
 
 
 @dataclass(frozen=True, eq=False)
@@ -305,29 +341,29 @@ def rate_override_warning(
     points: PointsOfInterest,
     rule: PaceRule,
     breach: Breach,
-    least_days: float,
-    line_point: int,
-    line_mm: float,
+    line: StraightLineBound,
     max_days: int,
 ) -> tuple[str, dict[str, float]]:
     """The warning of a schedule of given steps or days whose printed readings break the
     pace rule, planned because the surgeon overrode ``rate_limit``: the breach in the words
-    and figures of :func:`rate_refusal`, and the fewest days no path can beat
-    (``least_days``, set by point ``line_point``'s straight line of ``line_mm`` mm at its
-    limit; more than ``max_days`` or not finite: none within the limit of adjustments), a
-    lower bound of what keeping the pace takes. No schedule is built for it: the surgeon has
+    and figures of :func:`rate_refusal`, and the fewest days no path can beat (``line``'s
+    :meth:`StraightLineBound.least_days`, named with the point whose straight line sets it;
+    more than ``max_days`` or not finite: none within the limit of adjustments), a lower
+    bound of what keeping the pace takes. No schedule is built for it: the surgeon has
     chosen this pace, and none is built only to word a warning.
     """
     n = cand.motion.lengths_mm.shape[0] - 1
     k = cand.adjustments_per_day
-    within = math.isfinite(least_days) and least_days <= max_days
+    least_days = line.least_days()
+    within = least_days <= max_days
     if within:
-        name = points.names[line_point]
-        limit = float(points.limits_mm_per_day[line_point])
+        name = points.names[line.point]
+        limit = float(points.limits_mm_per_day[line.point])
         bound = (
             f"keeping the pace would take at least {least_days:g} days ({name} is "
-            f"{line_mm:.1f} mm in a straight line from where it starts to where it ends, at "
-            f"most {limit:g} mm a day; its path and the readings the scales show can need more)"
+            f"{line.travel_mm:.1f} mm in a straight line from where it starts to where it "
+            f"ends, at most {limit:g} mm a day; its path and the readings the scales show can "
+            "need more)"
         )
     else:
         bound = f"keeping the pace would take more than {max_days} days of {k} adjustments"

@@ -23,7 +23,7 @@ from __future__ import annotations
 import datetime as dt
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -47,8 +47,8 @@ from gsfixator_core.planning.delivery import (
 )
 from gsfixator_core.planning.options import CorrectionOptions, initial_strut_sizes
 from gsfixator_core.planning.pace import (
-    LIMIT_SLACK,
     Candidate,
+    StraightLineBound,
     fits,
     pace_breach,
     pace_of,
@@ -74,41 +74,6 @@ DROP_PASSES = 3
 
 #: ``calendar(steps, adjustments_per_day) -> (day, slot, dates)`` of steps 0..n.
 Calendar = Callable[[int, int], tuple[np.ndarray, np.ndarray, tuple[dt.date | None, ...]]]
-
-
-@dataclass(frozen=True)
-class StraightLineBound:
-    """The days no path of a correction can beat: each point of interest's straight line
-    from where it starts to where the correction leaves it, at its limit (its days' travels
-    add up to at least that line).
-
-    Attributes
-    ----------
-    need_days : float
-        The largest line over its point's limit, days (not finite where a limit is 0).
-    point : int
-        The point whose line sets it (index into the points of interest).
-    travel_mm : float
-        That point's straight line, mm.
-    """
-
-    need_days: float
-    point: int
-    travel_mm: float
-
-    def too_few(self, days: int) -> bool:
-        """Whether ``days`` cannot fit whatever the path (the margin is far above the
-        rounding of either side)."""
-        return days * (1 + LIMIT_SLACK) < self.need_days * (1 - 1e-9)
-
-    def least_days(self) -> float:
-        """The fewest whole days not ruled out, at least 1 (inf where none is)."""
-        if not np.isfinite(self.need_days):
-            return math.inf
-        days = max(1, math.floor(self.need_days * (1 - 1e-9) / (1 + LIMIT_SLACK)))
-        while self.too_few(days):
-            days += 1
-        return days
 
 
 def straight_line_bound(
@@ -408,10 +373,8 @@ def fewest_days(
             return float(np.max(c.pace.worst_day_mm_per_day / points.limits_mm_per_day))
 
     bound = straight_line_bound(mounting, start, points)
-    need = bound.need_days
-    days = (
-        max_days + 1 if not np.isfinite(need) or need > max_days else max(1, math.ceil(need - 1e-9))
-    )
+    least = bound.least_days()
+    days = int(least) if least <= max_days else max_days + 1
     too_long = RateLimitError(
         f"within the rate limits this correction needs more than {max_days} days of {k} "
         f"adjustments (limit {options.max_steps} adjustments); raise the limit, or stage the "
